@@ -33,7 +33,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import argparse  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
+from dataclasses import asdict, dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -43,9 +43,10 @@ sys.path.insert(0, str(ROOT))
 
 from plate_recon.errors import PlateReconError  # noqa: E402
 from plate_recon.fitting import fit_labelled, surface_distances  # noqa: E402
-from plate_recon.hulls import hull_dataset, true_patch_samples  # noqa: E402
+from plate_recon.hulls import hull_dataset  # noqa: E402
 from plate_recon.pipeline import reconstruct  # noqa: E402
 from plate_recon.synthetic import LabelledPlate, realistic_plate  # noqa: E402
+from plate_recon.truth import edge_inplane_floor, true_deviation  # noqa: E402
 
 GRID = 41
 SIGMAS = (0.0, 1.0, 2.0, 3.0)
@@ -65,40 +66,21 @@ class Row:
     interior_rms: float
     edge_rms: float
     edge_max: float
+    edge_normal_rms: float
+    edge_inplane_rms: float
+    inplane_floor: float
     point_rms: float
     n_ctrl: int
     fairing: float
     fit_s: float
 
 
-def polyline_distance(points: np.ndarray, line: np.ndarray) -> np.ndarray:
-    """Distance (m,) of points (m, 3) to a dense polyline (k, 3), exact per segment."""
-    a, b = line[:-1], line[1:]
-    ab = b - a
-    out = np.full(len(points), np.inf)
-    for start in range(0, len(points), 64):
-        p = points[start:start + 64, None, :]
-        t = np.clip(np.sum((p - a) * ab, -1) / np.maximum(np.sum(ab * ab, -1), 1e-300), 0, 1)
-        d = np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
-        out[start:start + 64] = d.min(axis=1)
-    return out
-
-
-def measure(fit, plate: LabelledPlate, true_grid: np.ndarray) -> dict[str, float]:
-    """Deviation numbers (mm) of one fitted surface (plate coordinates) from the truth."""
-    dev, _ = surface_distances(fit, true_grid)
-    g = np.abs(dev).reshape(GRID, GRID)
-    tg = true_grid.reshape(GRID, GRID, 3)
-    edge_pts = np.concatenate([tg[0], tg[-1], tg[1:-1, 0], tg[1:-1, -1]])
-    t = np.linspace(0.0, 1.0, 4001)
-    z, o = np.zeros_like(t), np.ones_like(t)
-    curves = [fit.evaluate(np.stack(c, 1)) for c in ((t, z), (o, t), (t, o), (z, t))]
-    edge = np.min([polyline_distance(edge_pts, c) for c in curves], axis=0)
+def measure(fit, plate: LabelledPlate, base: LabelledPlate) -> dict[str, float]:
+    """Deviation numbers (mm) of one fitted surface (plate coordinates) from the truth of
+    ``base`` (the noise-free plate) and from the measured points of ``plate``."""
+    dev = true_deviation(fit, base, grid=GRID)
     pdev, _ = surface_distances(fit, plate.points)
-    return {"true_rms": float(np.sqrt(np.mean(g ** 2))), "true_max": float(g.max()),
-            "interior_rms": float(np.sqrt(np.mean(g[1:-1, 1:-1] ** 2))),
-            "edge_rms": float(np.sqrt(np.mean(edge ** 2))), "edge_max": float(edge.max()),
-            "point_rms": float(np.sqrt(np.mean(pdev ** 2)))}
+    return {**asdict(dev), "point_rms": float(np.sqrt(np.mean(pdev ** 2)))}
 
 
 def with_noise(plate: LabelledPlate, sigma: float, seed: int) -> LabelledPlate:
@@ -114,7 +96,7 @@ def with_noise(plate: LabelledPlate, sigma: float, seed: int) -> LabelledPlate:
 def evaluate(plates: list[tuple[str, LabelledPlate]], *, pipeline: bool) -> list[Row]:
     rows = []
     for k, (source, base) in enumerate(plates):
-        truth = true_patch_samples(base, GRID)
+        floor = edge_inplane_floor(base)
         for sigma in SIGMAS:
             plate = with_noise(base, sigma, seed=1000 * k + int(10 * sigma))
             paths = ("labelled", "pipeline") if pipeline else ("labelled",)
@@ -129,8 +111,9 @@ def evaluate(plates: list[tuple[str, LabelledPlate]], *, pipeline: bool) -> list
                     print(f"  {base.name} sigma {sigma} {path}: FAILED {exc}", file=sys.stderr)
                     continue
                 dt = time.perf_counter() - t0
-                rows.append(Row(source, base.name, plate.n, sigma, path, **measure(fit, plate, truth),
-                                n_ctrl=fit.n_ctrl[0], fairing=fit.fairing_weight, fit_s=dt))
+                rows.append(Row(source, base.name, plate.n, sigma, path, **measure(fit, plate, base),
+                                inplane_floor=floor * sigma, n_ctrl=fit.n_ctrl[0],
+                                fairing=fit.fairing_weight, fit_s=dt))
     return rows
 
 
@@ -148,6 +131,9 @@ def summary(rows: list[Row]) -> list[dict]:
             "interior_rms_median": float(np.median([r.interior_rms for r in sel])),
             "edge_rms_median": float(np.median([r.edge_rms for r in sel])),
             "edge_max_median": float(np.median([r.edge_max for r in sel])),
+            "edge_normal_median": float(np.median([r.edge_normal_rms for r in sel])),
+            "edge_inplane_median": float(np.median([r.edge_inplane_rms for r in sel])),
+            "inplane_floor_median": float(np.median([r.inplane_floor for r in sel])),
             "point_rms_median": float(np.median([r.point_rms for r in sel])),
             "target_met": f"{int(ok.sum())}/{len(sel)}",
             "fit_ms": 1e3 * float(np.median([r.fit_s for r in sel])),
@@ -159,8 +145,47 @@ COLUMNS = [("source", "source", "{}"), ("path", "boundary", "{}"), ("sigma", "si
            ("plates", "plates", "{}"), ("true_rms_median", "true RMS median", "{:.3f}"),
            ("true_rms_max", "true RMS max", "{:.3f}"), ("true_max_median", "true max median", "{:.2f}"),
            ("interior_rms_median", "interior RMS", "{:.3f}"), ("edge_rms_median", "edge RMS", "{:.3f}"),
-           ("edge_max_median", "edge max", "{:.2f}"), ("point_rms_median", "point RMS", "{:.3f}"),
+           ("edge_max_median", "edge max", "{:.2f}"),
+           ("edge_normal_median", "edge normal", "{:.3f}"),
+           ("edge_inplane_median", "edge in-plane", "{:.3f}"),
+           ("inplane_floor_median", "in-plane floor", "{:.3f}"),
+           ("point_rms_median", "point RMS", "{:.3f}"),
            ("target_met", "target met", "{}"), ("fit_ms", "ms", "{:.0f}")]
+
+
+def edge_section(summ: list[dict]) -> list[str]:
+    """The edge against the interior, from the hull rows of the pipeline (or, without
+    hulls, the analytic ones)."""
+    source = "hull" if any(s["source"] == "hull" for s in summ) else "analytic"
+    sel = [s for s in summ if s["source"] == source and s["path"] == "pipeline"] or \
+        [s for s in summ if s["source"] == source]
+    lines = ["## The edge against the interior", "",
+             f"{source} plates, whole pipeline, medians (mm):", "",
+             "| sigma | interior RMS | edge normal | edge in-plane | in-plane floor | "
+             "floor / interior |", "|---|---|---|---|---|---|"]
+    for s in sel:
+        ratio = s["inplane_floor_median"] / s["interior_rms_median"] if s["sigma"] else 0.0
+        lines.append(f"| {s['sigma']:.0f} | {s['interior_rms_median']:.3f} | "
+                     f"{s['edge_normal_median']:.3f} | {s['edge_inplane_median']:.3f} | "
+                     f"{s['inplane_floor_median']:.3f} | {ratio:.2f} |")
+    above = [f"{s['sigma']:.0f}" for s in sel
+             if s["sigma"] and s["inplane_floor_median"] >= s["interior_rms_median"]]
+    lines += [
+        "",
+        "The interior is measured along the surface normal only (a face sliding within the "
+        "surface is no error inside the plate); the edge has that error too and also an "
+        "in-plane one, which only the boundary points see (5-23 an edge; the interior "
+        "points lie inside it and cannot tell where it runs). Noise across the edge is "
+        "averaged over the few points of that edge, noise off the surface over all the "
+        "plate's points. The in-plane floor is what an estimate would reach that knew each "
+        "edge's true shape and had only its offset and rotation to find.",
+    ]
+    if above:
+        lines += ["", f"At sigma = {', '.join(above)} mm the floor of the in-plane part alone "
+                  "is at or above the interior RMS: no unbiased estimate from these points "
+                  "(one right on average whatever the true edge) puts the face's edge as "
+                  "close to the true edge as its interior is to the true surface."]
+    return lines
 
 
 def markdown(summ: list[dict], rows: list[Row], args) -> str:
@@ -169,11 +194,13 @@ def markdown(summ: list[dict], rows: list[Row], args) -> str:
     for s in summ:
         lines.append("| " + " | ".join(f.format(s[k]) for k, _, f in COLUMNS) + " |")
     detail = ["| plate | n | ctrl | true RMS | true max | interior RMS | edge RMS | edge max | "
-              "point RMS | fairing (rel.) |", "|---|---|---|---|---|---|---|---|---|---|"]
+              "edge normal | edge in-plane | point RMS | fairing (rel.) |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r.source == "hull" and r.sigma == 0 and r.path == "labelled":
             detail.append(f"| {r.name} | {r.n} | {r.n_ctrl} | {r.true_rms:.3f} | {r.true_max:.2f} | "
                           f"{r.interior_rms:.3f} | {r.edge_rms:.3f} | {r.edge_max:.2f} | "
+                          f"{r.edge_normal_rms:.3f} | {r.edge_inplane_rms:.3f} | "
                           f"{r.point_rms:.3f} | {r.fairing:.1e} |")
     return "\n".join([
         "# Accuracy against the true surface",
@@ -188,11 +215,19 @@ def markdown(summ: list[dict], rows: list[Row], args) -> str:
         "(`fitting.fit_labelled`, the fit alone); `pipeline` runs `reconstruct` (default "
         "classifier, ordering, fit). *true RMS / max*: dense 41 x 41 sample of the true patch "
         "to the fitted face; *interior RMS*: the samples off the edge; *edge RMS / max*: the "
-        "true patch's edge samples to the face's boundary curves; *point RMS*: the measured "
-        "points to the face. *target met*: plates with true RMS <= 2 mm (noise-free) or "
-        "<= sigma (noisy). Medians over the plates unless named max.",
+        "true patch's edge samples to the face's boundary curves, split into *edge normal* "
+        "(along the true surface normal: the face's edge above or below the steel) and *edge "
+        "in-plane* (within the true tangent plane: the face larger or smaller than the "
+        "plate; `plate_recon.truth.true_deviation`); *in-plane floor*: sigma x "
+        "`truth.edge_inplane_floor(plate)`, the smallest in-plane edge RMS of any unbiased "
+        "estimate from the plate's boundary points, even one that knew each true edge but "
+        "for an offset and a rotation; *point RMS*: the measured points to the face. *target "
+        "met*: plates with true RMS <= 2 mm (noise-free) or <= sigma (noisy). Medians over "
+        "the plates unless named max.",
         "",
         *lines,
+        "",
+        *edge_section(summ),
         "",
         "## Noise-free hull plates, true boundary, per plate",
         "",
@@ -210,8 +245,13 @@ def markdown(summ: list[dict], rows: list[Row], args) -> str:
         "together (`ReconConfig.joint_boundary`, default on; off = the paper's fit): the "
         "interior points near an edge set its height and slope and the corners are weighted, "
         "not interpolated. The edge's position within the plate's plane is seen only by the "
-        "boundary points (5-20 an edge), so on noisy plates the edge RMS stays about sigma "
-        "while the interior averages the noise of all points.",
+        "boundary points (section above). Tried on the 20 hull plates (true boundary) to "
+        "bring the in-plane edge error down, and left out: the curves' fairing weight by the "
+        "unbiased risk at the TRUE noise, one weight per curve (-6 % at sigma 1, -8 % at "
+        "sigma 3, interior +3 %) or pooled (-2 %, -7 %); a fixed strong curve fairing "
+        "(relative 10: -12 % at sigma 3 but +5 % at sigma 1 and 5 x the noise-free edge "
+        "error); an in-plane-only jerk fairing of the boundary rows in the joint round "
+        "(worse at every weight); fewer control points along the short edges (worse).",
         "",
     ])
 

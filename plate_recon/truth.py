@@ -1,0 +1,171 @@
+"""How far a fitted face is from a plate's TRUE surface and TRUE edge (benchmarks, issue 4).
+
+The measured points are all a user has; a synthetic or hull-cut plate
+(:class:`plate_recon.synthetic.LabelledPlate` with ``surface``) also has the surface and the
+edge they were measured from. :func:`true_deviation` compares a fit with both:
+
+* the surface: a dense ``grid x grid`` sample of the true patch, each sample's orthogonal
+  distance to the fitted face (a sample beyond the face's edge counts its distance to the
+  edge), split into the samples off the edge (*interior*) and all of them;
+* the edge: each true edge sample's offset to the nearest point of the face's four boundary
+  curves, split along the true surface normal (*normal*: the face's edge is above or below
+  the steel) and within the true tangent plane (*in-plane*: the face is larger or smaller
+  than the plate). An interior sample has only the first kind of error: sliding within the
+  surface is no error there, at the edge it is.
+
+:func:`edge_inplane_floor` gives the smallest in-plane edge error any unbiased estimate can
+reach from a plate's boundary points at a given noise, to judge the second against.
+
+Lengths in mm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from plate_recon.errors import InputError
+from plate_recon.fitting import chord_length_params, labelled_chains, surface_distances
+
+__all__ = ["TrueDeviation", "edge_inplane_floor", "polyline_offsets", "true_deviation"]
+
+#: Samples of each fitted boundary curve for the edge distances (the polyline's chord error
+#: on a 12 m edge bent at 2 m radius is below 1e-4 mm).
+CURVE_SAMPLES = 4001
+
+
+@dataclass(frozen=True)
+class TrueDeviation:
+    """Deviation of one fitted face from the true plate, mm (RMS over the samples).
+
+    Attributes:
+        true_rms, true_max: every surface sample to the face.
+        interior_rms: the surface samples off the patch edge.
+        edge_rms, edge_max: true edge samples to the face's boundary curves (3-D distance).
+        edge_normal_rms: the part of that offset along the true surface normal.
+        edge_inplane_rms: the part within the true tangent plane.
+    """
+
+    true_rms: float
+    true_max: float
+    interior_rms: float
+    edge_rms: float
+    edge_max: float
+    edge_normal_rms: float
+    edge_inplane_rms: float
+
+
+def polyline_offsets(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Offsets ``(m, 3)`` from points ``(m, 3)`` to their nearest points on a polyline
+    ``(k, 3)`` (exact per segment), so ``norm(offsets, axis=1)`` is the distance."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    a = np.asarray(line, dtype=float)[:-1]
+    ab = np.asarray(line, dtype=float)[1:] - a
+    ab2 = np.maximum(np.sum(ab * ab, -1), 1e-300)
+    out = np.empty_like(pts)
+    for start in range(0, len(pts), 64):             # bounded memory: 64 x k x 3 at a time
+        p = pts[start:start + 64, None, :]
+        t = np.clip(np.sum((p - a) * ab, -1) / ab2, 0.0, 1.0)
+        off = a + t[..., None] * ab - p
+        best = np.argmin(np.sum(off * off, -1), axis=1)
+        out[start:start + 64] = off[np.arange(len(best)), best]
+    return out
+
+
+def _true_normals(surface, uv: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """Unit normals ``(n, 3)`` of ``surface`` at ``uv`` ``(n, 2)`` by central differences
+    (one-sided at the patch edge, where uv +- h would leave [0, 1])."""
+    def diff(axis: int) -> np.ndarray:
+        step = np.zeros(2)
+        step[axis] = h
+        lo, hi = np.clip(uv - step, 0.0, 1.0), np.clip(uv + step, 0.0, 1.0)
+        return (surface(hi) - surface(lo)) / (hi[:, axis] - lo[:, axis])[:, None]
+
+    n = np.cross(diff(0), diff(1))
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def _edge_uv(grid: int) -> np.ndarray:
+    """The uv ``(4 (grid - 1), 2)`` of the edge samples of a ``grid x grid`` uv grid, each
+    once: the rows u = 0 and u = 1, then the columns v = 0 and v = 1 without the corners."""
+    g = np.linspace(0.0, 1.0, grid)
+    inner = g[1:-1]
+    return np.concatenate([
+        np.stack([np.zeros(grid), g], 1), np.stack([np.ones(grid), g], 1),
+        np.stack([inner, np.zeros(grid - 2)], 1), np.stack([inner, np.ones(grid - 2)], 1)])
+
+
+def true_deviation(fit, plate, *, grid: int = 41) -> TrueDeviation:
+    """Deviation of a fitted face from the true surface and edge of ``plate``.
+
+    Args:
+        fit: a :class:`plate_recon.fitting.SurfaceFit` in the plate's coordinates (e.g.
+            ``fit_labelled(plate)`` or ``reconstruct(plate.points).world_surface()``).
+        plate: a :class:`plate_recon.synthetic.LabelledPlate` with its true ``surface``
+            (uv in [0, 1]^2 -> mm).
+        grid: samples per direction of the true patch (``grid >= 3``).
+
+    Raises:
+        InputError: the plate has no true surface, or ``grid < 3``.
+    """
+    if getattr(plate, "surface", None) is None:
+        raise InputError(f"plate {getattr(plate, 'name', '?')!r} has no true surface")
+    if grid < 3:
+        raise ValueError(f"grid must be >= 3, got {grid}")
+    g = np.linspace(0.0, 1.0, grid)
+    uu, vv = np.meshgrid(g, g, indexing="ij")
+    samples = np.asarray(plate.surface(np.stack([uu.ravel(), vv.ravel()], 1)), dtype=float)
+    dev = np.abs(surface_distances(fit, samples)[0]).reshape(grid, grid)
+
+    edge_uv = _edge_uv(grid)
+    edge_pts = np.asarray(plate.surface(edge_uv), dtype=float)
+    t = np.linspace(0.0, 1.0, CURVE_SAMPLES)
+    z, o = np.zeros_like(t), np.ones_like(t)
+    curves = [fit.evaluate(np.stack(c, 1)) for c in ((t, z), (o, t), (t, o), (z, t))]
+    offsets = np.stack([polyline_offsets(edge_pts, c) for c in curves])       # (4, m, 3)
+    nearest = np.argmin(np.sum(offsets ** 2, -1), axis=0)
+    off = offsets[nearest, np.arange(edge_pts.shape[0])]
+    normal = np.einsum("ij,ij->i", off, _true_normals(plate.surface, edge_uv))
+    dist = np.linalg.norm(off, axis=1)
+    inplane = np.sqrt(np.maximum(dist ** 2 - normal ** 2, 0.0))
+
+    def rms(a: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(np.square(a))))
+
+    return TrueDeviation(true_rms=rms(dev), true_max=float(dev.max()),
+                         interior_rms=rms(dev[1:-1, 1:-1]), edge_rms=rms(dist),
+                         edge_max=float(dist.max()), edge_normal_rms=rms(normal),
+                         edge_inplane_rms=rms(inplane))
+
+
+def edge_inplane_floor(plate, *, samples: int = 41) -> float:
+    """Smallest RMS in-plane edge error, per mm of noise, of any unbiased edge estimate.
+
+    Suppose each true edge were known exactly but for an in-plane offset and a rotation
+    (two unknowns an edge, far fewer than a real edge has) and each boundary point carried
+    independent noise of 1 mm across the edge. The best linear unbiased estimate is then
+    the least-squares line through the points' offsets (Gauss-Markov; with Gaussian noise
+    no unbiased estimate does better, Cramer-Rao), whose variance at chord parameter ``s``
+    is the leverage ``1/k + (s - mean t)^2 / sum (t_i - mean t)^2`` of the edge's ``k``
+    points at chord parameters ``t_i``. The floor is the RMS over ``samples`` uniform
+    parameters of every edge; multiply by the noise sigma (mm). A real estimate, which
+    must also find the edge's shape, has more unknowns and cannot reach it.
+
+    Args:
+        plate: anything with ``points`` ``(n, 3)``, ``loop`` and ``corners``
+            (:class:`plate_recon.synthetic.LabelledPlate`).
+        samples: parameters per edge at which the variance is averaged.
+
+    Raises:
+        InputError: the plate has no boundary loop or corners.
+    """
+    if getattr(plate, "loop", None) is None or getattr(plate, "corners", None) is None:
+        raise InputError(f"plate {getattr(plate, 'name', '?')!r} has no boundary loop")
+    s = np.linspace(0.0, 1.0, samples)
+    pts = np.asarray(plate.points, dtype=float)
+    lev = []
+    for chain in labelled_chains(plate.loop, plate.corners):
+        t = chord_length_params(pts[chain])
+        lev.append(1.0 / t.size + (s - t.mean()) ** 2 / np.sum((t - t.mean()) ** 2))
+    return float(np.sqrt(np.mean(np.concatenate(lev))))
