@@ -16,7 +16,10 @@ Measures (mm), per plate:
 * true RMS / max: distance of a dense 41 x 41 sample of the true patch to the fitted face
   (orthogonal projection; a sample beyond the face's edge counts its distance to the edge);
 * interior RMS: the same for the samples off the patch edge; edge RMS / max: distance of the
-  true patch's edge samples to the fitted face's four boundary curves;
+  true patch's edge samples to the fitted face's four boundary curves, and its parts along
+  the true surface normal and within the tangent plane (:mod:`plate_recon.truth`);
+* in-plane floor: sigma x ``truth.edge_inplane_floor``, the in-plane edge RMS below which no
+  unbiased estimate from the plate's boundary points can go;
 * point RMS: orthogonal distance of the (noisy) measured points to the face.
 
 Targets (issue 4): noise-free hull plates median true RMS <= 0.5 mm and none above 2 mm;
@@ -33,7 +36,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import argparse  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from dataclasses import asdict, dataclass  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -46,7 +49,7 @@ from plate_recon.fitting import fit_labelled, surface_distances  # noqa: E402
 from plate_recon.hulls import hull_dataset  # noqa: E402
 from plate_recon.pipeline import reconstruct  # noqa: E402
 from plate_recon.synthetic import LabelledPlate, realistic_plate  # noqa: E402
-from plate_recon.truth import edge_inplane_floor, true_deviation  # noqa: E402
+from plate_recon.truth import TrueDeviation, edge_inplane_floor, true_deviation  # noqa: E402
 
 GRID = 41
 SIGMAS = (0.0, 1.0, 2.0, 3.0)
@@ -61,13 +64,7 @@ class Row:
     n: int
     sigma: float
     path: str
-    true_rms: float
-    true_max: float
-    interior_rms: float
-    edge_rms: float
-    edge_max: float
-    edge_normal_rms: float
-    edge_inplane_rms: float
+    dev: TrueDeviation
     inplane_floor: float
     point_rms: float
     n_ctrl: int
@@ -75,12 +72,10 @@ class Row:
     fit_s: float
 
 
-def measure(fit, plate: LabelledPlate, base: LabelledPlate) -> dict[str, float]:
-    """Deviation numbers (mm) of one fitted surface (plate coordinates) from the truth of
-    ``base`` (the noise-free plate) and from the measured points of ``plate``."""
-    dev = true_deviation(fit, base, grid=GRID)
+def point_rms(fit, plate: LabelledPlate) -> float:
+    """RMS orthogonal distance (mm) of the plate's measured points to the fitted face."""
     pdev, _ = surface_distances(fit, plate.points)
-    return {**asdict(dev), "point_rms": float(np.sqrt(np.mean(pdev ** 2)))}
+    return float(np.sqrt(np.mean(pdev ** 2)))
 
 
 def with_noise(plate: LabelledPlate, sigma: float, seed: int) -> LabelledPlate:
@@ -111,9 +106,10 @@ def evaluate(plates: list[tuple[str, LabelledPlate]], *, pipeline: bool) -> list
                     print(f"  {base.name} sigma {sigma} {path}: FAILED {exc}", file=sys.stderr)
                     continue
                 dt = time.perf_counter() - t0
-                rows.append(Row(source, base.name, plate.n, sigma, path, **measure(fit, plate, base),
-                                inplane_floor=floor * sigma, n_ctrl=fit.n_ctrl[0],
-                                fairing=fit.fairing_weight, fit_s=dt))
+                rows.append(Row(source, base.name, plate.n, sigma, path,
+                                true_deviation(fit, base, grid=GRID),
+                                inplane_floor=floor * sigma, point_rms=point_rms(fit, plate),
+                                n_ctrl=fit.n_ctrl[0], fairing=fit.fairing_weight, fit_s=dt))
     return rows
 
 
@@ -122,17 +118,17 @@ def summary(rows: list[Row]) -> list[dict]:
     keys = sorted({(r.source, r.path, r.sigma) for r in rows})
     for source, path, sigma in keys:
         sel = [r for r in rows if (r.source, r.path, r.sigma) == (source, path, sigma)]
-        tr = np.array([r.true_rms for r in sel])
+        tr = np.array([r.dev.true_rms for r in sel])
         ok = tr <= (2.0 if sigma == 0 else sigma)
         out.append({
             "source": source, "path": path, "sigma": sigma, "plates": len(sel),
             "true_rms_median": float(np.median(tr)), "true_rms_max": float(tr.max()),
-            "true_max_median": float(np.median([r.true_max for r in sel])),
-            "interior_rms_median": float(np.median([r.interior_rms for r in sel])),
-            "edge_rms_median": float(np.median([r.edge_rms for r in sel])),
-            "edge_max_median": float(np.median([r.edge_max for r in sel])),
-            "edge_normal_median": float(np.median([r.edge_normal_rms for r in sel])),
-            "edge_inplane_median": float(np.median([r.edge_inplane_rms for r in sel])),
+            "true_max_median": float(np.median([r.dev.true_max for r in sel])),
+            "interior_rms_median": float(np.median([r.dev.interior_rms for r in sel])),
+            "edge_rms_median": float(np.median([r.dev.edge_rms for r in sel])),
+            "edge_max_median": float(np.median([r.dev.edge_max for r in sel])),
+            "edge_normal_median": float(np.median([r.dev.edge_normal_rms for r in sel])),
+            "edge_inplane_median": float(np.median([r.dev.edge_inplane_rms for r in sel])),
             "inplane_floor_median": float(np.median([r.inplane_floor for r in sel])),
             "point_rms_median": float(np.median([r.point_rms for r in sel])),
             "target_met": f"{int(ok.sum())}/{len(sel)}",
@@ -198,9 +194,10 @@ def markdown(summ: list[dict], rows: list[Row], args) -> str:
               "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r.source == "hull" and r.sigma == 0 and r.path == "labelled":
-            detail.append(f"| {r.name} | {r.n} | {r.n_ctrl} | {r.true_rms:.3f} | {r.true_max:.2f} | "
-                          f"{r.interior_rms:.3f} | {r.edge_rms:.3f} | {r.edge_max:.2f} | "
-                          f"{r.edge_normal_rms:.3f} | {r.edge_inplane_rms:.3f} | "
+            detail.append(f"| {r.name} | {r.n} | {r.n_ctrl} | {r.dev.true_rms:.3f} | "
+                          f"{r.dev.true_max:.2f} | "
+                          f"{r.dev.interior_rms:.3f} | {r.dev.edge_rms:.3f} | {r.dev.edge_max:.2f} | "
+                          f"{r.dev.edge_normal_rms:.3f} | {r.dev.edge_inplane_rms:.3f} | "
                           f"{r.point_rms:.3f} | {r.fairing:.1e} |")
     return "\n".join([
         "# Accuracy against the true surface",
