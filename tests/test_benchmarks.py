@@ -1,0 +1,36 @@
+"""The accuracy benchmark runs from its one command and writes its tables (small run)."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(name: str):
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", ROOT / "benchmarks" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module                  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_accuracy_benchmark_writes_edge_split_and_floor(tmp_path, capsys):
+    accuracy = _load("accuracy")
+    out = tmp_path / "accuracy.md"
+    assert accuracy.main(["--hulls", str(tmp_path / "no-hulls"), "--analytic", "1",
+                          "--no-pipeline", "--markdown", str(out)]) == 0
+    text = out.read_text()
+    header = next(line for line in text.splitlines() if line.startswith("| source |"))
+    for column in ("edge normal", "edge in-plane", "in-plane floor", "target met"):
+        assert f"| {column} |" in header
+    edge = text[text.index("## The edge against the interior"):]
+    rows = [line.split("|")[1:-1] for line in edge.splitlines()
+            if line.startswith("| ") and line[2].isdigit()]
+    assert [int(r[0]) for r in rows] == [0, 1, 2, 3]           # one row per noise level
+    interior, normal, inplane, floor = (float(rows[1][k]) for k in (1, 2, 3, 4))
+    # sigma 1 on 7 analytic plates: the floor is a fraction of sigma, the fit is above it.
+    assert 0.2 < floor < 1.0
+    assert inplane >= floor
+    assert interior < 1.0 and normal < 1.5
+    assert "analytic plates only" in capsys.readouterr().err
