@@ -27,6 +27,8 @@ import numpy as np
 
 from plate_recon.errors import InputError
 from plate_recon.fitting import chord_length_params, labelled_chains, surface_distances
+from plate_recon.hulls import true_patch_samples
+from plate_recon.synthetic import edge_uv
 
 __all__ = ["TrueDeviation", "edge_inplane_floor", "polyline_offsets", "true_deviation"]
 
@@ -86,16 +88,6 @@ def _true_normals(surface, uv: np.ndarray, h: float = 1e-6) -> np.ndarray:
     return n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
-def _edge_uv(grid: int) -> np.ndarray:
-    """The uv ``(4 (grid - 1), 2)`` of the edge samples of a ``grid x grid`` uv grid, each
-    once: the rows u = 0 and u = 1, then the columns v = 0 and v = 1 without the corners."""
-    g = np.linspace(0.0, 1.0, grid)
-    inner = g[1:-1]
-    return np.concatenate([
-        np.stack([np.zeros(grid), g], 1), np.stack([np.ones(grid), g], 1),
-        np.stack([inner, np.zeros(grid - 2)], 1), np.stack([inner, np.ones(grid - 2)], 1)])
-
-
 def true_deviation(fit, plate, *, grid: int = 41) -> TrueDeviation:
     """Deviation of a fitted face from the true surface and edge of ``plate``.
 
@@ -107,26 +99,25 @@ def true_deviation(fit, plate, *, grid: int = 41) -> TrueDeviation:
         grid: samples per direction of the true patch (``grid >= 3``).
 
     Raises:
-        InputError: the plate has no true surface, or ``grid < 3``.
+        InputError: the plate has no true surface.
+        ValueError: ``grid < 3``.
     """
-    if getattr(plate, "surface", None) is None:
-        raise InputError(f"plate {getattr(plate, 'name', '?')!r} has no true surface")
     if grid < 3:
         raise ValueError(f"grid must be >= 3, got {grid}")
-    g = np.linspace(0.0, 1.0, grid)
-    uu, vv = np.meshgrid(g, g, indexing="ij")
-    samples = np.asarray(plate.surface(np.stack([uu.ravel(), vv.ravel()], 1)), dtype=float)
+    samples = true_patch_samples(plate, grid)
     dev = np.abs(surface_distances(fit, samples)[0]).reshape(grid, grid)
 
-    edge_uv = _edge_uv(grid)
-    edge_pts = np.asarray(plate.surface(edge_uv), dtype=float)
+    # The patch outline, each grid sample once (every edge from its first corner).
+    t_edge = np.linspace(0.0, 1.0, grid)[:-1]
+    uv_edge = np.vstack([edge_uv(e, t_edge) for e in range(4)])
+    edge_pts = np.asarray(plate.surface(uv_edge), dtype=float)
     t = np.linspace(0.0, 1.0, CURVE_SAMPLES)
     z, o = np.zeros_like(t), np.ones_like(t)
     curves = [fit.evaluate(np.stack(c, 1)) for c in ((t, z), (o, t), (t, o), (z, t))]
     offsets = np.stack([polyline_offsets(edge_pts, c) for c in curves])       # (4, m, 3)
     nearest = np.argmin(np.sum(offsets ** 2, -1), axis=0)
     off = offsets[nearest, np.arange(edge_pts.shape[0])]
-    normal = np.einsum("ij,ij->i", off, _true_normals(plate.surface, edge_uv))
+    normal = np.einsum("ij,ij->i", off, _true_normals(plate.surface, uv_edge))
     dist = np.linalg.norm(off, axis=1)
     inplane = np.sqrt(np.maximum(dist ** 2 - normal ** 2, 0.0))
 
