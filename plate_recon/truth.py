@@ -33,7 +33,7 @@ from plate_recon.synthetic import edge_uv
 __all__ = ["TrueDeviation", "edge_inplane_floor", "polyline_offsets", "true_deviation"]
 
 #: Samples of each fitted boundary curve for the edge distances (the polyline's chord error
-#: on a 12 m edge bent at 2 m radius is below 1e-4 mm).
+#: on a 12 m edge bent at 2 m radius is 6e-4 mm).
 CURVE_SAMPLES = 4001
 
 
