@@ -170,7 +170,7 @@ def edge_section(summ: list[dict]) -> list[str]:
         "",
         "The interior is measured along the surface normal only (a face sliding within the "
         "surface is no error inside the plate); the edge has that error too and also an "
-        "in-plane one, which only the boundary points see (5-23 an edge; the interior "
+        "in-plane one, which only the boundary points see (5-25 an edge; the interior "
         "points lie inside it and cannot tell where it runs). Noise across the edge is "
         "averaged over the few points of that edge, noise off the surface over all the "
         "plate's points. The in-plane floor is what an estimate would reach that knew each "
