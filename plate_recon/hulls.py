@@ -36,6 +36,7 @@ from .synthetic import (
     coons_map,
     measure,
     reparametrise_by_arc_length,
+    surface_normals,
 )
 
 #: Model-to-full-scale factors of the public hull files (README table), by file stem.
@@ -311,9 +312,7 @@ def _inside_face(face, uv: np.ndarray) -> bool:
 
 def _normals_turn_deg(evaluate: SurfaceFn, uv: np.ndarray, step: np.ndarray) -> float:
     """Largest angle (deg) between finite-difference normals at uv (m, 2) and their mean."""
-    du = evaluate(uv + [step[0], 0]) - evaluate(uv - [step[0], 0])
-    dv = evaluate(uv + [0, step[1]]) - evaluate(uv - [0, step[1]])
-    n = np.cross(du, dv)
+    n = surface_normals(evaluate, uv, step)
     norm = np.linalg.norm(n, axis=1)
     if norm.min() <= 1e-12 * max(norm.max(), 1e-300):
         return 180.0

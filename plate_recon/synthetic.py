@@ -148,6 +148,21 @@ def edge_uv(edge: int, t: np.ndarray) -> np.ndarray:
     return np.stack([(t, z), (o, t), (1 - t, o), (z, 1 - t)][edge], axis=-1)
 
 
+def surface_normals(surface: SurfaceFn, uv: np.ndarray, step=(1e-6, 1e-6)) -> np.ndarray:
+    """Normals ``Su x Sv`` ``(m, 3)`` of a surface at uv ``(m, 2)`` by central differences of
+    ``step`` (uv units, per direction), one-sided where ``uv +- step`` would leave [0, 1].
+    Not normalised: a near-zero row marks a degenerate point."""
+    uv = np.asarray(uv, dtype=np.float64)
+
+    def diff(axis: int) -> np.ndarray:
+        d = np.zeros(2)
+        d[axis] = step[axis]
+        lo, hi = np.clip(uv - d, 0.0, 1.0), np.clip(uv + d, 0.0, 1.0)
+        return (surface(hi) - surface(lo)) / (hi[:, axis] - lo[:, axis])[:, None]
+
+    return np.cross(diff(0), diff(1))
+
+
 def _polyline_lengths(xyz: np.ndarray) -> np.ndarray:
     """(m, 3) points -> (m,) cumulative chord length from the first point."""
     seg = np.linalg.norm(np.diff(xyz, axis=0), axis=1)

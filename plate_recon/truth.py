@@ -28,7 +28,7 @@ import numpy as np
 from plate_recon.errors import InputError
 from plate_recon.fitting import chord_length_params, labelled_chains, surface_distances
 from plate_recon.hulls import true_patch_samples
-from plate_recon.synthetic import edge_uv
+from plate_recon.synthetic import edge_uv, surface_normals
 
 __all__ = ["TrueDeviation", "edge_inplane_floor", "polyline_offsets", "true_deviation"]
 
@@ -75,19 +75,6 @@ def polyline_offsets(points: np.ndarray, line: np.ndarray) -> np.ndarray:
     return out
 
 
-def _true_normals(surface, uv: np.ndarray, h: float = 1e-6) -> np.ndarray:
-    """Unit normals ``(n, 3)`` of ``surface`` at ``uv`` ``(n, 2)`` by central differences
-    (one-sided at the patch edge, where uv +- h would leave [0, 1])."""
-    def diff(axis: int) -> np.ndarray:
-        step = np.zeros(2)
-        step[axis] = h
-        lo, hi = np.clip(uv - step, 0.0, 1.0), np.clip(uv + step, 0.0, 1.0)
-        return (surface(hi) - surface(lo)) / (hi[:, axis] - lo[:, axis])[:, None]
-
-    n = np.cross(diff(0), diff(1))
-    return n / np.linalg.norm(n, axis=1, keepdims=True)
-
-
 def true_deviation(fit, plate, *, grid: int = 41) -> TrueDeviation:
     """Deviation of a fitted face from the true surface and edge of ``plate``.
 
@@ -117,7 +104,9 @@ def true_deviation(fit, plate, *, grid: int = 41) -> TrueDeviation:
     offsets = np.stack([polyline_offsets(edge_pts, c) for c in curves])       # (4, m, 3)
     nearest = np.argmin(np.sum(offsets ** 2, -1), axis=0)
     off = offsets[nearest, np.arange(edge_pts.shape[0])]
-    normal = np.einsum("ij,ij->i", off, _true_normals(plate.surface, uv_edge))
+    n_true = surface_normals(plate.surface, uv_edge)
+    n_true /= np.linalg.norm(n_true, axis=1, keepdims=True)
+    normal = np.einsum("ij,ij->i", off, n_true)
     dist = np.linalg.norm(off, axis=1)
     inplane = np.sqrt(np.maximum(dist ** 2 - normal ** 2, 0.0))
 
