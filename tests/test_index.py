@@ -61,20 +61,16 @@ def test_regular_grid_values(curve):
     np.testing.assert_allclose(index[corner], 0.25, atol=1e-9)
 
 
-def test_random_interior_points_noise_and_curvature():
-    p, ij = grid_plate(11, 11, length=10000, width=10000, curve=0.3, extra=40, noise=3.0)
+@pytest.mark.parametrize("nu, nv, shape", [
+    # random interior points, 3 mm noise and curvature on a square plate
+    (11, 11, dict(length=10000, width=10000, curve=0.3, extra=40, noise=3.0)),
+    # long thin: 1:5 plate with 21 x 5 points, 3 mm noise on 1 m spacing
+    (21, 5, dict(length=20000, width=4000, extra=20, noise=3.0, seed=2)),
+], ids=["noise-and-curvature", "long-thin"])
+def test_noisy_plates_keep_the_ideal_index(nu, nv, shape):
+    p, ij = grid_plate(nu, nv, **shape)
     index = topological_index(p)
-    inner, edge, corner = kinds(ij, 11, 11)
-    assert np.all(index[inner] == 1.0)
-    np.testing.assert_allclose(index[edge], 0.5, atol=0.01)
-    np.testing.assert_allclose(index[corner], 0.25, atol=0.01)
-
-
-def test_long_thin_plate():
-    # 1:5 plate with 21 x 5 points, 3 mm noise on 1 m spacing
-    p, ij = grid_plate(21, 5, length=20000, width=4000, extra=20, noise=3.0, seed=2)
-    index = topological_index(p)
-    inner, edge, corner = kinds(ij, 21, 5)
+    inner, edge, corner = kinds(ij, nu, nv)
     assert np.all(index[inner] == 1.0)
     np.testing.assert_allclose(index[edge], 0.5, atol=0.01)
     np.testing.assert_allclose(index[corner], 0.25, atol=0.01)
