@@ -5,10 +5,10 @@ One command::
     OPENBLAS_NUM_THREADS=1 python benchmarks/accuracy.py            # writes docs/accuracy.md
 
 Plates: ``--hull-plates`` cut from the real hulls in ``--hulls`` (full scale, true surface =
-the hull) and ``--analytic`` plates per realistic kind of :mod:`plate_recon.synthetic`
+the hull) and ``--analytic`` plates per realistic kind of :mod:`plate_recon.lab.synthetic`
 (analytic true surface), each noise-free and with isotropic noise of sigma 1, 2, 3 mm added
 to its points (seeded). Every plate is fitted twice: with its TRUE boundary loop and
-corners (``fitting.fit_labelled``: the fit alone) and through the whole pipeline
+corners (``lab.labelled.fit_labelled``: the fit alone) and through the whole pipeline
 (``reconstruct``: classification and ordering too).
 
 Measures (mm), per plate:
@@ -17,8 +17,8 @@ Measures (mm), per plate:
   (orthogonal projection; a sample beyond the face's edge counts its distance to the edge);
 * interior RMS: the same for the samples off the patch edge; edge RMS / max: distance of the
   true patch's edge samples to the fitted face's four boundary curves, and its parts along
-  the true surface normal and within the tangent plane (:mod:`plate_recon.truth`);
-* in-plane floor: sigma x ``truth.edge_inplane_floor``, the in-plane edge RMS below which no
+  the true surface normal and within the tangent plane (:mod:`plate_recon.lab.truth`);
+* in-plane floor: sigma x ``lab.truth.edge_inplane_floor``, the in-plane edge RMS below which no
   unbiased estimate from the plate's boundary points can go;
 * point RMS: orthogonal distance of the (noisy) measured points to the face.
 
@@ -45,11 +45,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from plate_recon.errors import PlateReconError  # noqa: E402
-from plate_recon.fitting import fit_labelled, surface_distances  # noqa: E402
-from plate_recon.hulls import hull_dataset  # noqa: E402
+from plate_recon.fitting import surface_distances  # noqa: E402
+from plate_recon.lab.hulls import hull_dataset  # noqa: E402
+from plate_recon.lab.labelled import fit_labelled  # noqa: E402
+from plate_recon.lab.synthetic import LabelledPlate, realistic_plate  # noqa: E402
+from plate_recon.lab.truth import TrueDeviation, edge_inplane_floor, true_deviation  # noqa: E402
 from plate_recon.pipeline import reconstruct  # noqa: E402
-from plate_recon.synthetic import LabelledPlate, realistic_plate  # noqa: E402
-from plate_recon.truth import TrueDeviation, edge_inplane_floor, true_deviation  # noqa: E402
 
 GRID = 41
 SIGMAS = (0.0, 1.0, 2.0, 3.0)
@@ -209,14 +210,14 @@ def markdown(summ: list[dict], rows: list[Row], args) -> str:
         "with a fixed seed). All lengths mm.",
         "",
         "*boundary*: `labelled` fits with the plate's true boundary loop and corners "
-        "(`fitting.fit_labelled`, the fit alone); `pipeline` runs `reconstruct` (default "
+        "(`lab.labelled.fit_labelled`, the fit alone); `pipeline` runs `reconstruct` (default "
         "classifier, ordering, fit). *true RMS / max*: dense 41 x 41 sample of the true patch "
         "to the fitted face; *interior RMS*: the samples off the edge; *edge RMS / max*: the "
         "true patch's edge samples to the face's boundary curves, split into *edge normal* "
         "(along the true surface normal: the face's edge above or below the steel) and *edge "
         "in-plane* (within the true tangent plane: the face larger or smaller than the "
-        "plate; `plate_recon.truth.true_deviation`); *in-plane floor*: sigma x "
-        "`truth.edge_inplane_floor(plate)`, the smallest in-plane edge RMS of any unbiased "
+        "plate; `plate_recon.lab.truth.true_deviation`); *in-plane floor*: sigma x "
+        "`lab.truth.edge_inplane_floor(plate)`, the smallest in-plane edge RMS of any unbiased "
         "estimate from the plate's boundary points, even one that knew each true edge but "
         "for an offset and a rotation; *point RMS*: the measured points to the face. *target "
         "met*: plates with true RMS <= 2 mm (noise-free) or <= sigma (noisy). Medians over "
@@ -230,7 +231,7 @@ def markdown(summ: list[dict], rows: list[Row], args) -> str:
         "",
         *detail,
         "",
-        "How the fit is made true to the plate (plate_recon/fitting.py): minimum-jerk fairing "
+        "How the fit is made true to the plate (plate_recon/fitting/): minimum-jerk fairing "
         "(exact integral of the squared third derivatives) of the boundary curves and the "
         "surface, which leaves every quadratic (ordinary curved plate) unbiased and gives the "
         "smoothest continuation between sparse points; fairing weights chosen per plate by "

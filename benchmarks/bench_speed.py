@@ -161,7 +161,7 @@ def whole_process(tmp: Path) -> dict:
 
 
 def batch(tmp: Path, n_plates: int) -> dict:
-    from plate_recon.synthetic import REALISTIC_KINDS, realistic_plate
+    from plate_recon.lab.synthetic import REALISTIC_KINDS, realistic_plate
 
     folder = tmp / "batch_in"
     folder.mkdir()

@@ -243,7 +243,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from .training import train
+    from .lab.training import train
 
     result = train(out_dir=args.output, variant=args.variant, n_plates=args.plates,
                    epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
@@ -254,7 +254,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_make_dataset(args: argparse.Namespace) -> int:
-    from .datasets import HELDOUT_SEED, write_dataset
+    from .lab.datasets import HELDOUT_SEED, write_dataset
 
     paths = write_dataset(args.output, seed=HELDOUT_SEED if args.seed is None else args.seed,
                           per_kind=args.per_kind, hull_plates=args.hull_plates, hull_dir=args.hulls)
@@ -264,8 +264,8 @@ def _cmd_make_dataset(args: argparse.Namespace) -> int:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from .config import ReconConfig
-    from .evaluate import evaluate_folder
     from .io import write_text_atomic
+    from .lab.evaluate import evaluate_folder
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     report = evaluate_folder(args.input, methods=methods, config=ReconConfig())

@@ -38,9 +38,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import Delaunay, QhullError
 
-from plate_recon.classifiers.common import as_points, knn, principal_frame, project_neighbourhoods
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import InputError
+from plate_recon.geometry.frames import as_points, knn, principal_frame, project_neighbourhoods
+from plate_recon.geometry.triangulation import surface_triangles
 
 FLAT_ANGLE_DEG = 160.0
 """Default: a rim triangle whose angle opposite the rim edge exceeds this is outside."""
@@ -162,74 +163,3 @@ def _normalise(angle_sum: np.ndarray) -> np.ndarray:
     index[index > 1.0 - _SNAP] = 1.0
     return index
 
-
-def surface_triangles(
-    uv: np.ndarray,
-    tris: np.ndarray,
-    nbrs: np.ndarray,
-    flat: float,
-    length_factor: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Peel outside triangles off one or many planar Delaunay triangulations.
-
-    Args:
-        uv: ``(N, 2)`` float planar vertex coordinates (any unit).
-        tris: ``(m, 3)`` int vertex indices of the triangles (several triangulations may be
-            stacked with offset indices).
-        nbrs: ``(m, 3)`` int, the triangle across the edge opposite each corner, -1 on the
-            convex hull (as ``Delaunay.neighbors``).
-        flat: peel a rim triangle whose angle opposite its rim edge exceeds this (rad).
-        length_factor: peel a rim triangle whose rim edge exceeds this many local spacings.
-
-    Returns:
-        ``(alive (m,) bool, angles (m, 3) float rad)``: triangles kept as part of the surface
-        and the interior angle at each corner.
-    """
-    a, b, c = (uv[tris[:, j]] for j in range(3))
-    # angle at corner j, and length of the edge opposite corner j
-    corners = ((a, b, c), (b, c, a), (c, a, b))
-    angles = np.empty(tris.shape)
-    lengths = np.empty(tris.shape)
-    for j, (o, u, v) in enumerate(corners):
-        e1, e2 = u - o, v - o
-        cross = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-        angles[:, j] = np.arctan2(cross, np.einsum("ij,ij->i", e1, e2))
-        lengths[:, j] = np.linalg.norm(v - u, axis=1)
-
-    spacing = _second_shortest_edge(tris, nbrs, lengths, len(uv))
-    ref = spacing[tris].max(axis=1)
-    # Long rim edges only condemn obtuse triangles: a rim triangle with an acute apex is a
-    # normal boundary triangle whatever the spacing estimate says (anisotropic plates).
-    bad = (angles > flat) | ((angles > 0.5 * np.pi) & (lengths > length_factor * ref[:, None]))
-
-    alive = np.ones(len(tris), dtype=bool)
-    has_nb = nbrs >= 0
-    safe_nb = np.where(has_nb, nbrs, 0)
-    while True:
-        open_edge = ~(has_nb & alive[safe_nb])
-        remove = alive & np.any(open_edge & bad, axis=1)
-        if not remove.any():
-            return alive, angles
-        alive &= ~remove
-
-
-def _second_shortest_edge(
-    tris: np.ndarray, nbrs: np.ndarray, lengths: np.ndarray, n_vertices: int
-) -> np.ndarray:
-    """``(N,)`` length of the second shortest Delaunay edge at each vertex (the shortest if it
-    has only one; 0 if none). Every boundary vertex has two short edges along the boundary,
-    so this ignores the long edges that bridge concave bays (a median would not)."""
-    # each edge once: the copy in the triangle with the larger id, or the hull copy
-    own = (nbrs < 0) | (nbrs < np.arange(len(tris))[:, None])
-    j = np.nonzero(own)
-    u, v = tris[j[0], (j[1] + 1) % 3], tris[j[0], (j[1] + 2) % 3]
-    vert = np.concatenate([u, v])
-    elen = np.concatenate([lengths[j], lengths[j]])
-    first = np.full(n_vertices, np.inf)
-    np.minimum.at(first, vert, elen)
-    at_min = elen <= first[vert]
-    second = np.full(n_vertices, np.inf)
-    np.minimum.at(second, vert[~at_min], elen[~at_min])
-    tied = np.bincount(vert[at_min], minlength=n_vertices) >= 2
-    out = np.where(tied | ~np.isfinite(second), first, second)
-    return np.where(np.isfinite(out), out, 0.0)

@@ -56,7 +56,7 @@ class PointCloud:
             ``label`` column, else None.
         kind: plate kind from a ``# kind=...`` comment line, else None.
         meta: every ``# key=value`` comment line of a text file (e.g. name, kind, corners,
-            loop of a labelled plate written by :func:`plate_recon.synthetic.write_plate`).
+            loop of a labelled plate written by :func:`plate_recon.lab.synthetic.write_plate`).
     """
 
     points: np.ndarray

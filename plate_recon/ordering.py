@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import OrderingError
+from .geometry.frames import plate_frame
 
 CORNER_RULES = ("lowest-index", "turning")
 
@@ -33,25 +34,6 @@ class BoundaryChains:
     loop: np.ndarray
     corners: np.ndarray
     chains: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-
-
-def plate_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Centroid ``(3,)`` and orthonormal frame ``(3, 3)`` (rows e1, e2, normal) of a plate.
-
-    The principal frame (:func:`plate_recon.classifiers.common.principal_frame`): e1, e2 span
-    the best-fit plane, the normal is the smallest axis, signed so that its largest component is
-    positive, and e1 x e2 = normal. The same points in any order give the same frame.
-    """
-    from .classifiers.common import principal_frame
-
-    centroid, axes, _ = principal_frame(np.asarray(points, dtype=float))
-    e1, normal = axes[0], axes[2]
-    if normal[np.argmax(np.abs(normal))] < 0:
-        normal = -normal
-    if e1[np.argmax(np.abs(e1))] < 0:
-        e1 = -e1
-    e2 = np.cross(normal, e1)
-    return centroid, np.vstack([e1, e2, normal])
 
 
 def tour_length(points: np.ndarray, tour: np.ndarray) -> float:

@@ -15,9 +15,10 @@ import numpy as np
 from .config import DEFAULT_CONFIG, DEFAULT_METHOD, ReconConfig
 from .dedup import Dedup, remove_duplicates
 from .errors import FitError, InputError
+from .geometry.frames import plate_frame
 from .io import PointCloud, as_point_array, read_points
 from .labels import BOUNDARY, CORNER, INTERIOR, label_names
-from .ordering import BoundaryChains, boundary_chains, plate_frame
+from .ordering import BoundaryChains, boundary_chains
 
 if TYPE_CHECKING:
     from .fitting import SurfaceFit

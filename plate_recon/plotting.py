@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from .errors import PlateReconError
+from .geometry.frames import plate_frame
 from .labels import BOUNDARY, CORNER, INTERIOR
-from .ordering import plate_frame
 
 __all__ = [
     "CHAIN_COLORS",
@@ -142,7 +142,7 @@ def surface_outline(surface: Any, *, samples: int = OUTLINE_SAMPLES) -> np.ndarr
     Returns:
         ``(4 * samples + 1, 3) float`` mm, first point repeated at the end.
     """
-    from .bspline import surface_points
+    from .geometry.bspline import surface_points
 
     ku = np.asarray(surface.knots_u, dtype=float)
     kv = np.asarray(surface.knots_v, dtype=float)

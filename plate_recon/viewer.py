@@ -55,7 +55,7 @@ class Scene:
 
 def _iso_lines(surface: Any) -> np.ndarray:
     """``(2 * ISO_LINES, ISO_SAMPLES, 3)`` u- and v-iso-lines of a B-spline surface, mm."""
-    from .bspline import surface_grid
+    from .geometry.bspline import surface_grid
 
     ku, kv = np.asarray(surface.knots_u, float), np.asarray(surface.knots_v, float)
     p = int(getattr(surface, "degree", 3))

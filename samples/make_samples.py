@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from plate_recon import hulls, synthetic
+from plate_recon.lab import hulls, synthetic
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ROOT / "samples"

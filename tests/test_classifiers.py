@@ -11,7 +11,6 @@ from scipy.spatial.transform import Rotation
 
 from plate_recon.classifiers import METHODS, available_methods, classify_boundary
 from plate_recon.classifiers.bpd import classify_bpd
-from plate_recon.classifiers.common import noise_sigma
 from plate_recon.classifiers.gap import classify_gap, largest_angular_gap
 from plate_recon.classifiers.index_threshold import classify_index
 from plate_recon.classifiers.topological import (
@@ -23,6 +22,7 @@ from plate_recon.classifiers.topological import (
     topo_boundary,
 )
 from plate_recon.errors import ClassificationError
+from plate_recon.geometry.frames import noise_sigma
 from plate_recon.index import topological_index
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from plate_recon.cli import main
-from plate_recon.datasets import heldout_plates, write_dataset
-from plate_recon.synthetic import REALISTIC_KINDS, read_plate
+from plate_recon.lab.datasets import heldout_plates, write_dataset
+from plate_recon.lab.synthetic import REALISTIC_KINDS, read_plate
 
 
 def test_heldout_set_is_seeded_and_has_every_kind(tmp_path):

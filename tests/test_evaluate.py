@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from plate_recon import evaluate as ev
 from plate_recon.errors import ClassificationError, InputError
+from plate_recon.lab import evaluate as ev
 
 GRID = 6  # 6 x 6 grid: 36 points, 20 on the boundary (4 corners), 16 inside
 

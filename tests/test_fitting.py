@@ -1,4 +1,4 @@
-"""Tests of plate_recon.fitting and plate_recon.bspline (paper section 2.4)."""
+"""Tests of plate_recon.fitting and plate_recon.geometry.bspline (paper section 2.4)."""
 
 from __future__ import annotations
 
@@ -6,13 +6,6 @@ import numpy as np
 import pytest
 from scipy.interpolate import BSpline
 
-from plate_recon.bspline import (
-    basis_matrices,
-    clamped_uniform_knots,
-    greville_abscissae,
-    surface_derivatives,
-    surface_points,
-)
 from plate_recon.config import DEFAULT_CONFIG
 from plate_recon.errors import FitError
 from plate_recon.fitting import (
@@ -23,6 +16,13 @@ from plate_recon.fitting import (
     occ_face,
     occ_surface,
     surface_distances,
+)
+from plate_recon.geometry.bspline import (
+    basis_matrices,
+    clamped_uniform_knots,
+    greville_abscissae,
+    surface_derivatives,
+    surface_points,
 )
 
 CORNERS = np.array([[0.0, 0.0, 0.0], [2400.0, 80.0, 150.0], [2500.0, 1800.0, -60.0],
@@ -369,7 +369,7 @@ def test_occ_surface_matches_numpy_and_face_edges_match_curves():
 def test_derivative_gram_is_exact_integral():
     from scipy.integrate import quad
 
-    from plate_recon.bspline import derivative_gram
+    from plate_recon.geometry.bspline import derivative_gram
 
     knots = clamped_uniform_knots(8)
     coef = np.random.default_rng(11).normal(size=8)
@@ -428,15 +428,15 @@ def test_gcv_interpolates_exact_points_and_smooths_noisy_ones():
 
 
 def _true_rms(fit, plate, n=31):
-    from plate_recon.hulls import true_patch_samples
+    from plate_recon.lab.hulls import true_patch_samples
 
     dev, _ = surface_distances(fit, true_patch_samples(plate, n))
     return float(np.sqrt(np.mean(dev ** 2))), float(np.abs(dev).max())
 
 
 def test_fit_labelled_is_true_to_a_realistic_plate():
-    from plate_recon.fitting import fit_labelled
-    from plate_recon.synthetic import realistic_plate
+    from plate_recon.lab.labelled import fit_labelled
+    from plate_recon.lab.synthetic import realistic_plate
 
     plate = realistic_plate(3, kind="curved-edge", noise_mm=0.0)
     fit = fit_labelled(plate)
@@ -449,8 +449,8 @@ def test_fit_labelled_is_true_to_a_realistic_plate():
 
 @pytest.mark.parametrize("sigma", [1.0, 3.0])
 def test_noisy_labelled_fit_is_no_worse_than_the_noise(sigma):
-    from plate_recon.fitting import fit_labelled
-    from plate_recon.synthetic import realistic_plate
+    from plate_recon.lab.labelled import fit_labelled
+    from plate_recon.lab.synthetic import realistic_plate
 
     plate = realistic_plate(5, kind="noisy", noise_mm=sigma)
     fit = fit_labelled(plate)
@@ -460,7 +460,7 @@ def test_noisy_labelled_fit_is_no_worse_than_the_noise(sigma):
 
 
 def test_labelled_chains_split_and_errors():
-    from plate_recon.fitting import labelled_chains
+    from plate_recon.lab.labelled import labelled_chains
 
     loop = np.array([5, 2, 9, 7, 1, 3, 8, 0])
     chains = labelled_chains(loop, np.array([9, 1, 8, 5]))
@@ -475,7 +475,7 @@ def _edge_rms(fit, plate, n=31):
     """RMS distance (mm) of the true patch's edge samples to the fit's boundary curves."""
     from scipy.spatial import cKDTree
 
-    from plate_recon.hulls import true_patch_samples
+    from plate_recon.lab.hulls import true_patch_samples
 
     tg = true_patch_samples(plate, n).reshape(n, n, 3)
     edge = np.concatenate([tg[0], tg[-1], tg[1:-1, 0], tg[1:-1, -1]])
@@ -486,8 +486,8 @@ def _edge_rms(fit, plate, n=31):
 def test_joint_boundary_round_brings_the_edge_closer_to_the_truth():
     from dataclasses import replace
 
-    from plate_recon.fitting import fit_labelled
-    from plate_recon.synthetic import realistic_plate
+    from plate_recon.lab.labelled import fit_labelled
+    from plate_recon.lab.synthetic import realistic_plate
 
     sigma = 2.0
     fixed_cfg = DEFAULT_CONFIG.with_(joint_boundary=False)

@@ -1,4 +1,4 @@
-"""Tests of plate_recon.hulls on a B-spline surface built here and a tiny bundled IGES hull."""
+"""Tests of plate_recon.lab.hulls on a B-spline surface built here and a tiny bundled IGES hull."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from plate_recon import hulls
-from plate_recon import synthetic as syn
 from plate_recon.errors import InputError, PlateReconError
+from plate_recon.lab import hulls
+from plate_recon.lab import synthetic as syn
 from plate_recon.labels import CORNER, INTERIOR
 
 DATA = Path(__file__).parent / "data"

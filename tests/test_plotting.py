@@ -10,11 +10,12 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from plate_recon.bspline import clamped_uniform_knots, greville_abscissae  # noqa: E402
 from plate_recon.dedup import remove_duplicates  # noqa: E402
 from plate_recon.errors import PlateReconError  # noqa: E402
+from plate_recon.geometry.bspline import clamped_uniform_knots, greville_abscissae  # noqa: E402
+from plate_recon.geometry.frames import plate_frame  # noqa: E402
 from plate_recon.labels import BOUNDARY, CORNER, INTERIOR  # noqa: E402
-from plate_recon.ordering import boundary_chains, plate_frame  # noqa: E402
+from plate_recon.ordering import boundary_chains  # noqa: E402
 from plate_recon.pipeline import Classification, ReconstructionResult  # noqa: E402
 from plate_recon.plotting import (  # noqa: E402
     CHAIN_COLORS,

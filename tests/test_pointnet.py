@@ -141,7 +141,7 @@ def test_shipped_weights_load_and_classify(variant):
 
 
 def _near_edge_plate(seed: int = 3):
-    from plate_recon import synthetic
+    from plate_recon.lab import synthetic
 
     return synthetic.realistic_plate(np.random.default_rng(seed), kind="near-edge")
 

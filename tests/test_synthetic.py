@@ -1,12 +1,12 @@
-"""Tests of plate_recon.synthetic: the paper's generator and the realistic plate kinds."""
+"""Tests of plate_recon.lab.synthetic: the paper's generator and the realistic plate kinds."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from plate_recon import synthetic as syn
 from plate_recon.errors import InputError
+from plate_recon.lab import synthetic as syn
 from plate_recon.labels import BOUNDARY, CORNER, INTERIOR
 
 CORNER_UV = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])

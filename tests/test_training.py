@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import torch
 
-from plate_recon import training as tr
 from plate_recon.classifiers import pointnet as pn
+from plate_recon.lab import training as tr
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""Deviation from the true surface and edge (plate_recon.truth)."""
+"""Deviation from the true surface and edge (plate_recon.lab.truth)."""
 
 from dataclasses import replace
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from plate_recon.errors import InputError
-from plate_recon.fitting import fit_labelled
-from plate_recon.synthetic import LabelledPlate
-from plate_recon.truth import edge_inplane_floor, polyline_offsets, true_deviation
+from plate_recon.lab.labelled import fit_labelled
+from plate_recon.lab.synthetic import LabelledPlate
+from plate_recon.lab.truth import edge_inplane_floor, polyline_offsets, true_deviation
 
 LENGTH, WIDTH = 4000.0, 2000.0
 

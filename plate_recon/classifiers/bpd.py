@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from plate_recon.classifiers.common import as_points, knn, project_neighbourhoods
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
+from plate_recon.geometry.frames import as_points, knn, project_neighbourhoods
 
 _EPS = 1e-12
 

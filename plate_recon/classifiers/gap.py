@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from plate_recon.classifiers.common import as_points, knn, project_neighbourhoods
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
+from plate_recon.geometry.frames import as_points, knn, project_neighbourhoods
 
 
 def largest_angular_gap(points: np.ndarray, *, k: int = 30) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 The network classifies every point of one plate as boundary or interior from its coordinates
 (x, y, z) and, for PN_I, the topological index I (eq. 1). PN_xyz is the ablation without the
-index. torch is imported only inside this module (and :mod:`plate_recon.training`), so the rest
+index. torch is imported only inside this module (and :mod:`plate_recon.lab.training`), so the rest
 of the package works without loading it.
 
 Architecture (paper Fig. 3, Qi et al. 2017a part segmentation), every layer a 1x1 convolution
@@ -234,9 +234,9 @@ def local_features(points: np.ndarray) -> dict[str, np.ndarray]:
     """
     from scipy.spatial import Delaunay
 
-    from ..index import surface_triangles
+    from ..geometry.frames import as_points, noise_sigma, principal_frame
+    from ..geometry.triangulation import rim_loop, surface_triangles
     from . import topological as topo
-    from .common import as_points, noise_sigma, principal_frame
     from .gap import largest_angular_gap
 
     p = as_points(points, min_points=5)
@@ -246,7 +246,7 @@ def local_features(points: np.ndarray) -> dict[str, np.ndarray]:
     tri = Delaunay(uv / sv[0])
     alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors,
                                  np.deg2rad(topo.FLAT_ANGLE_DEG), topo.LENGTH_FACTOR)
-    loop = topo.rim_loop(uv, tri.simplices[alive])
+    loop = rim_loop(uv, tri.simplices[alive])
     rim = np.zeros(n)
     rim[loop] = 1.0
     dent = np.zeros(n)

@@ -8,7 +8,7 @@ reads the boundary off it as a loop and checks the loop against what a plate bou
 four smooth edges meeting at four corners.
 
 1. **Rim.** The points are projected on the plate's PCA plane, Delaunay-triangulated and
-   peeled as for the index (:func:`plate_recon.index.surface_triangles`), with a lower sliver
+   peeled as for the index (:func:`plate_recon.geometry.triangulation.surface_triangles`), with a lower sliver
    angle (``flat_angle_deg``, 145 deg against the index's 160 deg), so that boundary points of
    concave edges (which turn by up to ~25 deg per point on hull plates) are always on the rim.
    The rim, the edges of the kept triangles that only one kept triangle has, is walked into one
@@ -22,7 +22,7 @@ four smooth edges meeting at four corners.
    dent_rel x neighbour gap x gap factor)``, around which the loop also turns as a dent turns
    it (inwards at the point, outwards at both neighbours), is an interior point that the
    peeling exposed (:func:`chain_dent_scores`). The noise sigma is measured off the plate's
-   own surface roughness (:func:`plate_recon.classifiers.common.noise_sigma`); the gap factor
+   own surface roughness (:func:`plate_recon.geometry.frames.noise_sigma`); the gap factor
    (:func:`_gap_factor`) makes a point whose neighbours are two typical gaps apart (a true
    point of an evenly sampled edge) harder to call a dent than one that splits a gap. Dents
    are taken off one at a time, the one whose removal leaves its chain smoothest first, and
@@ -44,9 +44,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import Delaunay, QhullError
 
-from plate_recon.classifiers.common import as_points, noise_sigma, principal_frame
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import ClassificationError, InputError
+from plate_recon.geometry.frames import as_points, noise_sigma, principal_frame
+from plate_recon.geometry.triangulation import loop_turning, rim_loop, surface_triangles
 
 FLAT_ANGLE_DEG = 145.0
 """Peel rim triangles whose angle opposite the rim edge exceeds this (deg)."""
@@ -72,7 +73,7 @@ class TopoBoundary:
     Attributes:
         is_boundary: ``(n,) bool``, True for the loop's points.
         loop: ``(k,) int`` point indices, the closed boundary loop, counter-clockwise in the
-            plate's PCA plane (as :func:`plate_recon.classifiers.common.principal_frame`).
+            plate's PCA plane (as :func:`plate_recon.geometry.frames.principal_frame`).
         corners: ``(4,) int`` point indices of the corners, in loop order.
         dents: ``(d,) int`` rim points taken off the loop as interior, in removal order.
     """
@@ -115,8 +116,6 @@ def topo_boundary(
         InputError: too few, non-finite or collinear points.
         ClassificationError: the peeled triangulation has no rim loop with four corners.
     """
-    from plate_recon.index import surface_triangles
-
     p = as_points(points, min_points=5)
     centroid, axes, sv = principal_frame(p)
     uv = (p - centroid) @ axes[:2].T  # mm in the plate plane
@@ -153,81 +152,6 @@ def topo_boundary(
         corners=corners,
         dents=np.asarray(dents, dtype=np.int64),
     )
-
-
-def rim_loop(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
-    """The outer rim of a planar triangle mesh as one closed loop.
-
-    Args:
-        uv: ``(N, 2)`` float vertex coordinates.
-        tris: ``(m, 3)`` int triangles (any orientation), an edge-connected surface without
-            holes (as left by :func:`plate_recon.index.surface_triangles`).
-
-    Returns:
-        ``(k,) int`` vertex indices of the rim, counter-clockwise, starting at the vertex of
-        smallest u (then v). Where the rim touches itself at a vertex (two peeled bays
-        meeting) the walk follows the outer side and the vertex appears once.
-
-    Raises:
-        ClassificationError: no triangles.
-    """
-    if len(tris) == 0:
-        raise ClassificationError("no surface triangles are left: cannot find the plate's rim")
-    t = np.asarray(tris, dtype=np.int64)
-    a, b, c = uv[t[:, 0]], uv[t[:, 1]], uv[t[:, 2]]
-    cw = ((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]) < 0
-    t = np.where(cw[:, None], t[:, [0, 2, 1]], t)  # every triangle counter-clockwise
-    directed = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
-    # a rim edge is one whose reverse is not an edge of another kept triangle
-    n = int(t.max()) + 1
-    code = directed[:, 0] * n + directed[:, 1]
-    rev = directed[:, 1] * n + directed[:, 0]
-    rim = directed[~np.isin(code, rev)]
-    out: dict[int, list[int]] = {}
-    for u, v in rim.tolist():
-        out.setdefault(u, []).append(v)
-    start = int(min(out, key=lambda i: (uv[i, 0], uv[i, 1])))
-    walk = [start]
-    prev = None
-    cur = start
-    for _ in range(len(rim)):
-        nxt = out[cur]
-        if len(nxt) == 1 or prev is None:
-            step = nxt[0] if len(nxt) == 1 else _outermost(uv, cur, None, nxt)
-        else:
-            step = _outermost(uv, cur, prev, nxt)
-        out[cur] = [v for v in nxt if v != step]
-        if step == start:
-            break
-        walk.append(step)
-        prev, cur = cur, step
-    loop = np.asarray(walk, dtype=np.int64)
-    _, first = np.unique(loop, return_index=True)
-    return loop[np.sort(first)]
-
-
-def _outermost(uv: np.ndarray, cur: int, prev: int | None, cands: list[int]) -> int:
-    """At a pinch vertex: the outgoing rim edge that turns most to the right (keeps the walk on
-    the outside of the counter-clockwise rim)."""
-    d_in = uv[cur] - uv[prev] if prev is not None else np.array([0.0, -1.0])
-    best, best_turn = cands[0], np.inf
-    for v in cands:
-        d = uv[v] - uv[cur]
-        turn = np.arctan2(d_in[0] * d[1] - d_in[1] * d[0], d_in @ d)
-        if turn < best_turn:
-            best, best_turn = v, turn
-    return int(best)
-
-
-def loop_turning(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
-    """``(k,)`` signed turning angle (rad) at every point of a counter-clockwise loop of
-    ``(N, 2)`` points: positive where the loop turns left (a convex corner), ~0 on a straight
-    edge, negative at a concave point."""
-    q = uv[loop]
-    e_in = q - np.roll(q, 1, axis=0)
-    e_out = np.roll(q, -1, axis=0) - q
-    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-    return np.arctan2(cross, np.einsum("ij,ij->i", e_in, e_out))
 
 
 def pick_corners(uv: np.ndarray, loop: np.ndarray, *, min_separation: int = 2) -> np.ndarray:

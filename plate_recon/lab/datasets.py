@@ -1,6 +1,6 @@
 """Labelled plate sets on disk, for `plate-recon evaluate` and the classifier tables.
 
-The held-out set of the README's tables: :data:`~plate_recon.synthetic.REALISTIC_KINDS` plates
+The held-out set of the README's tables: :data:`~plate_recon.lab.synthetic.REALISTIC_KINDS` plates
 (``per_kind`` of each, full scale, seeded) plus plates cut from the real hulls in
 ``hull_dir`` (kind ``"hull"``) when that folder exists. The same seed gives the same plates.
 """
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 from .synthetic import REALISTIC_KINDS, LabelledPlate, realistic_plate, write_plate
 
 #: Seed of the held-out evaluation set in the README (never used for training).

@@ -8,7 +8,7 @@ full scale.
 
 A plate is a curvilinear quadrilateral in a face's uv domain (a random sub-rectangle of the
 right physical size, corners moved and edges bowed in uv), re-parametrised by arc length and
-then measured like a plate (:mod:`plate_recon.synthetic` layouts). Its ``surface`` evaluates
+then measured like a plate (:mod:`plate_recon.lab.synthetic` layouts). Its ``surface`` evaluates
 the OCCT surface, so accuracy can be checked against the true hull.
 """
 
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, PlateReconError
+from ..errors import InputError, PlateReconError
 from .synthetic import (
     LAYOUTS,
     N_POINTS,
@@ -142,7 +142,7 @@ def read_iges_shape(path: str | os.PathLike):
     from cad_export import read_faces
     from cad_export.writers import as_shape
 
-    from .errors import ExportError
+    from ..errors import ExportError
 
     path = Path(path)
     if not path.is_file():

@@ -30,9 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError, PlateReconError
-from .io import read_points, write_text_atomic
-from .labels import BOUNDARY, CORNER, INTERIOR
+from ..errors import InputError, PlateReconError
+from ..io import read_points, write_text_atomic
+from ..labels import BOUNDARY, CORNER, INTERIOR
 
 SurfaceFn = Callable[[np.ndarray], np.ndarray]
 """True surface: uv (m, 2) float in [0, 1]^2 -> (m, 3) float (mm for full-scale plates)."""

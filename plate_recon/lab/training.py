@@ -1,6 +1,6 @@
 """Training of the PN_I / PN_xyz boundary classifiers (`plate-recon train`, paper section 2.2.2).
 
-Data: labelled plates from :mod:`plate_recon.synthetic` (the paper's generator of section
+Data: labelled plates from :mod:`plate_recon.lab.synthetic` (the paper's generator of section
 2.2.1 and the realistic kinds) plus plates cut from the real hulls when ``../shared/hulls``
 (or ``$PLATE_RECON_HULLS``) is present; the topological index is computed per plate with
 :func:`plate_recon.index.topological_index`. Settings default to the paper's: Adam, learning
@@ -28,7 +28,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from .classifiers.pointnet import (
+from ..classifiers.pointnet import (
     CONCAT_CHANNELS,
     TRAIN_POINTS,
     VARIANT_FEATURES,
@@ -37,8 +37,8 @@ from .classifiers.pointnet import (
     point_features,
     save_checkpoint,
 )
-from .config import DEFAULT_CONFIG, ReconConfig
-from .errors import PlateReconError
+from ..config import DEFAULT_CONFIG, ReconConfig
+from ..errors import PlateReconError
 
 FEATURE_TRANSFORM_WEIGHT = 1e-3  # reference PointNet's orthogonality regulariser weight
 
@@ -106,7 +106,7 @@ class TrainResult:
 
 
 def hulls_dir() -> Path | None:
-    """Folder of hull IGES files (:data:`plate_recon.datasets.DEFAULT_HULL_DIR`:
+    """Folder of hull IGES files (:data:`plate_recon.lab.datasets.DEFAULT_HULL_DIR`:
     $PLATE_RECON_HULLS or ../shared/hulls), None if absent."""
     from .datasets import DEFAULT_HULL_DIR
 
@@ -189,7 +189,7 @@ def _generated(ss: np.random.SeedSequence, count: int, kinds: Sequence[str],
 
 
 def _hull_plates(folder: Path, count: int, *, seed: int) -> list:
-    """``count`` plates cut from the hull IGES files in ``folder`` (plate_recon.hulls)."""
+    """``count`` plates cut from the hull IGES files in ``folder`` (plate_recon.lab.hulls)."""
     from . import hulls as hull_mod
 
     return list(hull_mod.hull_dataset(folder, n_plates=count, seed=seed))
@@ -214,7 +214,7 @@ def prepare_samples(
         pts = np.asarray(plate.points, dtype=np.float64)
         index = None
         if "index" in features:
-            from .index import topological_index
+            from ..index import topological_index
 
             index = topological_index(pts, config=config)
         samples.append(
@@ -539,7 +539,7 @@ def train(
             "wall_seconds": round(wall, 1),
         }
         final = out_dir / f"{variant}.pt"
-        from .classifiers.pointnet import load_checkpoint
+        from ..classifiers.pointnet import load_checkpoint
 
         chosen = load_checkpoint(best.checkpoint)
         meta = dict(chosen.meta, cross_validation=summary)

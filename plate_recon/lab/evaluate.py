@@ -19,9 +19,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .config import DEFAULT_CONFIG, ReconConfig
-from .errors import InputError, PlateReconError
-from .labels import CORNER, INTERIOR
+from ..config import DEFAULT_CONFIG, ReconConfig
+from ..errors import InputError, PlateReconError
+from ..labels import CORNER, INTERIOR
 
 if TYPE_CHECKING:
     from .synthetic import LabelledPlate
@@ -173,7 +173,7 @@ def pipeline_corners(
 
     Raises :class:`~plate_recon.errors.OrderingError` when the boundary cannot be ordered.
     """
-    from .ordering import boundary_chains
+    from ..ordering import boundary_chains
 
     chains = boundary_chains(points, index, predicted, seed=seed)
     return np.sort(np.asarray(chains.corners, dtype=int))
@@ -192,7 +192,7 @@ def evaluate_plate(
             ``method`` (``method`` then only names the row).
     """
     if classifier is None:
-        from .classifiers import classify_boundary
+        from ..classifiers import classify_boundary
 
         def classifier(p, i, cfg):
             return classify_boundary(p, i, method=method, config=cfg)
@@ -225,7 +225,7 @@ def evaluate_plates(
     ``.points`` (n, 3) mm, ``.labels`` (n,) 0/1/2); the index is computed once per plate.
 
     ``classifiers`` maps method names to callables used instead of the registry."""
-    from .index import topological_index
+    from ..index import topological_index
 
     methods = list(methods)
     if not methods:
@@ -249,12 +249,12 @@ def evaluate_plates(
 
 def read_labelled_folder(folder: str | Path) -> list[LabelledPlate]:
     """Every labelled point file in ``folder`` (and its sub-folders), sorted by path, read
-    with :func:`plate_recon.synthetic.read_plate`; ``name`` is the path below ``folder``.
+    with :func:`plate_recon.lab.synthetic.read_plate`; ``name`` is the path below ``folder``.
 
     The kind is the file's ``# kind=NAME`` comment, else the sub-folder name, else "unknown".
     Raises :class:`InputError` for a file without a label column or a folder with no plates.
     """
-    from .io import POINT_SUFFIXES
+    from ..io import POINT_SUFFIXES
     from .synthetic import read_plate
 
     folder = Path(folder)

@@ -164,3 +164,20 @@ def noise_sigma(points: np.ndarray, *, k: int = 12) -> float:
     inv00 = np.linalg.inv(xtx[ok])[:, 0, 0]
     err = np.abs(sol[:, 0]) / np.sqrt(1.0 + inv00)  # the point's own height is 0
     return float(1.4826 * np.median(err))
+
+
+def plate_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centroid ``(3,)`` and orthonormal frame ``(3, 3)`` (rows e1, e2, normal) of a plate.
+
+    The principal frame (:func:`plate_recon.geometry.frames.principal_frame`): e1, e2 span
+    the best-fit plane, the normal is the smallest axis, signed so that its largest component is
+    positive, and e1 x e2 = normal. The same points in any order give the same frame.
+    """
+    centroid, axes, _ = principal_frame(np.asarray(points, dtype=float))
+    e1, normal = axes[0], axes[2]
+    if normal[np.argmax(np.abs(normal))] < 0:
+        normal = -normal
+    if e1[np.argmax(np.abs(e1))] < 0:
+        e1 = -e1
+    e2 = np.cross(normal, e1)
+    return centroid, np.vstack([e1, e2, normal])

@@ -1,7 +1,7 @@
 """How far a fitted face is from a plate's TRUE surface and TRUE edge (benchmarks, issue 4).
 
 The measured points are all a user has; a synthetic or hull-cut plate
-(:class:`plate_recon.synthetic.LabelledPlate` with ``surface``) also has the surface and the
+(:class:`plate_recon.lab.synthetic.LabelledPlate` with ``surface``) also has the surface and the
 edge they were measured from. :func:`true_deviation` compares a fit with both:
 
 * the surface: a dense ``grid x grid`` sample of the true patch, each sample's orthogonal
@@ -26,9 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from plate_recon.errors import InputError
-from plate_recon.fitting import chord_length_params, labelled_chains, surface_distances
-from plate_recon.hulls import true_patch_samples
-from plate_recon.synthetic import edge_uv, surface_normals
+from plate_recon.fitting import chord_length_params, surface_distances
+from plate_recon.lab.hulls import true_patch_samples
+from plate_recon.lab.labelled import labelled_chains
+from plate_recon.lab.synthetic import edge_uv, surface_normals
 
 __all__ = ["TrueDeviation", "edge_inplane_floor", "polyline_offsets", "true_deviation"]
 
@@ -81,7 +82,7 @@ def true_deviation(fit, plate, *, grid: int = 41) -> TrueDeviation:
     Args:
         fit: a :class:`plate_recon.fitting.SurfaceFit` in the plate's coordinates (e.g.
             ``fit_labelled(plate)`` or ``reconstruct(plate.points).world_surface()``).
-        plate: a :class:`plate_recon.synthetic.LabelledPlate` with its true ``surface``
+        plate: a :class:`plate_recon.lab.synthetic.LabelledPlate` with its true ``surface``
             (uv in [0, 1]^2 -> mm).
         grid: samples per direction of the true patch (``grid >= 3``).
 
@@ -134,7 +135,7 @@ def edge_inplane_floor(plate, *, samples: int = 41) -> float:
 
     Args:
         plate: anything with ``points`` ``(n, 3)``, ``loop`` and ``corners``
-            (:class:`plate_recon.synthetic.LabelledPlate`).
+            (:class:`plate_recon.lab.synthetic.LabelledPlate`).
         samples: parameters per edge at which the variance is averaged.
 
     Raises:

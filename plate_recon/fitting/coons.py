@@ -1,0 +1,344 @@
+"""Steps 5b-5d: Coons control net, interior control points by least squares with the boundary
+fixed (eq. 10-15), re-projection rounds, and :func:`fit_coons_surface` composing them."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
+
+from plate_recon.config import DEFAULT_CONFIG, ReconConfig
+from plate_recon.errors import FitError
+from plate_recon.geometry.bspline import DEGREE, clamped_uniform_knots, greville_abscissae
+
+from .curves import _fit_curves, chord_length_params
+from .fairing import (
+    FAIRING_FLOOR_REL,
+    GCV_GRID,
+    _check_relative,
+    _gcv_relative,
+    _noise_variance,
+    _PenalisedLstsq,
+    _ubre_relative,
+    surface_fairing_matrix,
+)
+from .joint import _joint_rounds
+from .projection import _project, _signed_distances, _unit_normals
+from .surface import (
+    DAMPING_START,
+    DENSE_MAX,
+    TANGENT_WEIGHT,
+    SurfaceFit,
+    _interior_design,
+    control_point_count,
+)
+
+MAX_CTRL = 40
+
+
+def coons_control_net(bottom: np.ndarray, right: np.ndarray, top: np.ndarray,
+                      left: np.ndarray, *, knots_u: np.ndarray | None = None,
+                      knots_v: np.ndarray | None = None,
+                      abscissae: str = "greville") -> np.ndarray:
+    """Bilinearly blended Coons control net from four boundary control polygons (eq. 7).
+
+    ``Q_ij = (1-u_i) Q_0j + u_i Q_{nu-1,j} + (1-v_j) Q_i0 + v_j Q_{i,nv-1} - bilinear corners``.
+
+    Args:
+        bottom: ``(nu, 3)`` control points of the ``v = 0`` curve, ``u`` 0 -> 1.
+        right: ``(nv, 3)`` of the ``u = 1`` curve, ``v`` 0 -> 1.
+        top: ``(nu, 3)`` of the ``v = 1`` curve, ``u`` 0 -> 1.
+        left: ``(nv, 3)`` of the ``u = 0`` curve, ``v`` 0 -> 1.
+        knots_u, knots_v: knot vectors (default clamped uniform) for the abscissae.
+        abscissae: ``"greville"`` (default) uses the Greville abscissae of the knots as
+            ``u_i, v_j``; then the net reproduces any bilinear patch exactly (the B-spline
+            of a bilinear function has its control points at the Greville abscissae).
+            ``"uniform"`` is the paper's eq. 8, ``u_i = i / (nu - 1)``, exact only on
+            parallelograms.
+
+    Returns:
+        ``(nu, nv, 3)`` float mm; its boundary rows are the given polygons.
+
+    Raises:
+        FitError: when the polygons do not share their corner points or shapes mismatch.
+    """
+    bottom, right, top, left = (np.asarray(c, dtype=float) for c in (bottom, right, top, left))
+    nu, nv = bottom.shape[0], left.shape[0]
+    if top.shape != (nu, 3) or bottom.shape != (nu, 3) or right.shape != (nv, 3) \
+            or left.shape != (nv, 3):
+        raise FitError("opposite boundary curves need the same number of control points: "
+                       f"bottom {bottom.shape}, right {right.shape}, top {top.shape}, "
+                       f"left {left.shape}")
+    c00, c10, c11, c01 = bottom[0], bottom[-1], top[-1], top[0]
+    scale = max(float(np.ptp(np.vstack([bottom, right, top, left]), axis=0).max()), 1.0)
+    for a, b, name in ((left[0], c00, "0"), (right[0], c10, "1"), (right[-1], c11, "2"),
+                       (left[-1], c01, "3")):
+        if np.linalg.norm(a - b) > 1e-9 * scale:
+            raise FitError(f"boundary curves do not share corner {name}: {a} vs {b}")
+    if abscissae == "greville":
+        ku = clamped_uniform_knots(nu) if knots_u is None else np.asarray(knots_u, float)
+        kv = clamped_uniform_knots(nv) if knots_v is None else np.asarray(knots_v, float)
+        u, v = greville_abscissae(ku), greville_abscissae(kv)
+    elif abscissae == "uniform":
+        u, v = np.linspace(0.0, 1.0, nu), np.linspace(0.0, 1.0, nv)
+    else:
+        raise ValueError(f"abscissae must be 'greville' or 'uniform', got {abscissae!r}")
+    uu, vv = u[:, None, None], v[None, :, None]
+    ruled_u = (1 - uu) * left[None, :, :] + uu * right[None, :, :]
+    ruled_v = (1 - vv) * bottom[:, None, :] + vv * top[:, None, :]
+    bilinear = ((1 - uu) * (1 - vv) * c00 + uu * (1 - vv) * c10 + uu * vv * c11
+                + (1 - uu) * vv * c01)
+    net = ruled_u + ruled_v - bilinear
+    # Boundary rows exactly equal to the curves (the formula reproduces them up to rounding).
+    net[:, 0], net[:, -1], net[0, :], net[-1, :] = bottom, top, left, right
+    return net
+
+
+def _solve_interior(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, pts: np.ndarray,
+                    uv: np.ndarray, g, relative: float | None, normals: np.ndarray | None,
+                    damping: float = 0.0, weight: float | None = None,
+                    sigma2: float | None = None) -> tuple[np.ndarray, float, float]:
+    """Least-squares interior control points with the boundary rows fixed (eq. 10-15).
+
+    Minimises ``sum_k (S_k - p_k)^T W_k (S_k - p_k) + lam * E_jerk`` over the interior
+    control points, ``S_k = M_k Q_in + H_k``. Without ``normals``, ``W_k = I`` (the paper's
+    point-distance least squares, eq. 15), and ``lam`` is ``relative`` times the trace ratio
+    or chosen by GCV (``relative=None``; :func:`_gcv_relative`), or where GCV cannot decide
+    by the unbiased risk with the boundary curves' noise variance ``sigma2``
+    (:func:`_ubre_relative`). With the foot-point
+    ``normals`` of the previous surface, ``W_k = n n^T + w_t (I - n n^T)`` (tangent-distance
+    minimisation, ``w_t = TANGENT_WEIGHT``) with the absolute ``weight`` of round 1: the
+    error that is measured, the orthogonal distance, is then what is minimised, and the
+    re-parametrisation loop converges in a few rounds where the point-distance version only
+    creeps (points sliding along the surface cost nothing).
+
+    Returns:
+        ``(poles (nu, nv, 3), absolute weight, relative weight)``.
+    """
+    nu, nv, _ = poles.shape
+    full, inner, outer = _interior_design(uv, ku, kv, nu, nv)
+    q = poles.reshape(-1, 3)
+    m_in = full[:, inner]
+    n_in = m_in.shape[1]
+    rhs = pts - full[:, outer] @ q[outer]          # P_in - H  (eq. 15)
+    g_ii = g[inner][:, inner]
+    fair_rhs = g[inner][:, outer] @ q[outer]       # (n_in, 3)
+    if normals is None:
+        _check_relative(relative)
+        if relative == 0.0:
+            x, *_ = np.linalg.lstsq(m_in, rhs, rcond=None)
+            lam = rel = 0.0
+        else:
+            problem = _PenalisedLstsq(m_in, rhs, g_ii.toarray(), fair_rhs)
+            if relative is not None:
+                rel = float(relative)
+            elif _noise_variance([problem], GCV_GRID[0]) is None and sigma2 is not None:
+                rel = _ubre_relative(problem, sigma2)   # GCV cannot decide: the edges can
+            else:
+                rel = _gcv_relative([problem])
+            x, lam = problem.solve(rel), rel * problem.scale
+    else:
+        lam = float(weight or 0.0)
+        rel = float(relative or 0.0)
+        w_t = TANGENT_WEIGHT
+        # Normal component of S_k as a function of the 3 * n_in unknowns (index = 3 * control
+        # point + coordinate): dense, the nets are small.
+        gn = (m_in[:, :, None] * normals[:, None, :]).reshape(len(pts), 3 * n_in)
+        data = gn.T @ gn
+        if w_t:
+            data = (1 - w_t) * data + w_t * np.kron(m_in.T @ m_in, np.eye(3))
+        # Levenberg-Marquardt damping of the change of the control points: keeps the
+        # linearisation valid (tangential sliding is otherwise nearly free) and vanishes at
+        # the fixed point, so it does not bias the result.
+        mu = damping * float(np.trace(data)) / (3 * n_in)
+        current = q[inner].reshape(-1)
+        b = ((1 - w_t) * (gn.T @ np.einsum("ij,ij->i", normals, rhs))
+             - lam * fair_rhs.reshape(-1) + mu * current)
+        if w_t:
+            b = b + w_t * (m_in.T @ rhs).reshape(-1)
+        if 3 * n_in <= DENSE_MAX:
+            lhs = data + lam * np.kron(g_ii.toarray(), np.eye(3)) + mu * np.eye(3 * n_in)
+            try:
+                x = scipy.linalg.cho_solve(scipy.linalg.cho_factor(lhs), b)
+            except np.linalg.LinAlgError:
+                x = np.linalg.lstsq(lhs, b, rcond=None)[0]
+        else:
+            # Large nets (tolerance-driven sizes): the normal matrix is sparse.
+            sp = scipy.sparse
+            lhs = (sp.csr_matrix(data) + lam * sp.kron(g_ii, sp.identity(3))
+                   + mu * sp.identity(3 * n_in)).tocsc()
+            x = scipy.sparse.linalg.spsolve(lhs, b)
+        x = np.asarray(x).reshape(n_in, 3)
+    if not np.all(np.isfinite(x)):
+        raise FitError("the least-squares system for the interior control points is singular")
+    new = q.copy()
+    new[inner] = x
+    return new.reshape(nu, nv, 3), lam, rel
+
+
+def _prepare_chains(chains_xyz: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """Validate the four chains and make consecutive chains share their corners exactly."""
+    if len(chains_xyz) != 4:
+        raise FitError(f"need exactly 4 boundary chains, got {len(chains_xyz)}")
+    chains = []
+    for i, c in enumerate(chains_xyz):
+        a = np.array(c, dtype=float)
+        if a.ndim != 2 or a.shape[1] != 3 or a.shape[0] < 2:
+            raise FitError(f"boundary chain {i} needs shape (k >= 2, 3), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise FitError(f"boundary chain {i} has non-finite coordinates")
+        chains.append(a)
+    for i in range(4):
+        nxt = chains[(i + 1) % 4]
+        corner = 0.5 * (chains[i][-1] + nxt[0])
+        chains[i][-1] = corner
+        nxt[0] = corner
+    corners = np.stack([c[0] for c in chains])
+    scale = float(np.ptp(np.vstack(chains), axis=0).max())
+    if not scale > 0:
+        raise FitError("degenerate boundary: all boundary points coincide")
+    gaps = np.linalg.norm(corners[:, None] - corners[None], axis=2)[np.triu_indices(4, 1)]
+    if gaps.min() <= 1e-9 * scale:
+        raise FitError("degenerate boundary: two corner points coincide")
+    return chains
+
+
+def _polyline_length(points: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def _fit_fixed_size(chains: list[np.ndarray], interior: np.ndarray, pts: np.ndarray,
+                    n_boundary: int, uv_boundary: np.ndarray, nu: int, nv: int,
+                    config: ReconConfig) -> SurfaceFit:
+    """One fit with ``nu x nv`` control points (steps 1-4 of the module docstring)."""
+    (bottom, right, top, left), sigma2, curve_lams = _fit_curves(
+        [chains[0], chains[1], chains[2][::-1], chains[3][::-1]], n_ctrl=[nu, nv, nu, nv],
+        fairing=config.fairing_weight)
+    ku, kv = bottom.knots, left.knots
+    poles = coons_control_net(bottom.control_points, right.control_points,
+                              top.control_points, left.control_points, knots_u=ku, knots_v=kv)
+    lengths = (0.5 * (_polyline_length(chains[0]) + _polyline_length(chains[2])),
+               0.5 * (_polyline_length(chains[1]) + _polyline_length(chains[3])))
+    g = surface_fairing_matrix(nu, nv, lengths=lengths)
+    uv_in = _project(poles, ku, kv, interior)            # base-surface parametrisation
+    uv_b = _project(poles, ku, kv, pts[:n_boundary], uv_boundary)
+    history: list[float] = []
+    relative = config.fairing_weight
+    weight: float | None = None
+    damping = DAMPING_START
+    rejected = 0
+    best: SurfaceFit | None = None
+    auto = relative is None
+    for it in range(1, max(config.max_iterations, 1) + 1):
+        choose = auto and it == 2 and best is not None
+        if interior.shape[0] and best is not None and not choose:
+            # Later rounds: tangent-distance least squares on the current foot points.
+            normals = _unit_normals(best.poles, ku, kv, uv_in)
+            new_poles, _, _ = _solve_interior(best.poles, ku, kv, interior, uv_in, g, relative,
+                                              normals, damping, weight)
+        elif interior.shape[0]:
+            # Round 1: the paper's eq. 15 on the base-surface parameters. With an automatic
+            # weight, round 1 uses the floor weight and round 2 chooses the weight by GCV on
+            # the re-projected parameters: on the base-surface parameters the tangential
+            # parameter error would look like noise to GCV and make it over-smooth.
+            start = poles if best is None else best.poles
+            rel_in = (FAIRING_FLOOR_REL if best is None else None) if auto else relative
+            new_poles, weight, relative = _solve_interior(start, ku, kv, interior, uv_in, g,
+                                                          rel_in, None, sigma2=sigma2)
+        else:
+            new_poles = poles
+        new_uv_in = _project(new_poles, ku, kv, interior, uv_in)
+        new_uv_b = _project(new_poles, ku, kv, pts[:n_boundary], uv_b)
+        uv = np.vstack([new_uv_b, new_uv_in])
+        dist = _signed_distances(new_poles, ku, kv, pts, uv)
+        rms = float(np.sqrt(np.mean(dist ** 2)))
+        history.append(rms)
+        if best is not None and rms >= best.rmse and not choose:
+            damping *= 10.0                                # reject the round, damp more
+            rejected += 1
+            if rejected >= 2:
+                break
+            continue
+        rejected = 0
+        gain = np.inf if best is None else (best.rmse - rms) / max(best.rmse, 1e-300)
+        best = SurfaceFit(poles=new_poles, knots_u=ku, knots_v=kv, degree=DEGREE, uv=uv,
+                          distances=dist, iterations=it, fairing_weight=float(relative or 0.0),
+                          points=pts, n_boundary=n_boundary, curves=(bottom, right, top, left))
+        uv_in, uv_b = new_uv_in, new_uv_b
+        damping = max(damping / 10.0, 1e-9)
+        if rms < config.tau_mm or gain < config.fit_min_gain or not interior.shape[0]:
+            break
+    assert best is not None
+    # A fit already within tau_mm at every point is converged by the loop's own rule; the
+    # joint round could only trade fairing energy for nothing the points can show.
+    if config.joint_boundary and interior.shape[0] and best.rmse >= config.tau_mm:
+        best = _joint_rounds(best, chains, interior, g, float(weight or 0.0), curve_lams,
+                             config, history)
+    return replace(best, rms_history=tuple(history))
+
+
+def fit_coons_surface(chains_xyz: Sequence[np.ndarray], interior: np.ndarray, *,
+                      config: ReconConfig = DEFAULT_CONFIG) -> SurfaceFit:
+    """Fit a bicubic B-spline surface to classified plate points (paper section 2.4).
+
+    Args:
+        chains_xyz: four ``(k_i, 3)`` float mm boundary chains in loop order corner 0 ->
+            1 -> 2 -> 3 -> 0, each including both end corners (as ``BoundaryChains.chains``);
+            consecutive chains share a corner (if they differ slightly, the mean is used).
+        interior: ``(n, 3)`` float mm interior points (may be empty).
+        config: ``n_ctrl`` (control points per direction, default eq. 4), ``fairing_weight``
+            (default automatic, see ``_auto_fairing_weight``; 0 = the paper's plain least
+            squares), ``tau_mm`` / ``max_iterations`` (re-parametrisation loop) and
+            ``fit_tolerance_mm`` (if set: add control points, from the eq. 4 / ``n_ctrl``
+            count up to 40, until the RMS is below it; the best fit is returned if never)
+            and ``joint_boundary`` (default True: the final joint round of step 5 of the
+            module docstring; False: the paper's fixed-boundary fit, corners interpolated).
+
+    Returns:
+        SurfaceFit: errors are signed orthogonal distances of all points (boundary and
+        interior) to the surface.
+
+    Raises:
+        FitError: fewer than 4 chains, chains with fewer than 2 points, non-finite values,
+            or a degenerate boundary (coinciding corners).
+    """
+    chains = _prepare_chains(chains_xyz)
+    inner = np.asarray(interior, dtype=float).reshape(-1, 3)
+    if not np.all(np.isfinite(inner)):
+        raise FitError("interior points have non-finite coordinates")
+    boundary = np.vstack([c[:-1] for c in chains])
+    pts = np.vstack([boundary, inner])
+    n_boundary = boundary.shape[0]
+    # Start parameters of the boundary points: their chord parameters along the edges.
+    t = [chord_length_params(c)[:-1] for c in chains]
+    uv_boundary = np.vstack([
+        np.stack([t[0], np.zeros_like(t[0])], axis=1),
+        np.stack([np.ones_like(t[1]), t[1]], axis=1),
+        np.stack([1 - t[2], np.ones_like(t[2])], axis=1),
+        np.stack([np.zeros_like(t[3]), 1 - t[3]], axis=1),
+    ])
+    m = config.n_ctrl or min(control_point_count(pts.shape[0], n_boundary), config.max_ctrl)
+    if m < DEGREE + 1:
+        raise FitError(f"n_ctrl must be at least 4, got {m}")
+    fit = _fit_fixed_size(chains, inner, pts, n_boundary, uv_boundary, m, m, config)
+    tol = config.fit_tolerance_mm
+    if tol is not None:
+        best = fit
+        # Larger nets keep the fairing weight chosen at the starting size (the noise is the
+        # same); two sizes in a row that gain less than 2 % mean the RMS is at the noise
+        # level and more control points would only fit noise.
+        sized = config if config.fairing_weight is not None else \
+            config.with_(fairing_weight=fit.fairing_weight)
+        stalled = 0
+        while best.rmse >= tol and m < MAX_CTRL and stalled < 2:
+            m += 1
+            fit = _fit_fixed_size(chains, inner, pts, n_boundary, uv_boundary, m, m, sized)
+            stalled = stalled + 1 if fit.rmse > 0.98 * best.rmse else 0
+            if fit.rmse < best.rmse:
+                best = fit
+        fit = best
+    return fit

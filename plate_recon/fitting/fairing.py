@@ -1,0 +1,200 @@
+"""Fairing energies and the penalised least squares that weighs them (GCV, unbiased risk).
+
+Relative fairing weights (``_PenalisedLstsq``) are independent of units, point count and net
+size; the weight is chosen per fit by generalised cross-validation (:func:`_gcv_relative`) or,
+where the residual cannot show the noise, by the unbiased risk at a measured noise level
+(:func:`_ubre_relative`). Lengths in mm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
+
+from plate_recon.errors import FitError
+from plate_recon.geometry.bspline import clamped_uniform_knots, derivative_gram
+
+GCV_GRID = np.logspace(-10.0, 2.0, 37)
+#: Relative fairing weight used when GCV cannot choose (too few residual degrees of freedom,
+#: e.g. a net with about as many control points as points, or round 1 of a surface fit):
+#: keeps control points that no point constrains on the smoothest (minimum-jerk)
+#: continuation, and costs nothing measurable on noise-free hull plates.
+FAIRING_FLOOR_REL = 1e-4
+#: Inflation of the effective parameters in the GCV score (Wood's mgcv uses 1.4): plain GCV
+#: (1.0) chose 2e-5 on one noisy 83-point plate and let 97 mm wiggles through.
+GCV_GAMMA = 1.4
+#: GCV needs this many more data rows than effective parameters to mean anything; with fewer
+#: the floor weight is used.
+GCV_MIN_SLACK = 3
+#: Weight of the tangential part of the residual in the tangent-distance rounds (1 = plain
+
+
+class _PenalisedLstsq:
+    """``min |A x - r|^2 + lam (x^T G x + 2 x^T h)`` for every fairing weight at once.
+
+    ``lam = relative * trace(A^T A) / trace(G)``: the relative weight is independent of the
+    units, the number of points and the net size. One generalised eigen-decomposition of
+    the pencil ``(A^T A, K)``, ``K = A^T A + mu G`` (well conditioned where ``G`` alone,
+    a jerk energy with condition ~1e17, is not) gives, with K-orthonormal ``V``,
+    ``(A^T A + lam G)^-1 = V diag(1 / (th + lam (1 - th) / mu)) V^T``: the solution, the
+    residual and the effective number of parameters ``trace H`` (hat matrix
+    ``H = A (A^T A + lam G)^-1 A^T``) of every weight cost one small matrix product.
+
+    Args:
+        a: ``(n, p)`` design matrix.
+        r: ``(n, 3)`` right-hand side, mm.
+        g: ``(p, p)`` symmetric positive semi-definite fairing matrix.
+        h: ``(p, 3)`` linear fairing term from the fixed control points.
+    """
+
+    def __init__(self, a: np.ndarray, r: np.ndarray, g: np.ndarray, h: np.ndarray) -> None:
+        self.a, self.r = a, r
+        self.n, p = a.shape
+        ata = a.T @ a
+        tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
+        self.scale = tr_a / tr_g if tr_a > 0 and tr_g > 0 else 1.0
+        mu = 1e-2 * self.scale
+        k_mat = ata + mu * g + (1e-12 * tr_a / p if tr_a > 0 else 1e-12) * np.eye(p)
+        try:
+            th, self.t = scipy.linalg.eigh(ata, k_mat)
+        except np.linalg.LinAlgError as exc:
+            raise FitError(f"the penalised least-squares system is singular: {exc}") from exc
+        self.th = np.clip(th, 0.0, 1.0)
+        self.gs = (1.0 - self.th) / mu
+        self.cr = self.t.T @ (a.T @ r)
+        self.ch = self.t.T @ h
+        self._at: np.ndarray | None = None
+
+    def _denominator(self, relative: float) -> np.ndarray:
+        return self.th + relative * self.scale * self.gs
+
+    def dof(self, relative: float) -> float:
+        """Effective number of parameters ``trace H`` (per coordinate)."""
+        return float(np.sum(self.th / self._denominator(relative)))
+
+    def coefficients(self, relative: float) -> np.ndarray:
+        return (self.cr - relative * self.scale * self.ch) / self._denominator(relative)[:, None]
+
+    def solve(self, relative: float) -> np.ndarray:
+        """``(p, 3)`` solution for a relative weight ``> 0``."""
+        return self.t @ self.coefficients(relative)
+
+    def rss(self, relative: float) -> float:
+        """Residual sum of squares (all coordinates), mm^2."""
+        if self._at is None:
+            self._at = self.a @ self.t
+        return float(np.sum((self._at @ self.coefficients(relative) - self.r) ** 2))
+
+
+def _gcv_relative(problems: Sequence[_PenalisedLstsq]) -> float:
+    """The relative fairing weight that minimises the pooled generalised cross-validation
+    score ``GCV = N sum RSS / (N - gamma sum trace H)^2`` of one or more penalised fits
+    (Craven & Wahba 1979; ``gamma = GCV_GAMMA`` > 1 as in mgcv, because plain GCV now and
+    then picks a far too small weight on small samples) over ``GCV_GRID``.
+
+    GCV needs no noise estimate: on noise-free data the residual falls with the weight and
+    the floor is taken, on noisy data the trade between residual and effective parameters
+    picks a weight that grows with the noise. Pooling shares one weight between fits that
+    see the same noise (the four boundary curves): a 5-point edge cannot tell noise from
+    shape, a 20-point one can. When even the least faired fit leaves fewer than
+    ``GCV_MIN_SLACK`` residual degrees of freedom the data cannot tell noise from shape
+    either, and ``FAIRING_FLOOR_REL`` is used.
+    """
+    rels = GCV_GRID
+    n = sum(pb.n for pb in problems)
+    dofs = np.array([sum(pb.dof(rel) for pb in problems) for rel in rels])
+    if n - dofs[0] < GCV_MIN_SLACK:
+        return FAIRING_FLOOR_REL
+    # Weights leaving (gamma-inflated) no residual degrees of freedom are not candidates.
+    scores = np.array([n * sum(pb.rss(rel) for pb in problems) / (n - GCV_GAMMA * dof) ** 2
+                       if n - GCV_GAMMA * dof >= 1.0 else np.inf
+                       for rel, dof in zip(rels, dofs, strict=True)])
+    if not np.isfinite(scores).any():
+        return FAIRING_FLOOR_REL
+    # Ties (noise-free data: RSS ~ 0 for every weight) go to the smallest weight.
+    tie = 1e-9 * float(np.abs(scores[np.isfinite(scores)]).max())
+    return float(rels[int(np.argmin(scores + tie * np.arange(rels.size)))])
+
+
+def _noise_variance(problems: Sequence[_PenalisedLstsq], relative: float) -> float | None:
+    """Per-coordinate noise variance ``sum RSS / (3 (N - sum trace H))`` (mm^2) of fits at a
+    relative weight, or None when they leave fewer than ``GCV_MIN_SLACK`` residual degrees
+    of freedom."""
+    n = sum(pb.n for pb in problems)
+    dof = sum(pb.dof(relative) for pb in problems)
+    if n - dof < GCV_MIN_SLACK:
+        return None
+    return sum(pb.rss(relative) for pb in problems) / (3.0 * (n - dof))
+
+
+def _ubre_relative(problem: _PenalisedLstsq, sigma2: float) -> float:
+    """The relative weight minimising the unbiased risk estimate ``RSS + 6 sigma^2 trace H``
+    (Mallows' C_p, 3 coordinates) for a known per-coordinate noise variance ``sigma2``.
+
+    Used where GCV cannot decide: with the paper's eq. 4 a net has about as many unknown
+    control points as there are interior points, so the residual alone cannot show the noise;
+    the boundary curves (more points than control points) measure it instead.
+    """
+    scores = [problem.rss(rel) + 6.0 * sigma2 * problem.dof(rel) for rel in GCV_GRID]
+    return float(GCV_GRID[int(np.argmin(scores))])
+
+
+def _check_relative(relative: float | None) -> None:
+    if relative is not None and not (np.isfinite(relative) and relative >= 0):
+        raise FitError(f"the fairing weight must be a finite number >= 0, got {relative}")
+
+
+def curve_fairing_matrix(n_ctrl: int) -> np.ndarray:
+    """``(m, m)`` exact jerk energy ``integral |C'''(t)|^2 dt`` of a clamped uniform cubic
+    with ``m`` control points, as a quadratic form of the control points.
+
+    Minimum-jerk fairing reproduces every quadratic (parabolic arcs, circular arcs to high
+    order) exactly, so it bends sparse boundary points the way a plate edge bends, where the
+    second-difference (thin-beam) fairing pulls the curve straight near its ends (measured
+    on 20 hull plates: edge RMS 0.02-0.7 mm instead of 0.2-1.7 mm).
+    """
+    return derivative_gram(clamped_uniform_knots(n_ctrl), 3)
+
+
+def surface_fairing_matrix(nu: int, nv: int, *, lengths: tuple[float, float] = (1.0, 1.0)
+                           ) -> scipy.sparse.csr_matrix:
+    """Exact jerk energy of a clamped uniform bicubic as a sparse ``(nu*nv, nu*nv)`` matrix.
+
+    ``E = integral (f_xxx^2 + 3 f_xxy^2 + 3 f_xyy^2 + f_yyy^2) dx dy`` for each coordinate,
+    with ``x = L_u u``, ``y = L_v v`` (``lengths`` = the plate's size along u and v, mm) so
+    that the energy is isotropic on the plate, not on the parameter square; flattened
+    row-major (``i * nv + j``), scaled by ``L_u^5 / L_v`` (only relative weights matter).
+
+    Its null space is every quadratic: the fairing does not flatten a curved plate (a
+    thin-plate energy, ``f_xx^2 + 2 f_xy^2 + f_yy^2``, biases every bilge and hull plate
+    toward a plane), while between sparse points it gives the smoothest continuation.
+    """
+    ku, kv = clamped_uniform_knots(nu), clamped_uniform_knots(nv)
+    gu = [derivative_gram(ku, k) for k in range(4)]
+    gv = [derivative_gram(kv, k) for k in range(4)]
+    r = float(lengths[0]) / float(lengths[1])
+    sp = scipy.sparse
+    terms = [(gu[3], gv[0], 1.0), (gu[2], gv[1], 3.0 * r**2), (gu[1], gv[2], 3.0 * r**4),
+             (gu[0], gv[3], r**6)]
+    return sum(c * sp.kron(sp.csr_matrix(a), sp.csr_matrix(b)) for a, b, c in terms).tocsr()
+
+
+def _solve_spd_banded(lhs, b: np.ndarray) -> np.ndarray:
+    """Solve a sparse, banded, symmetric positive definite system ``(n, n)`` by LAPACK's
+    banded Cholesky (several times faster here than a general sparse LU); falls back to
+    sparse LU when it is not positive definite (only possible without fairing and
+    damping)."""
+    a = scipy.sparse.csr_matrix(lhs).tocoo()      # canonical: no duplicate entries
+    upper = a.row <= a.col
+    rows, cols = a.row[upper], a.col[upper]
+    kd = int((cols - rows).max()) if cols.size else 0
+    ab = np.zeros((kd + 1, a.shape[0]))
+    ab[kd + rows - cols, cols] = a.data[upper]
+    try:
+        return scipy.linalg.solveh_banded(ab, b, check_finite=False)
+    except np.linalg.LinAlgError:
+        return np.asarray(scipy.sparse.linalg.spsolve(a.tocsc(), b))
