@@ -41,6 +41,10 @@ class ReconConfig:
             and interior points together, so that the interior points near an edge inform
             its height and slope (the boundary points keep their parameters on their edge).
             False = the paper's fixed-boundary fit. See docs/accuracy.md.
+        normal_towards: a point (x, y, z) in ship coordinates (mm) the face normal at the
+            plate's centre must point towards; None = away from the ship's centre plane
+            y = 0 (down for plates within 10 deg of horizontal). The rule in full:
+            :mod:`plate_recon.fitting.orientation`.
     """
 
     delta_mm: float | None = None
@@ -57,6 +61,7 @@ class ReconConfig:
     fit_min_gain: float = 0.01
     joint_boundary: bool = True
     max_rmse_mm: float | None = None
+    normal_towards: tuple[float, float, float] | None = None
 
     def with_(self, **changes) -> ReconConfig:
         """A copy with some fields changed."""

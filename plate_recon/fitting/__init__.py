@@ -42,18 +42,30 @@ Modules: :mod:`.curves` (step 1), :mod:`.coons` (steps 2-4 and :func:`fit_coons_
 :mod:`.joint` (step 5), :mod:`.fairing` (fairing energies, GCV), :mod:`.projection`
 (foot points and distances), :mod:`.surface` (:class:`SurfaceFit`, eq. 4), :mod:`.occ`
 (OCCT surface and face).
+
+Plates of any outline (issue 12, docs/trimmed.md): :mod:`.trimmed`
+(:func:`fit_trimmed_surface`: one surface over the plate trimmed by its outline and holes),
+:mod:`.flatten` (start parameters), :mod:`.pcurves` (trim curves in the parameter space),
+:mod:`.occ_trimmed` (the checked trimmed OCCT face); :mod:`.orientation` turns either kind of
+fit so that its normal points to the side wanted.
 """
 
 from .coons import coons_control_net, fit_coons_surface
 from .curves import CurveFit, chord_length_params, fit_boundary_curve, fit_boundary_curves
 from .fairing import curve_fairing_matrix, surface_fairing_matrix
 from .occ import occ_face, occ_surface
+from .occ_trimmed import occ_trimmed_face
+from .orientation import orient_fit, reverse_fit
+from .pcurves import PCurve
 from .projection import surface_distances
 from .surface import SurfaceFit, control_point_count
+from .trimmed import TrimmedSurfaceFit, fit_trimmed_surface, trimmed_outline
 
 __all__ = [
     "CurveFit",
+    "PCurve",
     "SurfaceFit",
+    "TrimmedSurfaceFit",
     "chord_length_params",
     "control_point_count",
     "coons_control_net",
@@ -61,8 +73,13 @@ __all__ = [
     "fit_boundary_curve",
     "fit_boundary_curves",
     "fit_coons_surface",
+    "fit_trimmed_surface",
     "occ_face",
     "occ_surface",
+    "occ_trimmed_face",
+    "orient_fit",
+    "reverse_fit",
     "surface_distances",
     "surface_fairing_matrix",
+    "trimmed_outline",
 ]

@@ -180,10 +180,11 @@ def _solve_interior(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, pts: np.n
     return new.reshape(nu, nv, 3), lam, rel
 
 
-def _prepare_chains(chains_xyz: Sequence[np.ndarray]) -> list[np.ndarray]:
-    """Validate the four chains and make consecutive chains share their corners exactly."""
-    if len(chains_xyz) != 4:
-        raise FitError(f"need exactly 4 boundary chains, got {len(chains_xyz)}")
+def _prepare_chains(chains_xyz: Sequence[np.ndarray], *, count: int | None = 4) -> list[np.ndarray]:
+    """Validate the chains (exactly ``count`` of them, any number >= 3 when None) and make
+    consecutive chains share their corners exactly."""
+    if count is not None and len(chains_xyz) != count:
+        raise FitError(f"need exactly {count} boundary chains, got {len(chains_xyz)}")
     chains = []
     for i, c in enumerate(chains_xyz):
         a = np.array(c, dtype=float)
@@ -192,8 +193,9 @@ def _prepare_chains(chains_xyz: Sequence[np.ndarray]) -> list[np.ndarray]:
         if not np.all(np.isfinite(a)):
             raise FitError(f"boundary chain {i} has non-finite coordinates")
         chains.append(a)
-    for i in range(4):
-        nxt = chains[(i + 1) % 4]
+    n = len(chains)
+    for i in range(n):
+        nxt = chains[(i + 1) % n]
         corner = 0.5 * (chains[i][-1] + nxt[0])
         chains[i][-1] = corner
         nxt[0] = corner
@@ -201,7 +203,7 @@ def _prepare_chains(chains_xyz: Sequence[np.ndarray]) -> list[np.ndarray]:
     scale = float(np.ptp(np.vstack(chains), axis=0).max())
     if not scale > 0:
         raise FitError("degenerate boundary: all boundary points coincide")
-    gaps = np.linalg.norm(corners[:, None] - corners[None], axis=2)[np.triu_indices(4, 1)]
+    gaps = np.linalg.norm(corners[:, None] - corners[None], axis=2)[np.triu_indices(n, 1)]
     if gaps.min() <= 1e-9 * scale:
         raise FitError("degenerate boundary: two corner points coincide")
     return chains

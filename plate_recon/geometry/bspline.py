@@ -226,3 +226,54 @@ def _derivative_gram(knot_bytes: bytes, order: int, degree: int) -> np.ndarray:
     gram = 0.5 * (gram + gram.T)
     gram.setflags(write=False)
     return gram
+
+
+def periodic_basis(t: np.ndarray, n_ctrl: int, *, derivatives: int = 0) -> np.ndarray:
+    """Dense basis of a closed (periodic) uniform cubic B-spline with ``n_ctrl`` control points.
+
+    The curve ``C(t) = sum_r B_r(s) P_{(j + r) mod n_ctrl}``, ``t`` in [0, 1) with period 1,
+    span ``j = floor(t n_ctrl)``, ``s = t n_ctrl - j`` and the uniform cubic basis
+    ``B_0 = (1-s)^3/6, B_1 = (3s^3 - 6s^2 + 4)/6, B_2 = (-3s^3 + 3s^2 + 3s + 1)/6,
+    B_3 = s^3/6``: C2 everywhere, the seam included.
+
+    Args:
+        t: ``(n,)`` parameters (any real; taken modulo 1).
+        n_ctrl: control points, at least 4.
+        derivatives: highest derivative order wanted (0-3), per unit ``t``.
+
+    Returns:
+        ``(derivatives + 1, n, n_ctrl)`` float.
+    """
+    if n_ctrl < DEGREE + 1:
+        raise ValueError(f"a closed cubic needs at least {DEGREE + 1} control points, got {n_ctrl}")
+    x = np.mod(np.asarray(t, dtype=float).reshape(-1), 1.0) * n_ctrl
+    j = np.minimum(np.floor(x).astype(int), n_ctrl - 1)
+    s = x - j
+    one = np.ones_like(s)
+    # Rows: derivative order; columns: B_0..B_3 as polynomials in s (d^k/ds^k).
+    polys = [
+        [(1 - s) ** 3 / 6, (3 * s**3 - 6 * s**2 + 4) / 6, (-3 * s**3 + 3 * s**2 + 3 * s + 1) / 6,
+         s**3 / 6],
+        [-0.5 * (1 - s) ** 2, 1.5 * s**2 - 2 * s, -1.5 * s**2 + s + 0.5, 0.5 * s**2],
+        [1 - s, 3 * s - 2, -3 * s + 1, s],
+        [-one, 3 * one, -3 * one, one],
+    ]
+    out = np.zeros((derivatives + 1, s.size, n_ctrl))
+    rows = np.arange(s.size)
+    for k in range(derivatives + 1):
+        for r in range(4):
+            np.add.at(out[k], (rows, (j + r) % n_ctrl), polys[k][r] * float(n_ctrl) ** k)
+    return out
+
+
+def periodic_jerk_gram(n_ctrl: int) -> np.ndarray:
+    """``(m, m)`` exact ``integral_0^1 |C'''(t)|^2 dt`` of the closed uniform cubic of
+    :func:`periodic_basis` as a quadratic form of its control points: ``C'''`` is the constant
+    ``m^3 (-P_j + 3 P_{j+1} - 3 P_{j+2} + P_{j+3})`` on span ``j`` (length ``1/m``), so the
+    energy is ``m^5 |D P|^2`` with the circulant third difference ``D``. Its null space is
+    the constant curve only (a closed curve cannot be a non-constant quadratic)."""
+    m = int(n_ctrl)
+    d = np.zeros((m, m))
+    for r, c in enumerate((-1.0, 3.0, -3.0, 1.0)):
+        d[np.arange(m), (np.arange(m) + r) % m] += c
+    return float(m) ** 5 * (d.T @ d)
