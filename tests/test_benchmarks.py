@@ -34,3 +34,22 @@ def test_accuracy_benchmark_writes_edge_split_and_floor(tmp_path, capsys):
     assert inplane >= floor
     assert interior < 1.0 and normal < 1.5
     assert "analytic plates only" in capsys.readouterr().err
+
+
+def test_trimmed_benchmark_writes_its_tables_between_markers(tmp_path):
+    trimmed = _load("trimmed")
+    out = tmp_path / "trimmed.md"
+    out.write_text("# Trimmed\n\nmethod text\n\n<!-- trimmed benchmark: start -->\nold\n"
+                   "<!-- trimmed benchmark: end -->\n\ntail text\n")
+    assert trimmed.main(["--analytic", "1", "--noise", "0", "--hull-plates", "0",
+                         "--markdown", str(out)]) == 0
+    text = out.read_text()
+    assert text.startswith("# Trimmed\n\nmethod text") and text.endswith("tail text\n")
+    assert "old" not in text and text.count("<!-- trimmed benchmark: start -->") == 1
+    totals = next(line for line in text.splitlines() if line.startswith("| analytic | 0 |"))
+    plates, good, area1 = (int(v) for v in totals.split("|")[3:6])
+    assert plates == 7 and good == 7 and area1 == 7     # 7 shapes: valid, holes open, area 1 %
+    shapes = [line.split("|")[2].strip() for line in text.splitlines()
+              if line.startswith("| analytic | ") and line.split("|")[3].strip().isdigit()]
+    assert shapes == ["triangle", "pentagon", "L", "notch", "quad", "hole1", "hole2"]
+    assert "trimmed path against the Coons path" in text

@@ -228,3 +228,106 @@ def test_cad_export_imports_without_build123d():
                          env=env, timeout=120, check=True)
     assert out.stdout.strip() == "OK True"
     assert "build123d" not in cad_export.writers.__dict__
+
+
+# ------------------------------------------------------------------ trimmed faces (issue 12)
+
+
+@pytest.fixture(scope="module")
+def holed():
+    """A trimmed fit of a four-sided plate with two holes and its OCCT face."""
+    from plate_recon.lab.labelled import fit_labelled_trimmed
+    from plate_recon.lab.outlines import analytic_outline_plate
+
+    plate = analytic_outline_plate(5, kind="hole2", surface_kind="rolled-bent", n_points=80,
+                                   turn_deg=40.0)
+    fit = fit_labelled_trimmed(plate)
+    return fit, fit.occ_face()
+
+
+def _face_area(face) -> float:
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(face, props)
+    return props.Mass()
+
+
+def _hole_centres_out(face, fit) -> bool:
+    """The centre of each hole (its loop's uv centroid, put on the surface) lies outside
+    ``face`` (classified on the face's own surface after projecting onto it)."""
+    from OCP.BRepClass import BRepClass_FaceClassifier
+    from OCP.gp import gp_Pnt2d
+    from OCP.TopAbs import TopAbs_OUT
+
+    surface = BRep_Tool.Surface_s(face)
+    for loop in fit.loops_uv()[1:]:
+        centre = fit.evaluate(loop.mean(axis=0)[None])[0]
+        proj = GeomAPI_ProjectPointOnSurf(gp_Pnt(*map(float, centre)), surface)
+        assert proj.IsDone() and proj.NbPoints() > 0
+        u, v = proj.LowerDistanceParameters()
+        if BRepClass_FaceClassifier(face, gp_Pnt2d(u, v), 1e-7).State() != TopAbs_OUT:
+            return False
+    return True
+
+
+def _check_trimmed_read_back(face, fit) -> None:
+    from plate_recon.fitting.occ_trimmed import wire_counts
+
+    assert BRepCheck_Analyzer(face).IsValid()
+    assert wire_counts(face) == (1, len(fit.holes))
+    assert _face_area(face) == pytest.approx(fit.area, rel=1e-5)
+    assert max_distance(face, fit.evaluate(fit.uv[::5])) < 1e-6        # same surface, mm
+    assert _hole_centres_out(face, fit)                                 # holes still open
+
+
+@pytest.mark.parametrize("schema", ["AP214", "AP242"])
+def test_trimmed_step_round_trip_keeps_wires(tmp_path, holed, schema):
+    fit, face = holed
+    path = write_step(fit, tmp_path / "holed.step", schema=schema)      # the fit itself
+    text = path.read_text()
+    assert text.count("ADVANCED_FACE") == 1
+    assert text.count("FACE_BOUND") + text.count("FACE_OUTER_BOUND") >= 3   # outline + 2 holes
+    assert "PCURVE" in text
+    faces = read_faces(path)
+    assert len(faces) == 1
+    _check_trimmed_read_back(faces[0], fit)
+
+
+def test_trimmed_iges_round_trip_with_entities_144_and_142(tmp_path, holed):
+    fit, face = holed
+    path = write_iges(face, tmp_path / "holed.igs")
+    lines = path.read_text().splitlines()
+    directory = [ln for ln in lines if len(ln) >= 73 and ln[72] == "D"]
+    types = [int(ln[:8]) for ln in directory[::2]]
+    assert types.count(144) == 1 and types.count(128) == 1   # trimmed surface on a B-spline
+    assert types.count(142) == 3                              # curve on surface: outline + holes
+    faces = read_faces(path)
+    assert len(faces) == 1
+    _check_trimmed_read_back(faces[0], fit)
+
+
+@pytest.mark.skipif(not HAS_BUILD123D, reason="build123d not installed")
+def test_trimmed_to_build123d_has_inner_wires(tmp_path, holed):
+    import build123d
+
+    fit, face = holed
+    b3d = to_build123d(face)
+    assert isinstance(b3d, build123d.Face) and b3d.is_valid
+    assert len(b3d.inner_wires()) == 2
+    assert b3d.area == pytest.approx(fit.area, rel=1e-5)
+    back = read_faces(write_step(b3d, tmp_path / "b.step"))[0]
+    assert len(build123d.Face(back).inner_wires()) == 2
+
+
+@pytest.mark.skipif(not HAS_CADQUERY, reason="cadquery not installed (see docs/cadquery.md)")
+def test_trimmed_to_cadquery_has_inner_wires(tmp_path, holed):
+    import cadquery
+
+    fit, face = holed
+    cq_face = to_cadquery(face)
+    assert isinstance(cq_face, cadquery.Face) and cq_face.isValid()
+    assert len(cq_face.innerWires()) == 2
+    assert cq_face.Area() == pytest.approx(fit.area, rel=1e-5)
+    _check_trimmed_read_back(read_faces(write_iges(cq_face, tmp_path / "c.igs"))[0], fit)

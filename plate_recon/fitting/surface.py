@@ -21,8 +21,43 @@ DENSE_MAX = 1200
 #: Most joint rounds (boundary rows unknown too, ``config.joint_boundary``) after the
 
 
+class FittedSurface:
+    """What every fitted surface offers (a mixin of the fit dataclasses): ``poles``,
+    ``knots_u``, ``knots_v``, ``degree`` and ``distances`` give the errors and the points."""
+
+    poles: np.ndarray
+    knots_u: np.ndarray
+    knots_v: np.ndarray
+    degree: int
+    distances: np.ndarray
+
+    @property
+    def rmse(self) -> float:
+        """Root mean square orthogonal distance, mm (eq. 16 with the square)."""
+        return float(np.sqrt(np.mean(self.distances ** 2))) if self.distances.size else 0.0
+
+    @property
+    def max_error(self) -> float:
+        """Largest absolute orthogonal distance, mm."""
+        return float(np.max(np.abs(self.distances))) if self.distances.size else 0.0
+
+    @property
+    def p95_error(self) -> float:
+        """95th percentile of the absolute orthogonal distances, mm."""
+        return float(np.percentile(np.abs(self.distances), 95)) if self.distances.size else 0.0
+
+    @property
+    def n_ctrl(self) -> tuple[int, int]:
+        """Control points per direction ``(nu, nv)``."""
+        return int(self.poles.shape[0]), int(self.poles.shape[1])
+
+    def evaluate(self, uv: np.ndarray) -> np.ndarray:
+        """Surface points at ``(n, 2)`` parameters -> ``(n, 3)`` float mm."""
+        return surface_points(self.poles, self.knots_u, self.knots_v, uv, degree=self.degree)
+
+
 @dataclass(frozen=True)
-class SurfaceFit:
+class SurfaceFit(FittedSurface):
     """A fitted bicubic B-spline surface and its fit errors.
 
     Attributes:
@@ -56,29 +91,6 @@ class SurfaceFit:
     curves: tuple[CurveFit, CurveFit, CurveFit, CurveFit]
     rms_history: tuple[float, ...] = ()
 
-    @property
-    def rmse(self) -> float:
-        """Root mean square orthogonal distance, mm (eq. 16 with the square)."""
-        return float(np.sqrt(np.mean(self.distances ** 2))) if self.distances.size else 0.0
-
-    @property
-    def max_error(self) -> float:
-        """Largest absolute orthogonal distance, mm."""
-        return float(np.max(np.abs(self.distances))) if self.distances.size else 0.0
-
-    @property
-    def p95_error(self) -> float:
-        """95th percentile of the absolute orthogonal distances, mm."""
-        return float(np.percentile(np.abs(self.distances), 95)) if self.distances.size else 0.0
-
-    @property
-    def n_ctrl(self) -> tuple[int, int]:
-        """Control points per direction ``(nu, nv)``."""
-        return int(self.poles.shape[0]), int(self.poles.shape[1])
-
-    def evaluate(self, uv: np.ndarray) -> np.ndarray:
-        """Surface points at ``(n, 2)`` parameters -> ``(n, 3)`` float mm."""
-        return surface_points(self.poles, self.knots_u, self.knots_v, uv, degree=self.degree)
 
 
 def control_point_count(n_points: int, n_boundary: int) -> int:

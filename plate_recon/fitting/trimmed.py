@@ -50,7 +50,6 @@ from plate_recon.geometry.bspline import (
     basis_matrices,
     clamped_uniform_knots,
     surface_derivatives,
-    surface_points,
 )
 from plate_recon.geometry.polygons import (
     crossing_pairs,
@@ -73,9 +72,9 @@ from .fairing import (
 )
 from .flatten import flatten_plate
 from .joint import _solve_joint
-from .pcurves import PCurve, fit_pcurves, open_ctrl_count
+from .pcurves import PCurve, fit_pcurves
 from .projection import _project, _signed_distances, _unit_normals
-from .surface import DAMPING_START, _interior_design
+from .surface import DAMPING_START, FittedSurface, _interior_design
 
 #: Margin of the surface domain beyond the points' bounding rectangle, as a fraction of its
 #: larger side: room for the trim curves between and beyond the rim points.
@@ -87,16 +86,19 @@ LOOP_GAP_MM = 1.0
 MIN_HOLE_POINTS = 3
 #: Samples of each trim curve's knot span in the outlines drawn (:func:`trimmed_outline`).
 SAMPLES_PER_SPAN = 16
-#: ... and in the loop checks (a cubic span's chord error at 6 samples is ~1e-3 of its size).
-CHECK_SAMPLES_PER_SPAN = 6
+#: ... and in the loop checks (a cubic span's chord error at 4 samples is ~3e-3 of its size).
+CHECK_SAMPLES_PER_SPAN = 4
 #: Gauss-Legendre nodes per knot span in the area integral (integrands smooth on each span).
 AREA_GAUSS = 5
 #: Grid of the fold check (samples per direction of the domain).
 FOLD_GRID = 25
+#: Newton steps of a re-projection from the previous round's foot points (as the joint round;
+#: they start within a fraction of a spacing of the new foot point).
+REPROJECT_ITERATIONS = 10
 
 
 @dataclass(frozen=True)
-class TrimmedSurfaceFit:
+class TrimmedSurfaceFit(FittedSurface):
     """A bicubic B-spline surface trimmed by a plate's outline and holes, with its fit errors.
 
     Attributes:
@@ -148,26 +150,6 @@ class TrimmedSurfaceFit:
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
-    def rmse(self) -> float:
-        """Root mean square orthogonal distance of all points, mm."""
-        return float(np.sqrt(np.mean(self.distances ** 2))) if self.distances.size else 0.0
-
-    @property
-    def max_error(self) -> float:
-        """Largest absolute orthogonal distance, mm."""
-        return float(np.max(np.abs(self.distances))) if self.distances.size else 0.0
-
-    @property
-    def p95_error(self) -> float:
-        """95th percentile of the absolute orthogonal distances, mm."""
-        return float(np.percentile(np.abs(self.distances), 95)) if self.distances.size else 0.0
-
-    @property
-    def n_ctrl(self) -> tuple[int, int]:
-        """Control points per direction ``(nu, nv)``."""
-        return int(self.poles.shape[0]), int(self.poles.shape[1])
-
-    @property
     def n_corners(self) -> int:
         return len(self.outer)
 
@@ -177,10 +159,6 @@ class TrimmedSurfaceFit:
         if "area" not in self._cache:
             self._cache["area"] = trimmed_area(self)
         return self._cache["area"]
-
-    def evaluate(self, uv: np.ndarray) -> np.ndarray:
-        """Surface points at ``(n, 2)`` parameters -> ``(n, 3)`` float mm."""
-        return surface_points(self.poles, self.knots_u, self.knots_v, uv, degree=self.degree)
 
     def loops_uv(self, per_span: int = SAMPLES_PER_SPAN) -> list[np.ndarray]:
         """The trim loops as closed uv polylines (no repeated first point): the outline
@@ -386,7 +364,7 @@ def _fit_surface(pts: np.ndarray, uv0: np.ndarray, nu: int, nv: int,
     # Round 2: foot points, the weight chosen by GCV.
     poles, lam, rel = _point_fit(pts, uv, ku, kv, g_dense, None if auto else config.fairing_weight,
                                  sigma2)
-    uv = _project(poles, ku, kv, pts, uv)
+    uv = _project(poles, ku, kv, pts, uv, iterations=REPROJECT_ITERATIONS)
     dist = _signed_distances(poles, ku, kv, pts, uv)
     rms = float(np.sqrt(np.mean(dist ** 2)))
     history.append(rms)
@@ -400,7 +378,7 @@ def _fit_surface(pts: np.ndarray, uv0: np.ndarray, nu: int, nv: int,
         poles, uv = best[0], best[1]
         normals = _unit_normals(poles, ku, kv, uv)
         new = _solve_joint(poles, ku, kv, pts, uv, normals, empty3, empty2, fair, damping)
-        new_uv = _project(new, ku, kv, pts, uv)
+        new_uv = _project(new, ku, kv, pts, uv, iterations=REPROJECT_ITERATIONS)
         new_dist = _signed_distances(new, ku, kv, pts, new_uv)
         rms = float(np.sqrt(np.mean(new_dist ** 2)))
         history.append(rms)
@@ -505,8 +483,10 @@ def _prepare_plate(chains_xyz, holes_xyz, interior) -> _Plate:
     margin = MARGIN_REL * float(np.max(hi - lo))
     lo, hi = lo - margin, hi + margin
     area = abs(signed_area(flat[outer_idx])) - sum(abs(signed_area(flat[h])) for h in hole_idx)
-    # The rim's noise, as the four-sided path measures it: 3-D curves through the chains.
-    sigma2 = _fit_curves(chains, n_ctrl=[open_ctrl_count(len(c)) for c in chains])[1]
+    # The rim's noise as the four-sided path measures it where GCV cannot decide
+    # (curves._fit_curves): 3-D curves of about half as many control points as points.
+    small = [max(DEGREE + 1, (len(c) + 1) // 2) for c in chains]
+    sigma2 = _fit_curves(chains, n_ctrl=small, fairing=FAIRING_FLOOR_REL)[1]
     return _Plate(chains=chains, points=pts, n_outline=n_out, hole_index=hole_idx,
                   n_interior=len(inner), uv0=(flat - lo) / (hi - lo),
                   lengths=(float(hi[0] - lo[0]), float(hi[1] - lo[1])),

@@ -100,6 +100,18 @@ class OutlinePlate:
         """Indices of the interior points."""
         return np.flatnonzero(self.labels == INTERIOR)
 
+    def truth(self, *, grid: int = 61):
+        """The true plate as :class:`plate_recon.lab.truth.FaceTruth`: the surface sampled on a
+        ``grid x grid`` uv grid inside the outline and off the holes, the true loops in 3-D."""
+        from .truth import FaceTruth
+
+        g = np.linspace(0.0, 1.0, grid)
+        uv = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+        uv = uv[_inside_plate(uv, self.outline_uv, list(self.holes_uv))]
+        return FaceTruth(surface_points=self.surface(uv), outline=self.surface(self.outline_uv),
+                         holes=tuple(self.surface(h) for h in self.holes_uv),
+                         area_mm2=self.true_area)
+
 
 # ------------------------------------------------------------------------ surfaces
 
@@ -356,4 +368,21 @@ def analytic_outline_plate(rng: np.random.Generator | int | None, *, kind: str,
                           noise_mm=noise_mm, bow_rel=bow_rel, surface_kind=surface_kind,
                           name=f"{surface_kind}-{kind}")
     plate.meta["turn_deg"] = turn
+    return plate
+
+
+def hull_outline_plate(face, rng: np.random.Generator | int | None, *, kind: str,
+                       size: tuple[float, float], n_points: int = 80, noise_mm: float = 0.0,
+                       bow_rel: float = 0.03) -> OutlinePlate:
+    """An :func:`outline_plate` cut from a real hull face (:class:`plate_recon.lab.hulls.HullFace`,
+    mm): the hull patch of :func:`plate_recon.lab.hulls.hull_plate` (``size = (L, W)``, length
+    along the ship, arc-length parametrised) with the shape ``kind`` laid onto it."""
+    from .hulls import hull_plate
+
+    rng = np.random.default_rng(rng)
+    patch = hull_plate(face, rng, size_mm=(size[1], size[0]), curved_edges=False, max_tries=15)
+    plate = outline_plate(rng, kind=kind, surface=patch.surface, size=size, n_points=n_points,
+                          noise_mm=noise_mm, bow_rel=bow_rel, surface_kind="hull",
+                          name=f"{getattr(face, 'name', 'hull')}-{kind}")
+    plate.meta["hull"] = patch.meta.get("hull")
     return plate

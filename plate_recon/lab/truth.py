@@ -16,6 +16,10 @@ edge they were measured from. :func:`true_deviation` compares a fit with both:
 :func:`edge_inplane_floor` gives the smallest in-plane edge error any unbiased estimate can
 reach from a plate's boundary points at a given noise, to judge the second against.
 
+:func:`face_deviation` measures a face of any outline (trimmed, with holes, or four-sided)
+against a :class:`FaceTruth` (dense samples of the true surface, outline and holes), for
+``benchmarks/trimmed.py``.
+
 Lengths in mm.
 """
 
@@ -31,7 +35,8 @@ from plate_recon.lab.hulls import true_patch_samples
 from plate_recon.lab.labelled import labelled_chains
 from plate_recon.lab.synthetic import edge_uv, surface_normals
 
-__all__ = ["TrueDeviation", "edge_inplane_floor", "polyline_offsets", "true_deviation"]
+__all__ = ["FaceDeviation", "FaceTruth", "TrueDeviation", "edge_inplane_floor", "face_deviation",
+           "face_loops", "polyline_offsets", "true_deviation"]
 
 #: Samples of each fitted boundary curve for the edge distances (the polyline's chord error
 #: on a 12 m edge bent at 2 m radius is 6e-4 mm).
@@ -150,3 +155,106 @@ def edge_inplane_floor(plate, *, samples: int = 41) -> float:
         t = chord_length_params(pts[chain])
         lev.append(1.0 / t.size + (s - t.mean()) ** 2 / np.sum((t - t.mean()) ** 2))
     return float(np.sqrt(np.mean(np.concatenate(lev))))
+
+
+# ---------------------------------------------------------------- faces of any outline (issue 12)
+
+
+@dataclass(frozen=True)
+class FaceTruth:
+    """What a plate of any outline truly is, as dense samples (mm).
+
+    Attributes:
+        surface_points: ``(m, 3)`` samples of the true surface inside the plate (off its holes).
+        outline: ``(k, 3)`` the true outline, a closed polyline (first point not repeated).
+        holes: each true hole's rim, a closed polyline.
+        area_mm2: the true plate's area.
+    """
+
+    surface_points: np.ndarray
+    outline: np.ndarray
+    holes: tuple[np.ndarray, ...]
+    area_mm2: float
+
+
+@dataclass(frozen=True)
+class FaceDeviation:
+    """Deviation of one fitted face (trimmed or four-sided) from the true plate (mm, RMS).
+
+    Attributes:
+        true_rms, true_max: the true surface samples to the fitted surface.
+        edge_rms, edge_max: true outline samples to the face's outline (3-D).
+        hole_edge_rms: true hole rim samples to the face's hole loops (nan without holes).
+        area_error: (face area - true area) / true area.
+        holes_open: every sample deep inside a true hole (its rim shrunk to 60 % about its
+            centre on the surface) lies outside the face (True without holes).
+        valid: BRepCheck valid, one outer wire and one inner wire per true hole.
+    """
+
+    true_rms: float
+    true_max: float
+    edge_rms: float
+    edge_max: float
+    hole_edge_rms: float
+    area_error: float
+    holes_open: bool
+    valid: bool
+
+
+def _closed(line: np.ndarray) -> np.ndarray:
+    return np.vstack([line, line[:1]])
+
+
+def face_loops(fit) -> list[np.ndarray]:
+    """The loops of a fitted face as closed 3-D polylines (first point not repeated): a
+    trimmed fit's outline and holes, or a four-sided fit's four boundary iso-curves."""
+    from plate_recon.fitting import TrimmedSurfaceFit, trimmed_outline
+
+    if isinstance(fit, TrimmedSurfaceFit):
+        return trimmed_outline(fit)
+    t = np.linspace(0.0, 1.0, CURVE_SAMPLES)[:-1]
+    z, o = np.zeros_like(t), np.ones_like(t)
+    return [np.vstack([fit.evaluate(np.stack(c, 1))
+                       for c in ((t, z), (o, t), (1 - t, o), (z, 1 - t))])]
+
+
+def face_deviation(fit, face, truth: FaceTruth) -> FaceDeviation:
+    """Compare a fitted face (``fit`` and its OCCT ``face``, same coordinates) with the truth."""
+    from OCP.BRepCheck import BRepCheck_Analyzer
+    from OCP.BRepClass import BRepClass_FaceClassifier
+    from OCP.BRepGProp import BRepGProp
+    from OCP.gp import gp_Pnt2d
+    from OCP.GProp import GProp_GProps
+    from OCP.TopAbs import TopAbs_OUT
+
+    from plate_recon.fitting.occ_trimmed import wire_counts
+
+    dev = np.abs(surface_distances(fit, truth.surface_points)[0])
+    loops = face_loops(fit)
+    edge = np.linalg.norm(polyline_offsets(truth.outline, _closed(loops[0])), axis=1)
+    hole_err = []
+    open_ = True
+    for h in truth.holes:
+        near = [np.linalg.norm(polyline_offsets(h, _closed(lp)), axis=1) for lp in loops[1:]]
+        hole_err.append(np.min(near, axis=0) if near else
+                        np.linalg.norm(polyline_offsets(h, _closed(loops[0])), axis=1))
+        _, uv = surface_distances(fit, h)
+        centre = uv.mean(axis=0)
+        inner = centre + 0.6 * (uv - centre)
+        g = np.linspace(0.0, 1.0, 5)[1:-1]
+        deep = np.vstack([inner, centre[None]] + [centre + f * (inner - centre) for f in g])
+        states = [BRepClass_FaceClassifier(face, gp_Pnt2d(float(u), float(v)), 1e-7).State()
+                  for u, v in deep]
+        open_ &= all(s == TopAbs_OUT for s in states)
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(face, props)
+    valid = BRepCheck_Analyzer(face).IsValid() and wire_counts(face) == (1, len(truth.holes))
+
+    def rms(a: np.ndarray) -> float:
+        return float(np.sqrt(np.mean(np.square(a))))
+
+    return FaceDeviation(true_rms=rms(dev), true_max=float(dev.max()), edge_rms=rms(edge),
+                         edge_max=float(edge.max()),
+                         hole_edge_rms=rms(np.concatenate(hole_err)) if hole_err else float("nan"),
+                         area_error=float(props.Mass() / truth.area_mm2 - 1.0),
+                         holes_open=bool(open_), valid=bool(valid))
