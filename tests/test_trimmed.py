@@ -115,6 +115,29 @@ def test_closed_pcurve_matches_occt_and_reverses():
     np.testing.assert_allclose(d[2, 0], d[2, 1], rtol=1e-5)
 
 
+def test_flattening_keeps_lengths_on_a_plate_rolled_by_85_deg():
+    """The start parameters of a plate turning 85 deg across its girth: the conformal map keeps
+    the lengths (the plane projection shrinks them by up to cos 42.5 deg = 0.74)."""
+    from plate_recon.fitting.flatten import flatten_plate
+
+    plate = analytic_outline_plate(8, kind="hole1", surface_kind="rolled", n_points=120,
+                                   turn_deg=85.0, placed=False)
+    holes = [np.asarray(h) for h in plate.holes]
+    uv, conformal = flatten_plate(plate.points, np.asarray(plate.loop), holes)
+    assert conformal
+    true_xy = plate.uv * np.asarray(plate.size)            # isometric plane coordinates, mm
+    i, j = np.triu_indices(plate.n, 1)
+    d_flat = np.linalg.norm(uv[i] - uv[j], axis=1)
+    d_true = np.linalg.norm(true_xy[i] - true_xy[j], axis=1)
+    assert np.max(np.abs(d_flat / d_true - 1)) < 0.02
+    from plate_recon.geometry.frames import plate_frame
+
+    c, frame = plate_frame(plate.points)
+    proj = (plate.points - c) @ frame[:2].T
+    d_proj = np.linalg.norm(proj[i] - proj[j], axis=1)
+    assert np.max(np.abs(d_proj / d_true - 1)) > 0.15        # what the projection would do
+
+
 # ------------------------------------------------------------------------ L-shaped plate
 
 
@@ -192,6 +215,7 @@ def test_two_holes_give_two_inner_wires_and_stay_open(hole_plate, hole_fit):
     assert wire_counts(face) == (1, 2)
     assert hole_fit.area == pytest.approx(hole_plate.true_area, rel=0.01)
     assert occ_area(face) == pytest.approx(hole_fit.area, rel=1e-4)
+    assert wire_counts(occ_face(hole_fit)) == (1, 2)            # occ_face dispatches on the kind
     # Points well inside a hole are outside the face: no surface across the holes.
     in_holes = true_samples(hole_plate, 3000, inside=False)
     assert len(in_holes) > 30

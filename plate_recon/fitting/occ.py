@@ -65,7 +65,9 @@ def occ_surface(fit: SurfaceFit):
 
 
 def occ_face(fit: SurfaceFit, *, tolerance: float = 1e-6):
-    """A ``TopoDS_Face`` on the fitted surface bounded by its natural [0,1]^2 limits.
+    """A ``TopoDS_Face`` on the fitted surface bounded by its natural [0,1]^2 limits (a
+    :class:`~.trimmed.TrimmedSurfaceFit` gets its trimmed face,
+    :func:`~.occ_trimmed.occ_trimmed_face`).
 
     Args:
         fit: the fitted surface.
@@ -74,6 +76,12 @@ def occ_face(fit: SurfaceFit, *, tolerance: float = 1e-6):
     Raises:
         FitError: when the face cannot be built or ``BRepCheck_Analyzer`` finds it invalid.
     """
+    from .trimmed import TrimmedSurfaceFit
+
+    if isinstance(fit, TrimmedSurfaceFit):
+        from .occ_trimmed import occ_trimmed_face
+
+        return occ_trimmed_face(fit)
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace
     from OCP.BRepCheck import BRepCheck_Analyzer
 
