@@ -36,6 +36,12 @@ class ReconConfig:
         max_rmse_mm: if set, a plate whose fitted face is further than this (RMS, mm) from
             its points fails with a FitError instead of being written: a quality gate for
             batch jobs.
+        n_corners: corners of the outline; None = as many as the outline turns at (three or
+            more; four on an ordinary plate), see :func:`plate_recon.geometry.loops.pick_corners`.
+        outline: the face's shape: ``"coons"`` (the paper's four-sided Coons-based face; needs
+            four corners and no hole), ``"trimmed"`` (one surface over the plate trimmed by its
+            outline and holes), or ``"auto"`` (Coons for four corners and no hole, else
+            trimmed).
         joint_boundary: after the paper's rounds with the boundary control rows fixed
             (eq. 10-15), re-solve the whole net, boundary rows included, against boundary
             and interior points together, so that the interior points near an edge inform
@@ -57,11 +63,22 @@ class ReconConfig:
     fit_min_gain: float = 0.01
     joint_boundary: bool = True
     max_rmse_mm: float | None = None
+    n_corners: int | None = None
+    outline: str = "auto"
+
+    def __post_init__(self) -> None:
+        if self.outline not in OUTLINES:
+            raise ValueError(f"outline must be one of {', '.join(OUTLINES)}, got {self.outline!r}")
+        if self.n_corners is not None and self.n_corners < 3:
+            raise ValueError(f"n_corners must be at least 3, got {self.n_corners}")
 
     def with_(self, **changes) -> ReconConfig:
         """A copy with some fields changed."""
         return replace(self, **changes)
 
+
+#: Values of ``ReconConfig.outline``.
+OUTLINES = ("auto", "coons", "trimmed")
 
 DEFAULT_CONFIG = ReconConfig()
 

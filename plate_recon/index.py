@@ -41,7 +41,7 @@ from scipy.spatial import Delaunay, QhullError
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import InputError
 from plate_recon.geometry.frames import as_points, knn, principal_frame, project_neighbourhoods
-from plate_recon.geometry.triangulation import surface_triangles
+from plate_recon.geometry.triangulation import PlateMesh, plate_mesh, surface_triangles
 
 FLAT_ANGLE_DEG = 160.0
 """Default: a rim triangle whose angle opposite the rim edge exceeds this is outside."""
@@ -58,6 +58,7 @@ def topological_index(
     *,
     k: int | None = None,
     config: ReconConfig = DEFAULT_CONFIG,
+    mesh: PlateMesh | None = None,
     flat_angle_deg: float = FLAT_ANGLE_DEG,
     length_factor: float = LENGTH_FACTOR,
 ) -> np.ndarray:
@@ -72,6 +73,11 @@ def topological_index(
         config: pipeline options (``full_neighbourhood_max``, ``index_k``).
         flat_angle_deg: peel rim triangles whose angle opposite the rim edge exceeds this.
         length_factor: peel rim triangles whose rim edge exceeds this many local spacings.
+        mesh: the plate's triangulation (:func:`plate_recon.geometry.triangulation.plate_mesh`)
+            when the caller has it; made here otherwise. Used for whole-plate neighbourhoods:
+            its plane picture (unrolled for curved plates), its Delaunay triangles and its
+            holes (triangles spanning a hole are left out like peeled ones, so a hole's rim
+            points get an index below 1).
 
     Returns:
         ``(n,)`` float in [0, 1]: 1.0 inside, ~0.5 on a straight edge, ~0.25 at a
@@ -84,29 +90,24 @@ def topological_index(
     principal_frame(p)  # raises InputError for degenerate (collinear) input
     flat = np.deg2rad(flat_angle_deg)
     if k is None and len(p) <= config.full_neighbourhood_max:
-        return _full_index(p, flat, length_factor)
+        return _full_index(plate_mesh(p) if mesh is None else mesh, len(p), flat, length_factor)
     kk = config.index_k if k is None else int(k)
     if kk < 3:
         raise InputError(f"index neighbourhood k must be at least 3, got {kk}")
     return _knn_index(p, min(kk, len(p) - 1), flat, length_factor)
 
 
-def _full_index(p: np.ndarray, flat: float, length_factor: float) -> np.ndarray:
-    """Whole plate as the neighbourhood of every point: one plane, one triangulation."""
-    centroid, axes, sv = principal_frame(p)
-    uv = (p - centroid) @ axes[:2].T / sv[0]  # scaled to O(1) for qhull
-    try:
-        tri = Delaunay(uv)
-    except QhullError as exc:  # pragma: no cover - principal_frame rejects what qhull would
-        raise InputError(f"points cannot be triangulated: {exc}") from exc
-    alive, angles = surface_triangles(uv, tri.simplices, tri.neighbors, flat, length_factor)
+def _full_index(mesh: PlateMesh, n: int, flat: float, length_factor: float) -> np.ndarray:
+    """Whole plate as the neighbourhood of every point: one plane picture, one triangulation."""
+    alive, angles = surface_triangles(mesh.uv, mesh.simplices, mesh.neighbors, flat, length_factor)
+    alive &= ~mesh.hole
     total = np.bincount(
-        tri.simplices[alive].ravel(), weights=angles[alive].ravel(), minlength=len(p)
+        mesh.simplices[alive].ravel(), weights=angles[alive].ravel(), minlength=n
     )
     index = _normalise(total)
-    if len(tri.coplanar):
+    if len(mesh.coplanar):
         # qhull leaves exact duplicates out of the triangulation: give them their twin's value
-        index[tri.coplanar[:, 0]] = index[tri.coplanar[:, 2]]
+        index[mesh.coplanar[:, 0]] = index[mesh.coplanar[:, 2]]
     return index
 
 

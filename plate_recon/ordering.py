@@ -1,10 +1,21 @@
-"""Steps 4-5: order the boundary points into one closed loop and split it into four chains.
+"""Steps 4-5: order the boundary points into closed loops and split the outline into chains.
 
-The loop is the shortest closed tour through the boundary points (a travelling-salesman
-tour; the paper uses simulated annealing). On the sizes of a plate's boundary (tens to a few
-hundred points) a 2-opt + Or-opt local search from two starts, followed by seeded
-double-bridge kicks (iterated local search), finds the optimum or a tour within a fraction of
-a percent of it, deterministically for a given seed.
+Two orderings:
+
+* **along the rims** (when the plate's triangulation is given, as the pipeline does): the
+  boundary points are ordered along the rim loops of the plate's surface triangulation
+  (:class:`plate_recon.geometry.triangulation.PlateMesh`: the outline and one loop per hole),
+  a point off the rims at the place of its nearest rim segment (:func:`rim_order`). The rim
+  is a hard constraint: a loop never crosses the plate, and holes get loops of their own.
+* **the paper's tour**: the shortest closed tour through the boundary points (a
+  travelling-salesman tour; the paper uses simulated annealing). On the sizes of a plate's
+  boundary (tens to a few hundred points) a 2-opt + Or-opt local search from two starts,
+  followed by seeded double-bridge kicks (iterated local search), finds the optimum or a tour
+  within a fraction of a percent of it, deterministically for a given seed
+  (:func:`order_boundary`). One loop only: no holes.
+
+The outline is split at its corners (:func:`select_corners`; four by the paper's rule, any
+number by the outline's shape) into corner-to-corner chains.
 """
 
 from __future__ import annotations
@@ -13,10 +24,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import OrderingError
+from .errors import ClassificationError, OrderingError
 from .geometry.frames import plate_frame
+from .geometry.loops import MIN_CORNERS, pick_corners, signed_area
+from .geometry.triangulation import PlateMesh
 
-CORNER_RULES = ("lowest-index", "turning")
+#: ``lowest-index``: the paper's four corners of lowest index; ``turning``: four corners of
+#: largest ``|I - 0.5|`` (concave corners too); ``shape``: the points where the outline turns
+#: in the plate's plane (:func:`plate_recon.geometry.loops.pick_corners`), as many as it turns
+#: at (or ``n_corners``).
+CORNER_RULES = ("lowest-index", "turning", "shape")
 
 
 @dataclass(frozen=True)
@@ -24,16 +41,20 @@ class BoundaryChains:
     """The ordered boundary of a plate.
 
     Attributes:
-        loop: ``(k,) int`` indices into the points, closed tour order, starting at ``corners[0]``,
-            counter-clockwise seen from the plate normal (:func:`plate_frame`).
-        corners: ``(4,) int`` indices into the points, in loop order.
-        chains: four ``(k_i,) int`` arrays; ``chains[i]`` runs from ``corners[i]`` to
-            ``corners[(i + 1) % 4]`` in loop order, both ends included.
+        loop: ``(k,) int`` indices into the points, the outline in loop order, starting at
+            ``corners[0]``, counter-clockwise seen from the plate normal (:func:`plate_frame`).
+        corners: ``(c,) int`` indices into the points, in loop order (four on a four-sided
+            plate).
+        chains: ``c`` arrays ``(k_i,) int``; ``chains[i]`` runs from ``corners[i]`` to
+            ``corners[(i + 1) % c]`` in loop order, both ends included.
+        holes: one ``(h,) int`` array per hole, its rim in loop order, the plate on its left
+            seen from the plate normal (clockwise).
     """
 
     loop: np.ndarray
     corners: np.ndarray
-    chains: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    chains: tuple[np.ndarray, ...]
+    holes: tuple[np.ndarray, ...] = ()
 
 
 def tour_length(points: np.ndarray, tour: np.ndarray) -> float:
@@ -164,76 +185,158 @@ def order_boundary(points: np.ndarray, *, seed: int = 0, kicks: int | None = Non
     return np.roll(best, -start)
 
 
+def _ccw_seen_from_normal(points: np.ndarray, loop: np.ndarray) -> bool:
+    """True when ``loop`` runs counter-clockwise seen from the plate normal (:func:`plate_frame`
+    of all ``points``)."""
+    centroid, frame = plate_frame(points)
+    return signed_area((points - centroid) @ frame[:2].T, loop) >= 0
+
+
 def _orient_ccw(points: np.ndarray, loop: np.ndarray, frame_points: np.ndarray) -> np.ndarray:
     """Reverse ``loop`` if it runs clockwise seen from the plate normal."""
     centroid, frame = plate_frame(frame_points)
-    local = (points[loop] - centroid) @ frame[:2].T
-    x, y = local[:, 0], local[:, 1]
-    area = 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
-    return loop if area >= 0 else np.concatenate([loop[:1], loop[1:][::-1]])
+    if signed_area((points - centroid) @ frame[:2].T, loop) >= 0:
+        return loop
+    return np.concatenate([loop[:1], loop[1:][::-1]])
 
 
 def select_corners(
-    index: np.ndarray, loop: np.ndarray, *, rule: str = "lowest-index", min_separation: int | None = None
+    index: np.ndarray,
+    loop: np.ndarray,
+    *,
+    rule: str = "lowest-index",
+    min_separation: int | None = None,
+    uv: np.ndarray | None = None,
+    n_corners: int | None = None,
 ) -> np.ndarray:
-    """Pick four corners on the boundary loop -> ``(4,) int`` point indices in loop order.
+    """Pick the corners on the outline -> ``(c,) int`` point indices in loop order.
 
     ``rule="lowest-index"`` is the paper's: the four boundary points of lowest index (an
     interior angle of theta gives I = theta / 2 pi, so convex corners are lowest).
     ``rule="turning"`` ranks by ``|I - 0.5|``, the departure from a straight edge, so concave
-    corners (I ~ 0.75) count too. Either way two corners must lie at least ``min_separation``
+    corners (I ~ 0.75) count too. For both, two corners must lie at least ``min_separation``
     loop steps apart (default ``max(1, k // 16)``, relaxed if four cannot be found), so that
-    one blunt corner sampled by two points does not take two of the four places.
+    one blunt corner sampled by two points does not take two of the four places; ``n_corners``
+    other than four takes that many instead. ``rule="shape"`` takes the points where the
+    outline turns in the plane picture ``uv`` (:func:`plate_recon.geometry.loops.pick_corners`):
+    as many as it turns at, or ``n_corners``.
 
     Args:
         index: ``(m,) float`` index of every point (indexed by the loop's entries).
-        loop: ``(k,) int`` the ordered boundary.
+        loop: ``(k,) int`` the ordered boundary, counter-clockwise in ``uv``.
+        uv: ``(m, 2) float`` plane picture of the points, needed by ``"shape"``.
 
     Raises:
-        OrderingError: fewer than four boundary points or an unknown rule.
+        OrderingError: too few boundary points, an unknown rule, or ``"shape"`` without ``uv``.
     """
     loop = np.asarray(loop)
     k = len(loop)
-    if k < 4:
-        raise OrderingError(f"need at least 4 boundary points for four corners, got {k}")
+    want = 4 if n_corners is None else int(n_corners)
     if rule not in CORNER_RULES:
         raise OrderingError(f"unknown corner rule {rule!r}; use one of {', '.join(CORNER_RULES)}")
+    if want < MIN_CORNERS:
+        raise OrderingError(f"an outline needs at least {MIN_CORNERS} corners, got {want}")
+    if k < max(want, 4):
+        raise OrderingError(f"need at least {max(want, 4)} boundary points for {want} corners, "
+                            f"got {k}")
+    if rule == "shape":
+        if uv is None:
+            raise OrderingError("the 'shape' corner rule needs the plate's plane picture")
+        try:
+            return pick_corners(uv, loop, n=n_corners)
+        except ClassificationError as exc:
+            raise OrderingError(str(exc)) from exc
     values = np.asarray(index, dtype=float)[loop]
     score = values if rule == "lowest-index" else -np.abs(values - 0.5)
     ranking = np.argsort(score, kind="stable")
-    sep = max(1, k // 16) if min_separation is None else min_separation
+    sep = max(1, k // (4 * want)) if min_separation is None else min_separation
     while True:
         chosen: list[int] = []
         for pos in ranking:
             gaps = [min(abs(pos - c), k - abs(pos - c)) for c in chosen]
             if all(g >= sep for g in gaps):
                 chosen.append(int(pos))
-                if len(chosen) == 4:
+                if len(chosen) == want:
                     break
-        if len(chosen) == 4 or sep <= 1:
+        if len(chosen) == want or sep <= 1:
             break
         sep -= 1
     chosen.sort()
     return loop[np.asarray(chosen)]
 
 
-def split_chains(loop: np.ndarray, corners: np.ndarray) -> BoundaryChains:
-    """Split ``loop`` at ``corners`` (in loop order) into four corner-to-corner chains."""
+def split_chains(
+    loop: np.ndarray, corners: np.ndarray, holes: tuple[np.ndarray, ...] = ()
+) -> BoundaryChains:
+    """Split ``loop`` at ``corners`` (in loop order) into corner-to-corner chains."""
     loop = np.asarray(loop)
     positions = np.array([int(np.flatnonzero(loop == c)[0]) for c in corners])
-    if len(set(positions.tolist())) != 4:
-        raise OrderingError("the four corners must be four different boundary points")
+    c = len(positions)
+    if len(set(positions.tolist())) != c or c < MIN_CORNERS:
+        raise OrderingError(f"the corners must be at least {MIN_CORNERS} different boundary points")
     order = np.argsort(positions)
     positions, corners = positions[order], np.asarray(corners)[order]
     loop = np.roll(loop, -positions[0])
     positions = positions - positions[0]
     k = len(loop)
     chains = []
-    for i in range(4):
-        start, stop = positions[i], positions[(i + 1) % 4] if i < 3 else k
-        chain = loop[start : stop + 1] if i < 3 else np.append(loop[start:], loop[0])
+    for i in range(c):
+        start, stop = positions[i], positions[(i + 1) % c] if i < c - 1 else k
+        chain = loop[start : stop + 1] if i < c - 1 else np.append(loop[start:], loop[0])
         chains.append(chain)
-    return BoundaryChains(loop=loop, corners=corners, chains=tuple(chains))  # type: ignore[arg-type]
+    return BoundaryChains(loop=loop, corners=corners, chains=tuple(chains), holes=tuple(holes))
+
+
+def rim_order(
+    mesh: PlateMesh, is_boundary: np.ndarray
+) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """Order boundary points along the rim loops of the plate's triangulation.
+
+    A boundary point on a rim takes its place on it; one off the rims (a classifier may call an
+    interior point next to the edge boundary) the place of the nearest rim segment in the plane
+    picture; rim points that are not boundary points are left out. Hole loops with fewer than
+    three boundary points are dropped (their points join the nearest other loop).
+
+    Args:
+        mesh: the plate's triangulation (its ``uv``, ``outer`` and ``holes``).
+        is_boundary: ``(n,) bool``.
+
+    Returns:
+        ``(outer (k,) int, holes)``: the outline counter-clockwise in ``mesh.uv`` and each hole
+        clockwise (the plate on its left), as the rims run.
+    """
+    uv = mesh.uv
+    boundary = np.flatnonzero(is_boundary)
+    loops = [mesh.outer, *mesh.holes]
+    while True:
+        pos = np.full(len(uv), np.nan)
+        owner = np.full(len(uv), -1)
+        for li, lp in enumerate(loops):
+            pos[lp] = np.arange(len(lp), dtype=float)
+            owner[lp] = li
+        off = boundary[owner[boundary] < 0]
+        if off.size:
+            # nearest segment of any loop: its loop and the fractional place along it
+            segs_a = np.concatenate([uv[lp] for lp in loops])
+            segs_b = np.concatenate([uv[np.roll(lp, -1)] for lp in loops])
+            seg_loop = np.concatenate([np.full(len(lp), li) for li, lp in enumerate(loops)])
+            seg_pos = np.concatenate([np.arange(len(lp), dtype=float) for lp in loops])
+            d = segs_b - segs_a
+            rel = uv[off][:, None, :] - segs_a[None, :, :]
+            t = np.clip(np.einsum("psk,sk->ps", rel, d) / np.maximum(np.einsum("sk,sk->s", d, d),
+                                                                      1e-300), 0.0, 1.0)
+            dist = np.linalg.norm(rel - t[:, :, None] * d[None, :, :], axis=2)
+            best = np.argmin(dist, axis=1)
+            owner[off] = seg_loop[best]
+            pos[off] = seg_pos[best] + t[np.arange(off.size), best]
+        ordered = []
+        for li in range(len(loops)):
+            members = boundary[owner[boundary] == li]
+            ordered.append(members[np.argsort(pos[members], kind="stable")])
+        short = [li for li in range(1, len(loops)) if len(ordered[li]) < 3]
+        if not short:
+            return ordered[0], tuple(ordered[1:])
+        loops = [lp for li, lp in enumerate(loops) if li not in short]
 
 
 def boundary_chains(
@@ -243,34 +346,56 @@ def boundary_chains(
     *,
     seed: int = 0,
     corner_rule: str = "lowest-index",
+    mesh: PlateMesh | None = None,
+    n_corners: int | None = None,
 ) -> BoundaryChains:
-    """Order the boundary points, pick four corners and split into chains.
+    """Order the boundary points, pick the corners and split the outline into chains.
 
     Args:
         points: ``(n, 3) float`` all points of the plate (mm).
         index: ``(n,) float`` topological index of every point.
-        is_boundary: ``(n,) bool`` boundary classification.
+        is_boundary: ``(n,) bool`` boundary classification (outline and hole rims).
+        seed: seed of the paper's tour (without ``mesh``).
+        corner_rule: one of :data:`CORNER_RULES`.
+        mesh: the plate's triangulation: order along its rim loops (:func:`rim_order`), holes
+            included; None = the paper's shortest tour through all boundary points, one loop.
+        n_corners: corners wanted (None: four, or as the outline's shape says with ``"shape"``).
 
     Returns:
-        :class:`BoundaryChains` with indices into ``points``; the loop runs counter-clockwise
-        seen from the plate normal and starts at the corner nearest the plate frame's
-        (-e1, -e2) direction, so the result does not depend on the input order.
+        :class:`BoundaryChains` with indices into ``points``; the outline runs
+        counter-clockwise seen from the plate normal and starts at the corner nearest the plate
+        frame's (-e1, -e2) direction, so the result does not depend on the input order.
 
     Raises:
-        OrderingError: fewer than four boundary points.
+        OrderingError: too few boundary points for the corners.
     """
     points = np.asarray(points, dtype=float)
     boundary = np.flatnonzero(is_boundary)
     if len(boundary) < 4:
         raise OrderingError(
-            f"need at least 4 boundary points to split into four chains, got {len(boundary)}"
+            f"need at least 4 boundary points to split the outline into chains, got {len(boundary)}"
         )
-    loop = boundary[order_boundary(points[boundary], seed=seed)]
-    loop = _orient_ccw(points, loop, points)
-    corners = select_corners(index, loop, rule=corner_rule)
+    holes: tuple[np.ndarray, ...] = ()
+    if mesh is None:
+        loop = _orient_ccw(points, boundary[order_boundary(points[boundary], seed=seed)], points)
+        centroid, frame = plate_frame(points)
+        uv = (points - centroid) @ frame[:2].T
+    else:
+        uv = mesh.uv
+        loop, holes = rim_order(mesh, is_boundary)
+        if len(loop) < 4:
+            raise OrderingError(
+                f"need at least 4 points on the outline to split it into chains, got {len(loop)}"
+            )
+    corners = select_corners(index, loop, rule=corner_rule, uv=uv, n_corners=n_corners)
+    if not _ccw_seen_from_normal(points, loop):
+        # loops are walked in the picture; the report's sense is the plate normal's
+        loop = np.concatenate([loop[:1], loop[1:][::-1]])
+        holes = tuple(np.concatenate([h[:1], h[1:][::-1]]) for h in holes)
     centroid, frame = plate_frame(points)
     local = (points[corners] - centroid) @ frame[:2].T
     first = corners[int(np.argmin(local[:, 0] + local[:, 1]))]
     loop = np.roll(loop, -int(np.flatnonzero(loop == first)[0]))
-    corners = np.array([c for c in loop if c in set(corners.tolist())])
-    return split_chains(loop, corners)
+    corner_set = set(corners.tolist())
+    corners = np.array([c for c in loop if c in corner_set])
+    return split_chains(loop, corners, holes)

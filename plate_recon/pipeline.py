@@ -17,7 +17,7 @@ from .dedup import Dedup, remove_duplicates
 from .errors import FitError, InputError
 from .geometry.frames import plate_frame
 from .io import PointCloud, as_point_array, read_points
-from .labels import BOUNDARY, CORNER, INTERIOR, label_names
+from .labels import BOUNDARY, CORNER, HOLE, INTERIOR, label_names
 from .ordering import BoundaryChains, boundary_chains
 
 if TYPE_CHECKING:
@@ -55,12 +55,14 @@ class Classification:
 
     Attributes:
         points: ``(n, 3) float`` input points, mm.
-        labels: ``(n,) int8`` 0 interior, 1 boundary, 2 corner, for every input point
-            (a removed duplicate has the label of the point it duplicates).
+        labels: ``(n,) int8`` 0 interior, 1 boundary, 2 corner, 3 hole (on a hole's rim), for
+            every input point (a removed duplicate has the label of the point it duplicates).
         index: ``(n,) float`` topological index of every input point.
-        corners: ``(4,) int`` input indices of the corners in loop order.
-        chains: four ``(k_i,) int`` arrays of input indices, corner to corner, each starting
+        corners: ``(c,) int`` input indices of the corners in loop order (four on a four-sided
+            plate).
+        chains: ``c`` arrays ``(k_i,) int`` of input indices, corner to corner, each starting
             where the previous ended.
+        holes: one ``(h,) int`` array of input indices per hole, its rim in order.
         dedup: the duplicate removal (``dedup.kept`` maps unique -> input indices).
         ordering: the boundary in unique-point indices.
         origin: ``(3,) float`` local origin subtracted before computing (mm).
@@ -79,6 +81,7 @@ class Classification:
     ordering: BoundaryChains
     origin: np.ndarray
     method: str
+    holes: tuple[np.ndarray, ...] = ()
     units: str = "mm"
     source: str | None = None
     config: ReconConfig = DEFAULT_CONFIG
@@ -86,7 +89,7 @@ class Classification:
 
     @property
     def is_boundary(self) -> np.ndarray:
-        """``(n,) bool``: boundary or corner."""
+        """``(n,) bool``: boundary, corner or hole rim."""
         return self.labels != INTERIOR
 
     @property
@@ -106,6 +109,7 @@ class Classification:
             "index": [round(float(v), 6) for v in self.index],
             "corners": [int(c) for c in self.corners],
             "boundary": [[int(i) for i in chain] for chain in self.chains],
+            "holes": [[int(i) for i in hole] for hole in self.holes],
             "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
         }
 
@@ -309,6 +313,7 @@ def classify(
         InputError, ClassificationError, OrderingError.
     """
     from .classifiers import classify_boundary
+    from .geometry.triangulation import plate_mesh
     from .index import topological_index
 
     timer = _Timer()
@@ -322,14 +327,22 @@ def classify(
         origin = np.round(centroid, 0)  # local frame: far-from-zero ship coordinates keep their precision
         local = dedup.points - origin
     with timer.step("index"):
-        index_u = topological_index(local, config=config)
+        # one triangulation of the plate for the index, the classifier and the ordering
+        mesh = plate_mesh(local)
+        index_u = topological_index(local, config=config, mesh=mesh)
     with timer.step("classify"):
-        boundary_u = np.asarray(classify_boundary(local, index_u, method=method, config=config))
+        boundary_u = np.asarray(
+            classify_boundary(local, index_u, method=method, config=config, mesh=mesh)
+        )
     with timer.step("order"):
         chains_u = boundary_chains(
-            local, index_u, boundary_u, seed=config.seed, corner_rule=corner_rule
+            local, index_u, boundary_u, seed=config.seed, corner_rule=corner_rule, mesh=mesh,
+            n_corners=config.n_corners,
         )
-    labels_u = np.where(boundary_u, BOUNDARY, INTERIOR).astype(np.int8)
+    labels_u = np.full(len(local), INTERIOR, dtype=np.int8)
+    labels_u[chains_u.loop] = BOUNDARY
+    for hole in chains_u.holes:
+        labels_u[hole] = HOLE
     labels_u[chains_u.corners] = CORNER
     kept = dedup.kept
     return Classification(
@@ -338,6 +351,7 @@ def classify(
         index=index_u[dedup.inverse],
         corners=kept[chains_u.corners],
         chains=tuple(kept[c] for c in chains_u.chains),
+        holes=tuple(kept[h] for h in chains_u.holes),
         dedup=dedup,
         ordering=chains_u,
         origin=origin,

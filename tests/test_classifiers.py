@@ -16,13 +16,12 @@ from plate_recon.classifiers.index_threshold import classify_index
 from plate_recon.classifiers.topological import (
     chain_residuals,
     classify_topo,
-    loop_turning,
-    pick_corners,
-    rim_loop,
     topo_boundary,
 )
 from plate_recon.errors import ClassificationError
 from plate_recon.geometry.frames import noise_sigma
+from plate_recon.geometry.loops import loop_turning, pick_corners
+from plate_recon.geometry.triangulation import rim_loop
 from plate_recon.index import topological_index
 
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from plate_recon.config import DEFAULT_CONFIG, DEFAULT_METHOD, ReconConfig
 from plate_recon.errors import ClassificationError
+from plate_recon.geometry.triangulation import PlateMesh
 
 Classifier = Callable[[np.ndarray, np.ndarray, ReconConfig], np.ndarray]
 
@@ -22,10 +23,15 @@ MIN_BOUNDARY_POINTS = 4
 
 
 class LazyClassifier:
-    """A classifier given as ``"module:function"``, imported on first call."""
+    """A classifier given as ``"module:function"``, imported on first call.
 
-    def __init__(self, target: str):
+    ``takes_mesh``: the function also takes the plate's triangulation as ``mesh=`` (so that it
+    is made once per plate, :func:`plate_recon.geometry.triangulation.plate_mesh`).
+    """
+
+    def __init__(self, target: str, *, takes_mesh: bool = False):
         self.target = target
+        self.takes_mesh = takes_mesh
         self._func: Classifier | None = None
 
     def resolve(self) -> Classifier:
@@ -35,7 +41,10 @@ class LazyClassifier:
             self._func = getattr(importlib.import_module(module), name)
         return self._func
 
-    def __call__(self, points: np.ndarray, index: np.ndarray, config: ReconConfig) -> np.ndarray:
+    def __call__(self, points: np.ndarray, index: np.ndarray, config: ReconConfig, *,
+                 mesh: PlateMesh | None = None) -> np.ndarray:
+        if self.takes_mesh:
+            return self.resolve()(points, index, config, mesh=mesh)
         return self.resolve()(points, index, config)
 
     def __repr__(self) -> str:
@@ -46,7 +55,7 @@ METHODS: dict[str, Classifier] = {
     "index": LazyClassifier("plate_recon.classifiers.index_threshold:classify_index"),
     "gap": LazyClassifier("plate_recon.classifiers.gap:classify_gap"),
     "bpd": LazyClassifier("plate_recon.classifiers.bpd:classify_bpd"),
-    "topo": LazyClassifier("plate_recon.classifiers.topological:classify_topo"),
+    "topo": LazyClassifier("plate_recon.classifiers.topological:classify_topo", takes_mesh=True),
     "pointnet": LazyClassifier("plate_recon.classifiers.pointnet:classify_pointnet"),
     "pointnet-xyz": LazyClassifier("plate_recon.classifiers.pointnet:classify_pointnet_xyz"),
     "pointnet-topo": LazyClassifier("plate_recon.classifiers.pointnet:classify_pointnet_topo"),
@@ -64,14 +73,18 @@ def classify_boundary(
     *,
     method: str = DEFAULT_METHOD,
     config: ReconConfig = DEFAULT_CONFIG,
+    mesh: PlateMesh | None = None,
 ) -> np.ndarray:
-    """Classify the points of one plate into boundary (True) and interior (False).
+    """Classify the points of one plate into boundary (True: outline or hole rim) and interior
+    (False).
 
     Args:
         points: ``(n, 3)`` float (mm), duplicates removed.
         index: ``(n,)`` float topological index of the points.
         method: one of :func:`available_methods` ("index" = PO_I of the paper).
         config: pipeline options passed to the classifier.
+        mesh: the plate's triangulation, for the classifiers that use it (made by them
+            otherwise).
 
     Returns:
         ``(n,)`` bool, True = boundary.
@@ -93,7 +106,11 @@ def classify_boundary(
         raise ClassificationError(
             f"index must have shape ({len(pts)},) like the points, got {idx.shape}"
         )
-    result = np.asarray(METHODS[method](pts, idx, config))
+    classifier = METHODS[method]
+    if isinstance(classifier, LazyClassifier):
+        result = np.asarray(classifier(pts, idx, config, mesh=mesh))
+    else:  # a plain function registered by a user: the documented three arguments
+        result = np.asarray(classifier(pts, idx, config))
     if result.shape != (len(pts),):
         raise ClassificationError(
             f"method {method!r} returned shape {result.shape}, expected ({len(pts)},)"

@@ -235,6 +235,7 @@ def local_features(points: np.ndarray) -> dict[str, np.ndarray]:
     from scipy.spatial import Delaunay
 
     from ..geometry.frames import as_points, noise_sigma, principal_frame
+    from ..geometry.loops import pick_corners
     from ..geometry.triangulation import rim_loop, surface_triangles
     from . import topological as topo
     from .gap import largest_angular_gap
@@ -252,7 +253,7 @@ def local_features(points: np.ndarray) -> dict[str, np.ndarray]:
     dent = np.zeros(n)
     if len(loop) >= 4:
         sigma = noise_sigma(p)
-        corners = topo.pick_corners(uv, loop)
+        corners = pick_corners(uv, loop, n=4)
         k = len(loop)
         pos_c = np.sort([int(np.flatnonzero(loop == c)[0]) for c in corners])
         for j in range(4):

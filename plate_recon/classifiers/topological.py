@@ -1,23 +1,28 @@
-"""``topo``: the boundary as the rim of the plate's surface triangulation, checked for smoothness.
+"""``topo``: the boundary as the rim loops of the plate's surface triangulation, checked for
+smoothness.
 
 PO_I (:mod:`index_threshold`) thresholds the topological index at its mean. That calls an
 interior point close to an edge a boundary point (its sliver triangle to the two boundary
 points beside it is peeled, so its index is ~0.5), and misses a boundary point of a strongly
 concave edge (its sliver is kept, index 1). This classifier uses the same triangulation, but
-reads the boundary off it as a loop and checks the loop against what a plate boundary is:
-four smooth edges meeting at four corners.
+reads the boundary off it as loops and checks them against what a plate boundary is: smooth
+edges meeting at corners, around the plate and around each hole.
 
-1. **Rim.** The points are projected on the plate's PCA plane, Delaunay-triangulated and
-   peeled as for the index (:func:`plate_recon.geometry.triangulation.surface_triangles`), with a lower sliver
-   angle (``flat_angle_deg``, 145 deg against the index's 160 deg), so that boundary points of
-   concave edges (which turn by up to ~25 deg per point on hull plates) are always on the rim.
-   The rim, the edges of the kept triangles that only one kept triangle has, is walked into one
-   closed loop (:func:`rim_loop`).
-2. **Corners.** The four loop points with the largest turning angle (:func:`loop_turning`),
-   kept apart along the loop (:func:`pick_corners`).
-3. **Dents.** Each of the four corner-to-corner chains is a smooth curve. Every chain point
-   but the corners is compared with the circle fitted to its two neighbours on each side
-   (:func:`chain_residuals`; a circle follows an edge however much it bends). A point inside
+1. **Rims.** The plate's triangulation (:func:`plate_recon.geometry.triangulation.plate_mesh`:
+   the points in the plate's PCA plane, or unrolled when the plate is strongly curved, and
+   Delaunay-triangulated once for every step) is peeled as for the index
+   (:func:`plate_recon.geometry.triangulation.surface_triangles`), with a lower sliver angle
+   (``flat_angle_deg``, 145 deg against the index's 160 deg), so that boundary points of
+   concave edges (which turn by up to ~25 deg per point on hull plates) are always on the rim,
+   and the triangles spanning a hole are left out (the mesh's ``hole``). The rims of what is
+   left are walked into closed loops (:func:`plate_recon.geometry.triangulation.rim_loops`):
+   the outline and one loop per hole.
+2. **Corners.** The outline's points that turn most, convex or concave
+   (:func:`plate_recon.geometry.loops.pick_corners`: as many as turn by 40 deg or more, at
+   least three; or ``n_corners``), kept apart along the loop.
+3. **Dents.** Each corner-to-corner chain is a smooth curve, and so is each hole's loop. Every
+   chain point but the corners is compared with the circle fitted to its two neighbours on each
+   side (:func:`chain_residuals`; a circle follows an edge however much it bends). A point inside
    that circle by more than its tolerance, ``max(dent_sigma x noise sigma x sqrt(var),
    dent_rel x neighbour gap x gap factor)``, around which the loop also turns as a dent turns
    it (inwards at the point, outwards at both neighbours), is an interior point that the
@@ -30,11 +35,12 @@ four smooth edges meeting at four corners.
    once no single point is left.
 4. The corners are picked again on the cleaned loop and step 3 repeated if they moved.
 
-The result is exactly one closed loop with four corners (:class:`TopoBoundary`); the rest is
-interior. Tolerances are ratios, angles or multiples of the measured noise, so the classifier is
-invariant to rigid motion and scale. Tuned on a seeded set of 300 realistic and hull plates
-(``plate-recon make-dataset DIR --seed 7``) and measured on another, the README's held-out set
-(``plate-recon make-dataset DIR`` then ``plate-recon evaluate DIR``).
+The result is exactly one closed outline with its corners and one loop per hole
+(:class:`TopoBoundary`); the rest is interior. Tolerances are ratios, angles or multiples of
+the measured noise, so the classifier is invariant to rigid motion and scale. Tuned on a seeded
+set of 300 realistic and hull plates (``plate-recon make-dataset DIR --seed 7``) and measured on
+another, the README's held-out set (``plate-recon make-dataset DIR`` then
+``plate-recon evaluate DIR``).
 """
 
 from __future__ import annotations
@@ -42,12 +48,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import Delaunay, QhullError
 
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
-from plate_recon.errors import ClassificationError, InputError
-from plate_recon.geometry.frames import as_points, noise_sigma, principal_frame
-from plate_recon.geometry.triangulation import loop_turning, rim_loop, surface_triangles
+from plate_recon.errors import ClassificationError
+from plate_recon.geometry.frames import as_points, noise_sigma
+from plate_recon.geometry.loops import pick_corners
+from plate_recon.geometry.triangulation import PlateMesh, plate_mesh, rim_loops, surface_triangles
 
 FLAT_ANGLE_DEG = 145.0
 """Peel rim triangles whose angle opposite the rim edge exceeds this (deg)."""
@@ -74,39 +80,54 @@ class TopoBoundary:
         is_boundary: ``(n,) bool``, True for the loop's points.
         loop: ``(k,) int`` point indices, the closed boundary loop, counter-clockwise in the
             plate's PCA plane (as :func:`plate_recon.geometry.frames.principal_frame`).
-        corners: ``(4,) int`` point indices of the corners, in loop order.
-        dents: ``(d,) int`` rim points taken off the loop as interior, in removal order.
+        corners: ``(c,) int`` point indices of the corners, in loop order (four unless the
+            outline turns elsewhere too, :func:`pick_corners`).
+        dents: ``(d,) int`` rim points taken off the loops as interior, in removal order.
+        holes: one ``(h,) int`` loop per hole, the plate on its left (clockwise).
     """
 
     is_boundary: np.ndarray
     loop: np.ndarray
     corners: np.ndarray
     dents: np.ndarray
+    holes: tuple[np.ndarray, ...] = ()
 
 
 def classify_topo(
-    points: np.ndarray, index: np.ndarray | None = None, config: ReconConfig = DEFAULT_CONFIG
+    points: np.ndarray,
+    index: np.ndarray | None = None,
+    config: ReconConfig = DEFAULT_CONFIG,
+    *,
+    mesh: PlateMesh | None = None,
 ) -> np.ndarray:
-    """``topo`` classifier: ``(n, 3)`` mm points -> ``(n,) bool``, True = boundary.
+    """``topo`` classifier: ``(n, 3)`` mm points -> ``(n,) bool``, True = boundary (outline
+    and hole rims).
 
     The index argument is not used (the rim is recomputed with the classifier's own sliver
-    angle); it is kept for the classifier signature. See the module docstring.
+    angle); it is kept for the classifier signature. ``mesh``: the plate's triangulation, made
+    here when not given. See the module docstring.
     """
-    return topo_boundary(points).is_boundary
+    return topo_boundary(points, mesh=mesh).is_boundary
 
 
 def topo_boundary(
     points: np.ndarray,
     *,
+    mesh: PlateMesh | None = None,
+    n_corners: int | None = None,
     flat_angle_deg: float = FLAT_ANGLE_DEG,
     length_factor: float = LENGTH_FACTOR,
     dent_sigma: float = DENT_SIGMA,
     dent_rel: float = DENT_REL,
 ) -> TopoBoundary:
-    """Boundary loop, corners and dents of a plate (see the module docstring).
+    """Boundary loops, corners and dents of a plate (see the module docstring).
 
     Args:
         points: ``(n, 3)`` float (mm), duplicates removed, n >= 5.
+        mesh: the plate's triangulation (:func:`plate_recon.geometry.triangulation.plate_mesh`),
+            made here when not given; its hole triangles are left out of the surface.
+        n_corners: corners of the outline; None = as many as it turns at
+            (:func:`plate_recon.geometry.loops.pick_corners`).
         flat_angle_deg: sliver angle of the rim peeling (deg).
         length_factor: long-edge factor of the rim peeling.
         dent_sigma: dent tolerance in robust standard deviations of the residuals.
@@ -114,66 +135,52 @@ def topo_boundary(
 
     Raises:
         InputError: too few, non-finite or collinear points.
-        ClassificationError: the peeled triangulation has no rim loop with four corners.
+        ClassificationError: the peeled triangulation has no rim loop with three corners.
     """
     p = as_points(points, min_points=5)
-    centroid, axes, sv = principal_frame(p)
-    uv = (p - centroid) @ axes[:2].T  # mm in the plate plane
+    mesh = plate_mesh(p) if mesh is None else mesh
+    uv = mesh.uv
     sigma = noise_sigma(p)
-    try:
-        tri = Delaunay(uv / sv[0])  # O(1) for qhull
-    except QhullError as exc:  # pragma: no cover - principal_frame rejects what qhull would
-        raise InputError(f"points cannot be triangulated: {exc}") from exc
     alive, _ = surface_triangles(
-        uv, tri.simplices, tri.neighbors, np.deg2rad(flat_angle_deg), length_factor
+        uv, mesh.simplices, mesh.neighbors, np.deg2rad(flat_angle_deg), length_factor
     )
-    loop = rim_loop(uv, tri.simplices[alive])
+    loop, holes = rim_loops(uv, mesh.simplices[alive & ~mesh.hole])
     if len(loop) < 4:
         raise ClassificationError(
             f"found {len(loop)} boundary point(s): the plate's rim needs at least 4 "
-            "(four corners) to split into four chains"
+            "to split into chains between corners"
         )
     dents: list[int] = []
-    corners = pick_corners(uv, loop)
+    corners = pick_corners(uv, loop, n=n_corners)
     for _ in range(_MAX_ROUNDS):
         loop, removed = remove_dents(
             uv, loop, corners, sigma=sigma, dent_sigma=dent_sigma, dent_rel=dent_rel
         )
         dents += removed
-        again = pick_corners(uv, loop)
+        again = pick_corners(uv, loop, n=n_corners)
         if np.array_equal(np.sort(again), np.sort(corners)):
             break
         corners = again
+    kept_holes = []
+    for hole in holes:
+        hole, removed = remove_dents(
+            uv, hole, np.zeros(0, dtype=np.int64), sigma=sigma, dent_sigma=dent_sigma,
+            dent_rel=dent_rel,
+        )
+        dents += removed
+        if len(hole) >= 3:
+            kept_holes.append(hole)
     is_boundary = np.zeros(len(p), dtype=bool)
     is_boundary[loop] = True
+    for hole in kept_holes:
+        is_boundary[hole] = True
     return TopoBoundary(
         is_boundary=is_boundary,
         loop=loop,
         corners=corners,
         dents=np.asarray(dents, dtype=np.int64),
+        holes=tuple(kept_holes),
     )
-
-
-def pick_corners(uv: np.ndarray, loop: np.ndarray, *, min_separation: int = 2) -> np.ndarray:
-    """The four points of the largest turning (:func:`loop_turning`) at least
-    ``min_separation`` loop steps apart (relaxed if needed) -> ``(4,) int`` in loop order."""
-    k = len(loop)
-    if k < 4:
-        raise ClassificationError(f"need at least 4 boundary points for four corners, got {k}")
-    turn = loop_turning(uv, loop)
-    ranking = np.argsort(-turn, kind="stable")
-    sep = min(min_separation, k // 4)
-    while True:
-        chosen: list[int] = []
-        for pos in ranking.tolist():
-            if all(min(abs(pos - c), k - abs(pos - c)) >= sep for c in chosen):
-                chosen.append(pos)
-                if len(chosen) == 4:
-                    break
-        if len(chosen) == 4 or sep <= 1:
-            break
-        sep -= 1
-    return loop[np.sort(np.asarray(chosen))]
 
 
 def _circle_residuals(
@@ -347,6 +354,30 @@ def chain_dent_scores(
     return raw, single, s2
 
 
+def _loop_spans(loop: np.ndarray, corners: np.ndarray) -> list[tuple[np.ndarray, int, int]]:
+    """The chains of a loop as ``(span, lo, hi)``: ``span`` loop positions (wrapping), and
+    the span positions ``lo <= i < hi`` whose points are tested. Between corners a chain runs
+    corner to corner (the corners are never tested); a loop without corners (a hole) is one
+    closed chain, extended by :data:`_WRAP` points on each side so that every point has its
+    neighbours."""
+    k = len(loop)
+    if len(corners) == 0:
+        if k < 2 * _WRAP + 1:
+            return []  # too short to test a point against neighbours that are not itself
+        span = np.arange(-_WRAP, k + _WRAP) % k
+        return [(span, _WRAP, _WRAP + k)]
+    pos_c = np.sort([int(np.flatnonzero(loop == c)[0]) for c in corners])
+    spans = []
+    for j in range(len(pos_c)):
+        a, b = pos_c[j], pos_c[(j + 1) % len(pos_c)]
+        span = np.arange(a, b + 1 if b > a else b + k + 1) % k
+        spans.append((span, 1, len(span) - 1))
+    return spans
+
+
+_WRAP = 3  # points a closed chain is extended by on each side (2 fitted + 1)
+
+
 def remove_dents(
     uv: np.ndarray,
     loop: np.ndarray,
@@ -359,14 +390,15 @@ def remove_dents(
     """Take interior points that dent the chains off the loop (step 3 of the module docstring)
     -> (cleaned loop ``(k',) int``, removed point indices in removal order).
 
-    ``uv``: ``(N, 2)`` mm; ``sigma``: noise standard deviation (mm). Scores are those of
+    ``uv``: ``(N, 2)`` mm; ``corners``: the loop's corners (empty for a hole's loop, tested as
+    one closed chain); ``sigma``: noise standard deviation (mm). Scores are those of
     :func:`chain_dent_scores`. Of the points scoring above 1 (pairs only once no single point
     does), the one removed is the one whose removal leaves its chain smoothest (least sum of
     squared positive raw scores): a dent also bends the circles of its neighbours, so a true
     point beside a dent may score above 1 too, but removing it leaves the dent, removing the
     dent clears both."""
     loop = np.asarray(loop, dtype=np.int64)
-    corner_set = set(np.asarray(corners).tolist())
+    corners = np.asarray(corners, dtype=np.int64)
     removed: list[int] = []
     opts = dict(sigma=sigma, dent_sigma=dent_sigma, dent_rel=dent_rel)
 
@@ -374,22 +406,20 @@ def remove_dents(
         raw = chain_dent_scores(uv, chain, **opts)[0]
         return float(np.sum(np.clip(raw, 0.0, None) ** 2))
 
-    while len(loop) > 4:
-        k = len(loop)
-        pos_c = np.sort([int(np.flatnonzero(loop == c)[0]) for c in corner_set])
+    while len(loop) > max(len(corners) + 1, 4):
         singles: list[tuple[np.ndarray, list[int]]] = []
         pairs: list[tuple[np.ndarray, list[int]]] = []
-        for j in range(4):
-            a, b = pos_c[j], pos_c[(j + 1) % 4]
-            span = np.arange(a, b + 1 if b > a else b + k + 1) % k
+        for span, lo, hi in _loop_spans(loop, corners):
             _, single, s2 = chain_dent_scores(uv, loop[span], **opts)
-            singles += [(span, [i]) for i in np.flatnonzero(single > 1.0).tolist()]
-            pairs += [(span, [i, i + 1]) for i in np.flatnonzero(s2 > 1.0).tolist()]
+            singles += [(span, [i]) for i in np.flatnonzero(single > 1.0).tolist() if lo <= i < hi]
+            pairs += [(span, [i, i + 1]) for i in np.flatnonzero(s2 > 1.0).tolist()
+                      if lo <= i < hi]
         cands = singles or pairs
         if not cands:
             break
         best = min(cands, key=lambda c: roughness(np.delete(loop[c[0]], c[1])))
         span, drop = best
-        removed += [int(loop[span[i]]) for i in drop]
-        loop = np.delete(loop, span[drop])
+        gone = np.unique(span[drop])
+        removed += [int(loop[g]) for g in gone]
+        loop = np.delete(loop, gone)
     return loop, removed

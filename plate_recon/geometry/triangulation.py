@@ -5,9 +5,13 @@ what is left walked as a closed loop (:func:`rim_loop`). Shared by the index
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from plate_recon.errors import ClassificationError
+
+from .loops import loop_turning, signed_area
 
 
 def surface_triangles(
@@ -98,39 +102,7 @@ def rim_loop(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
     Raises:
         ClassificationError: no triangles.
     """
-    if len(tris) == 0:
-        raise ClassificationError("no surface triangles are left: cannot find the plate's rim")
-    t = np.asarray(tris, dtype=np.int64)
-    a, b, c = uv[t[:, 0]], uv[t[:, 1]], uv[t[:, 2]]
-    cw = ((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]) < 0
-    t = np.where(cw[:, None], t[:, [0, 2, 1]], t)  # every triangle counter-clockwise
-    directed = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
-    # a rim edge is one whose reverse is not an edge of another kept triangle
-    n = int(t.max()) + 1
-    code = directed[:, 0] * n + directed[:, 1]
-    rev = directed[:, 1] * n + directed[:, 0]
-    rim = directed[~np.isin(code, rev)]
-    out: dict[int, list[int]] = {}
-    for u, v in rim.tolist():
-        out.setdefault(u, []).append(v)
-    start = int(min(out, key=lambda i: (uv[i, 0], uv[i, 1])))
-    walk = [start]
-    prev = None
-    cur = start
-    for _ in range(len(rim)):
-        nxt = out[cur]
-        if len(nxt) == 1 or prev is None:
-            step = nxt[0] if len(nxt) == 1 else _outermost(uv, cur, None, nxt)
-        else:
-            step = _outermost(uv, cur, prev, nxt)
-        out[cur] = [v for v in nxt if v != step]
-        if step == start:
-            break
-        walk.append(step)
-        prev, cur = cur, step
-    loop = np.asarray(walk, dtype=np.int64)
-    _, first = np.unique(loop, return_index=True)
-    return loop[np.sort(first)]
+    return rim_loops(uv, tris)[0]
 
 
 def _outermost(uv: np.ndarray, cur: int, prev: int | None, cands: list[int]) -> int:
@@ -146,12 +118,277 @@ def _outermost(uv: np.ndarray, cur: int, prev: int | None, cands: list[int]) -> 
     return int(best)
 
 
-def loop_turning(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
-    """``(k,)`` signed turning angle (rad) at every point of a counter-clockwise loop of
-    ``(N, 2)`` points: positive where the loop turns left (a convex corner), ~0 on a straight
-    edge, negative at a concave point."""
-    q = uv[loop]
-    e_in = q - np.roll(q, 1, axis=0)
-    e_out = np.roll(q, -1, axis=0) - q
-    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-    return np.arctan2(cross, np.einsum("ij,ij->i", e_in, e_out))
+def twice_signed_areas(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """``(m,)`` twice the signed area of every triangle (positive counter-clockwise)."""
+    a, b, c = (uv[tris[:, j]] for j in range(3))
+    return (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
+
+
+def _ccw_triangles(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """``tris`` with every triangle counter-clockwise in ``uv``."""
+    t = np.asarray(tris, dtype=np.int64)
+    return np.where((twice_signed_areas(uv, t) < 0)[:, None], t[:, [0, 2, 1]], t)
+
+
+def rim_loops(uv: np.ndarray, tris: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """Every rim loop of a planar triangle mesh: the outer one and one per hole.
+
+    Args:
+        uv: ``(N, 2)`` float vertex coordinates.
+        tris: ``(m, 3)`` int triangles (any orientation), one edge-connected surface.
+
+    Returns:
+        ``(outer, holes)``: ``outer`` ``(k,) int`` counter-clockwise, starting at the vertex of
+        smallest u (then v), exactly as :func:`rim_loop`; ``holes`` one ``(h,) int`` loop per
+        hole, walked with the surface on its left (clockwise), each starting at its vertex of
+        smallest u, sorted by that vertex. A vertex where the rim touches itself appears once
+        per loop (the walk keeps to the outside, :func:`_outermost`).
+
+    Raises:
+        ClassificationError: no triangles.
+    """
+    if len(tris) == 0:
+        raise ClassificationError("no surface triangles are left: cannot find the plate's rim")
+    t = _ccw_triangles(uv, tris)
+    directed = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    n = int(t.max()) + 1
+    code = directed[:, 0] * n + directed[:, 1]
+    rev = directed[:, 1] * n + directed[:, 0]
+    rim = directed[~np.isin(code, rev)]
+    out: dict[int, list[int]] = {}
+    for u, v in rim.tolist():
+        out.setdefault(u, []).append(v)
+    loops: list[np.ndarray] = []
+    while any(out.values()):
+        start = int(min((i for i, vs in out.items() if vs), key=lambda i: (uv[i, 0], uv[i, 1])))
+        walk, prev, cur = [start], None, start
+        for _ in range(len(rim)):
+            nxt = out[cur]
+            if not nxt:  # a broken rim (cannot happen for a manifold mesh): close here
+                break
+            step = nxt[0] if len(nxt) == 1 else _outermost(uv, cur, prev, nxt)
+            out[cur] = [v for v in nxt if v != step]
+            if step == start:
+                break
+            walk.append(step)
+            prev, cur = cur, step
+        loop = np.asarray(walk, dtype=np.int64)
+        _, first = np.unique(loop, return_index=True)
+        loop = loop[np.sort(first)]
+        if len(loop) >= 3:
+            loops.append(loop)
+    if not loops:
+        raise ClassificationError("the plate's triangulation has no rim loop")
+    areas = np.array([signed_area(uv, lp) for lp in loops])
+    outer_i = int(np.argmax(areas))
+    holes = [lp for i, lp in enumerate(loops) if i != outer_i and areas[i] < 0]
+    holes.sort(key=lambda lp: (uv[lp[0], 0], uv[lp[0], 1]))
+    return loops[outer_i], tuple(holes)
+
+
+def _edge_lengths(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """``(m, 3)`` length of the edge opposite each corner of each triangle."""
+    return np.stack([np.linalg.norm(uv[tris[:, (j + 2) % 3]] - uv[tris[:, (j + 1) % 3]], axis=1)
+                     for j in range(3)], axis=1)
+
+
+def circumradii(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """``(m,)`` circumradius of every triangle (inf for a degenerate one)."""
+    lengths = _edge_lengths(uv, tris)
+    area2 = np.abs(twice_signed_areas(uv, tris))
+    prod = lengths.prod(axis=1)
+    return np.divide(prod, 2.0 * area2, out=np.full(len(tris), np.inf), where=area2 > 0)
+
+
+def vertex_spacing(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray) -> np.ndarray:
+    """``(N,)`` local point spacing: the second shortest Delaunay edge at each vertex
+    (:func:`_second_shortest_edge`)."""
+    return _second_shortest_edge(tris, nbrs, _edge_lengths(uv, tris), len(uv))
+
+
+def triangle_components(mask: np.ndarray, nbrs: np.ndarray) -> list[np.ndarray]:
+    """Edge-connected components of the triangles where ``mask`` ``(m,) bool`` is True, as
+    arrays of triangle ids (``nbrs`` as ``Delaunay.neighbors``)."""
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
+    ids = np.flatnonzero(mask)
+    if ids.size == 0:
+        return []
+    rows = np.repeat(ids, 3)
+    cols = nbrs[ids].reshape(-1)
+    keep = (cols >= 0) & mask[np.where(cols >= 0, cols, 0)]
+    m = len(mask)
+    graph = scipy.sparse.coo_matrix((np.ones(int(keep.sum())), (rows[keep], cols[keep])),
+                                    shape=(m, m))
+    _, comp = scipy.sparse.csgraph.connected_components(graph, directed=False)
+    comp = comp[ids]
+    order = np.argsort(comp, kind="stable")
+    splits = np.flatnonzero(np.diff(comp[order])) + 1
+    return [ids[g] for g in np.split(order, splits)]
+
+
+#: A triangle is empty (a candidate hole triangle) when its circumradius exceeds this many
+#: spacings of its sparsest vertex: regular triangles are 0.58-0.71 spacings, every triangle
+#: spanning a circular hole has the hole's radius, >= 1 rim spacing for up to 6 rim points.
+HOLE_EMPTY_FACTOR = 0.9
+#: A hole's rim has at least this many points...
+HOLE_MIN_POINTS = 5
+#: ...measured closer than this many of the plate's own spacings (holes are measured on their
+#: rim, more densely than the plate)...
+HOLE_RIM_DENSITY = 0.8
+#: ...evenly (largest gap along the rim at most this many median gaps)...
+HOLE_RIM_EVENNESS = 1.5
+#: ...around a round region: ``4 pi area / perimeter^2`` at least this (1 for a circle, 0.79 for
+#: a square, 0.6 for an ellipse 3:1; the strip between two measuring lines is far below).
+HOLE_ROUNDNESS = 0.55
+#: The rim of a cut-out is convex (circles, ellipses, rounded rectangles): the loop may turn
+#: the other way by at most this much (rad) at any point.
+HOLE_MAX_REVERSE_TURN = np.deg2rad(20.0)
+
+
+def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
+                   alive: np.ndarray) -> np.ndarray:
+    """Triangles of a peeled triangulation that span a hole of the plate.
+
+    A hole (a cut-out measured on its rim) leaves an empty region inside the plate that the
+    Delaunay triangulation covers with triangles whose circumradius is large against the spacing
+    of their own vertices. Such triangles (:data:`HOLE_EMPTY_FACTOR`) are grouped into
+    edge-connected regions; a region is a hole when it does not reach the plate's outer rim,
+    its rim loop has at least :data:`HOLE_MIN_POINTS` points and no point inside, the loop
+    turns one way (convex, :data:`HOLE_MAX_REVERSE_TURN`) around a round region
+    (:data:`HOLE_ROUNDNESS`), and its points are spaced evenly (:data:`HOLE_RIM_EVENNESS`) and
+    closer than :data:`HOLE_RIM_DENSITY` times the plate's median spacing. Uneven or
+    line-by-line sampling leaves empty regions too, but ringed by the plate's ordinary points at
+    its ordinary spacing, or long and thin.
+
+    Args:
+        uv: ``(N, 2)`` float vertex coordinates (mm).
+        tris, nbrs: ``(m, 3)`` the full Delaunay triangulation (``simplices``, ``neighbors``).
+        alive: ``(m,) bool`` the triangles left by the outer peeling (:func:`surface_triangles`).
+
+    Returns:
+        ``(m,) bool``, True for the triangles inside a hole.
+    """
+    holes = np.zeros(len(tris), dtype=bool)
+    if not alive.any():
+        return holes
+    spacing = vertex_spacing(uv, tris, nbrs)
+    plate_spacing = float(np.median(spacing[np.unique(tris[alive])]))
+    empty = alive & (circumradii(uv, tris) > HOLE_EMPTY_FACTOR * spacing[tris].max(axis=1))
+    safe = np.where(nbrs >= 0, nbrs, 0)
+    for comp in triangle_components(empty, nbrs):
+        if np.any((nbrs[comp] < 0) | ~alive[safe[comp]]):
+            continue  # reaches the outer rim: the peeling's business, not a hole
+        ring, inner = rim_loops(uv, tris[comp])
+        if inner or len(ring) < HOLE_MIN_POINTS:
+            continue
+        if np.setdiff1d(np.unique(tris[comp]), ring).size:
+            continue  # a point inside the region: not empty
+        if np.min(loop_turning(uv, ring)) < -HOLE_MAX_REVERSE_TURN:
+            continue
+        q = uv[ring]
+        gaps = np.linalg.norm(q - np.roll(q, -1, axis=0), axis=1)
+        rim_gap = float(np.median(gaps))
+        roundness = 4.0 * np.pi * abs(signed_area(uv, ring)) / float(gaps.sum()) ** 2
+        if (rim_gap <= HOLE_RIM_DENSITY * plate_spacing and roundness >= HOLE_ROUNDNESS
+                and gaps.max() <= HOLE_RIM_EVENNESS * rim_gap):
+            holes[comp] = True
+    return holes
+
+
+#: Sliver angle and long-edge factor of the peeling that decides which triangles are the plate
+#: before it is unrolled (the ``topo`` classifier's own, :mod:`plate_recon.classifiers.topological`).
+UNROLL_FLAT_DEG = 145.0
+UNROLL_LENGTH_FACTOR = 2.5
+
+
+@dataclass(frozen=True)
+class PlateMesh:
+    """The plate's plane picture and its Delaunay triangulation, made once per plate and handed
+    to the index, the classifier and the ordering.
+
+    Attributes:
+        uv: ``(n, 2)`` float mm, the points in the plane: their projection on the plate's
+            principal plane, or, for a curved plate, its least-squares conformal unrolling
+            (:mod:`plate_recon.geometry.flatten`).
+        simplices: ``(m, 3)`` int Delaunay triangles of ``uv`` (the convex hull's: the
+            steps peel what lies outside the plate themselves).
+        neighbors: ``(m, 3)`` int, as ``scipy.spatial.Delaunay.neighbors``.
+        coplanar: ``(c, 3)`` int, qhull's points left out (exact duplicates), as
+            ``Delaunay.coplanar``.
+        unrolled: True when ``uv`` is the conformal unrolling.
+        normal_turn_deg: spread of the plate's triangle normals (deg) that decided it.
+        hole: ``(m,) bool`` triangles spanning a hole (:func:`hole_triangles`); the steps
+            leave them out of the plate however they peel its outer rim.
+        surface: ``(m,) bool`` the plate's triangles: peeled with :data:`UNROLL_FLAT_DEG`,
+            :data:`UNROLL_LENGTH_FACTOR`, holes removed.
+        outer: ``(k,) int`` the rim loop of ``surface``, counter-clockwise
+            (:func:`rim_loops`).
+        holes: one ``(h,) int`` rim loop per hole, clockwise (the plate on its left).
+    """
+
+    uv: np.ndarray
+    simplices: np.ndarray
+    neighbors: np.ndarray
+    coplanar: np.ndarray
+    unrolled: bool
+    normal_turn_deg: float
+    hole: np.ndarray
+    surface: np.ndarray
+    outer: np.ndarray
+    holes: tuple[np.ndarray, ...]
+
+
+def _delaunay(uv: np.ndarray):
+    from scipy.spatial import Delaunay, QhullError
+
+    scale = float(np.abs(uv).max())
+    try:
+        return Delaunay(uv / (scale if scale > 0 else 1.0))  # O(1) for qhull
+    except QhullError as exc:  # pragma: no cover - principal_frame rejects what qhull would
+        from plate_recon.errors import InputError
+
+        raise InputError(f"points cannot be triangulated: {exc}") from exc
+
+
+def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
+    """Plane picture and Delaunay triangulation of a plate (:class:`PlateMesh`).
+
+    The points are projected on their principal plane and triangulated; the triangles outside
+    the plate are peeled (:func:`surface_triangles` with :data:`UNROLL_FLAT_DEG`,
+    :data:`UNROLL_LENGTH_FACTOR`). If the normals of what is left spread more than
+    :data:`plate_recon.geometry.flatten.FLAT_TURN_DEG`, that surface is unrolled by LSCM and the
+    unrolled points are triangulated again (``unroll=False`` keeps the projection).
+
+    Args:
+        points: ``(n, 3)`` float mm, duplicates removed, not collinear.
+    """
+    from .flatten import FLAT_TURN_DEG, lscm_uv, normal_turn_deg, pca_uv
+    from .frames import principal_frame
+
+    p = np.asarray(points, dtype=float)
+    uv = pca_uv(p)
+    tri = _delaunay(uv)
+    flat_rad = np.deg2rad(UNROLL_FLAT_DEG)
+    alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad, UNROLL_LENGTH_FACTOR)
+    turn = 0.0
+    unrolled = False
+    if unroll:
+        kept = tri.simplices[alive]
+        turn = normal_turn_deg(p, kept, principal_frame(p)[1][2]) if len(kept) else 0.0
+        if turn > FLAT_TURN_DEG:
+            flat = lscm_uv(p, kept, start=uv)
+            # a fold in the unrolling (a triangle turned over) means the peeled surface was not
+            # a disc: keep the projection then
+            same = np.sign(twice_signed_areas(flat, kept)) == np.sign(twice_signed_areas(uv, kept))
+            if np.all(np.isfinite(flat)) and np.mean(same) > 0.999:
+                uv, tri, unrolled = flat, _delaunay(flat), True
+                alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad,
+                                             UNROLL_LENGTH_FACTOR)
+    hole = hole_triangles(uv, tri.simplices, tri.neighbors, alive)
+    surface = alive & ~hole
+    outer, holes = rim_loops(uv, tri.simplices[surface])
+    return PlateMesh(uv=uv, simplices=tri.simplices, neighbors=tri.neighbors,
+                     coplanar=tri.coplanar, unrolled=unrolled, normal_turn_deg=turn, hole=hole,
+                     surface=surface, outer=outer, holes=holes)
