@@ -41,7 +41,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from .config import DEFAULT_CONFIG, DEFAULT_METHOD, ReconConfig
+from .config import DEFAULT_CONFIG, DEFAULT_CORNER_RULE, DEFAULT_METHOD, ReconConfig
 from .errors import PlateReconError
 from .io import POINT_SUFFIXES, find_point_files, write_text_atomic
 
@@ -101,7 +101,7 @@ class BatchOptions:
         config: tolerances and options of the pipeline.
         units: unit of the input coordinates.
         formats: output formats, a subset of :data:`FORMATS` (``"step"``, ``"iges"``).
-        corner_rule: ``"lowest-index"`` or ``"turning"``.
+        corner_rule: one of ``plate_recon.config.CORNER_RULES``.
         schema: STEP schema, ``"AP214"`` or ``"AP242"``.
     """
 
@@ -109,7 +109,7 @@ class BatchOptions:
     config: ReconConfig = DEFAULT_CONFIG
     units: str = "mm"
     formats: tuple[str, ...] = ("step",)
-    corner_rule: str = "lowest-index"
+    corner_rule: str = DEFAULT_CORNER_RULE
     schema: str = "AP214"
 
     def __post_init__(self) -> None:
@@ -769,7 +769,7 @@ def run_batch(
     units: str = "mm",
     formats: Sequence[str] = ("step",),
     force: bool = False,
-    corner_rule: str = "lowest-index",
+    corner_rule: str = DEFAULT_CORNER_RULE,
     schema: str = "AP214",
     workers: int | None = None,
     dask: bool = False,

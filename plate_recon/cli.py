@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from .config import DEFAULT_METHOD
+from .config import CORNER_RULES, DEFAULT_CORNER_RULE, DEFAULT_METHOD, OUTLINES
 
 EXIT_OK = 0
 EXIT_ERROR = 1  # a plate failed (bad input, fit failure); the message says why
@@ -26,8 +26,12 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                                                  "(default: %(default)s)")
     p.add_argument("--delta", type=float, default=None, metavar="MM",
                    help="duplicate distance in mm (default: 1e-3 x point spacing)")
-    p.add_argument("--corner-rule", default="lowest-index", choices=["lowest-index", "turning"],
-                   help="corners: four lowest index (paper), or largest turn (concave corners too)")
+    p.add_argument("--corner-rule", default=DEFAULT_CORNER_RULE, choices=list(CORNER_RULES),
+                   help="corners: shape (where the outline turns, convex or concave, as many as it "
+                        "has), lowest-index (the paper's four), turning (four of largest |I - 0.5|) "
+                        "(default: %(default)s)")
+    p.add_argument("--corners", type=int, default=None, metavar="N",
+                   help="the outline has N corners (default: as many as it turns at)")
     p.add_argument("--seed", type=int, default=0, help="seed of the boundary tour")
 
 
@@ -45,6 +49,10 @@ def _add_fit(p: argparse.ArgumentParser) -> None:
                    help="the paper's fit: boundary curves fixed, no final joint round")
     p.add_argument("--fairing", type=float, default=None, metavar="W",
                    help="fairing weight (default: chosen automatically)")
+    p.add_argument("--outline", default="auto", choices=list(OUTLINES),
+                   help="face: coons (four-sided, the paper's), trimmed (one surface trimmed by the "
+                        "outline and holes), auto (coons for four corners and no hole, else trimmed) "
+                        "(default: %(default)s)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -154,7 +162,8 @@ def _config(args: argparse.Namespace):
         changes["joint_boundary"] = False
     for attr, name in (("tau", "tau_mm"), ("control_points", "n_ctrl"),
                        ("fit_tolerance", "fit_tolerance_mm"), ("fairing", "fairing_weight"),
-                       ("max_rmse", "max_rmse_mm")):
+                       ("max_rmse", "max_rmse_mm"), ("corners", "n_corners"),
+                       ("outline", "outline")):
         value = getattr(args, attr, None)
         if value is not None:
             changes[name] = value

@@ -77,6 +77,12 @@ class ReconConfig:
         return replace(self, **changes)
 
 
+#: ``lowest-index``: the paper's four corners of lowest index; ``turning``: four corners of
+#: largest ``|I - 0.5|`` (concave corners too); ``shape``: the points where the outline turns
+#: in the plate's plane (``plate_recon.geometry.loops.pick_corners``), as many as it turns
+#: at (or ``n_corners``).
+CORNER_RULES = ("lowest-index", "turning", "shape")
+
 #: Values of ``ReconConfig.outline``.
 OUTLINES = ("auto", "coons", "trimmed")
 
@@ -85,3 +91,7 @@ DEFAULT_CONFIG = ReconConfig()
 #: Boundary classifier used when none is named: the one that measures best on the held-out
 #: realistic plates (README, "Classifiers"). "index" is the paper's PO_I.
 DEFAULT_METHOD = "topo"
+
+#: How corners are chosen when none is named (:data:`CORNER_RULES`): where the
+#: outline turns, as many corners as it has.
+DEFAULT_CORNER_RULE = "shape"

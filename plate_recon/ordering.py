@@ -24,16 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .config import CORNER_RULES
 from .errors import ClassificationError, OrderingError
 from .geometry.frames import plate_frame
 from .geometry.loops import MIN_CORNERS, pick_corners, signed_area
 from .geometry.triangulation import PlateMesh
-
-#: ``lowest-index``: the paper's four corners of lowest index; ``turning``: four corners of
-#: largest ``|I - 0.5|`` (concave corners too); ``shape``: the points where the outline turns
-#: in the plate's plane (:func:`plate_recon.geometry.loops.pick_corners`), as many as it turns
-#: at (or ``n_corners``).
-CORNER_RULES = ("lowest-index", "turning", "shape")
 
 
 @dataclass(frozen=True)

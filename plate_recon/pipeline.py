@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .config import DEFAULT_CONFIG, DEFAULT_METHOD, ReconConfig
+from .config import DEFAULT_CONFIG, DEFAULT_CORNER_RULE, DEFAULT_METHOD, ReconConfig
 from .dedup import Dedup, remove_duplicates
 from .errors import FitError, InputError
 from .geometry.frames import plate_frame
@@ -298,7 +298,7 @@ def classify(
     method: str = DEFAULT_METHOD,
     config: ReconConfig = DEFAULT_CONFIG,
     units: str = "mm",
-    corner_rule: str = "lowest-index",
+    corner_rule: str = DEFAULT_CORNER_RULE,
 ) -> Classification:
     """Steps 1-5: duplicates, index, boundary classification, corners and chains.
 
@@ -307,7 +307,9 @@ def classify(
         method: boundary classifier (``plate_recon.classifiers.available_methods()``).
         config: tolerances and options.
         units: unit of ``points`` (scaled to mm).
-        corner_rule: ``"lowest-index"`` (paper) or ``"turning"`` (also concave corners).
+        corner_rule: ``"shape"`` (default: where the outline turns, any number of
+            corners), ``"lowest-index"`` (the paper's four) or ``"turning"``
+            (:data:`plate_recon.config.CORNER_RULES`).
 
     Raises:
         InputError, ClassificationError, OrderingError.
@@ -369,7 +371,7 @@ def reconstruct(
     method: str = DEFAULT_METHOD,
     config: ReconConfig = DEFAULT_CONFIG,
     units: str = "mm",
-    corner_rule: str = "lowest-index",
+    corner_rule: str = DEFAULT_CORNER_RULE,
 ) -> ReconstructionResult:
     """The whole method: points -> classified boundary -> Coons-based B-spline surface.
 
@@ -391,6 +393,13 @@ def reconstruct(
 
     start = time.perf_counter()
     cls = classify(points, method=method, config=config, units=units, corner_rule=corner_rule)
+    four_sided = len(cls.corners) == 4 and not cls.holes
+    if not four_sided or config.outline == "trimmed":
+        where = f"{cls.source}: " if cls.source else ""
+        raise FitError(
+            f"{where}the plate has {len(cls.corners)} corners and {len(cls.holes)} hole(s): "
+            "only four-sided plates without holes can be fitted by this build (Coons path)"
+        )
     timings = dict(cls.timings_s)
     t0 = time.perf_counter()
     local = cls.dedup.points - cls.origin
