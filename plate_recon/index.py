@@ -41,7 +41,12 @@ from scipy.spatial import Delaunay, QhullError
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import InputError
 from plate_recon.geometry.frames import as_points, knn, principal_frame, project_neighbourhoods
-from plate_recon.geometry.triangulation import PlateMesh, plate_mesh, surface_triangles
+from plate_recon.geometry.triangulation import (
+    PlateMesh,
+    open_concave_corners,
+    plate_mesh,
+    surface_triangles,
+)
 
 FLAT_ANGLE_DEG = 160.0
 """Default: a rim triangle whose angle opposite the rim edge exceeds this is outside."""
@@ -100,7 +105,7 @@ def topological_index(
 def _full_index(mesh: PlateMesh, n: int, flat: float, length_factor: float) -> np.ndarray:
     """Whole plate as the neighbourhood of every point: one plane picture, one triangulation."""
     alive, angles = surface_triangles(mesh.uv, mesh.simplices, mesh.neighbors, flat, length_factor)
-    alive &= ~mesh.hole
+    alive = open_concave_corners(mesh.uv, mesh.simplices, alive) & ~mesh.hole
     total = np.bincount(
         mesh.simplices[alive].ravel(), weights=angles[alive].ravel(), minlength=n
     )

@@ -111,3 +111,32 @@ def test_too_few_boundary_points():
     with pytest.raises(OrderingError, match="at least 4 boundary points"):
         pts = np.zeros((5, 3)) + np.arange(5)[:, None]
         boundary_chains(pts, np.ones(5), np.array([1, 1, 1, 0, 0], bool))
+
+
+def test_rim_order_places_off_rim_points_and_follows_holes():
+    from plate_recon.geometry.triangulation import plate_mesh
+
+    xs, ys = np.linspace(0, 8000, 9), np.linspace(0, 4000, 5)
+    x, y = np.meshgrid(xs, ys, indexing="ij")
+    pts = np.c_[x.ravel(), y.ravel(), np.zeros(45)]
+    pts = pts[np.hypot(pts[:, 0] - 4000, pts[:, 1] - 2000) > 700]   # room for a hole
+    t = np.linspace(0, 2 * np.pi, 8, endpoint=False)
+    hole = np.c_[4000 + 500 * np.cos(t), 2000 + 500 * np.sin(t), np.zeros(8)]
+    near = np.array([[4500.0, 120.0, 0.0]])                          # just inside the bottom edge
+    pts = np.vstack([pts, hole, near])
+    mesh = plate_mesh(pts)
+    on_rim = np.zeros(len(pts), bool)
+    on_rim[mesh.outer] = True
+    is_b = on_rim.copy()
+    is_b[len(pts) - 9:] = True                                       # the hole and the near point
+    bc = boundary_chains(pts, np.ones(len(pts)), is_b, mesh=mesh, corner_rule="shape")
+    assert len(bc.corners) == 4 and len(bc.holes) == 1
+    assert sorted(bc.holes[0].tolist()) == list(range(len(pts) - 9, len(pts) - 1))
+    near_id = len(pts) - 1
+    pos = int(np.flatnonzero(bc.loop == near_id)[0])
+    # placed between its rim neighbours x = 4000 and x = 5000 on the bottom edge
+    assert {tuple(pts[bc.loop[pos - 1], :2]), tuple(pts[bc.loop[(pos + 1) % len(bc.loop)], :2])} \
+        == {(4000.0, 0.0), (5000.0, 0.0)}
+    # every chain runs corner to corner and the loop is counter-clockwise seen from the normal
+    for i, chain in enumerate(bc.chains):
+        assert chain[0] == bc.corners[i] and chain[-1] == bc.corners[(i + 1) % 4]

@@ -123,3 +123,58 @@ def test_eq4_control_points_are_capped(plate):
     capped = reconstruct(points, config=ReconConfig(max_ctrl=6))
     assert capped.surface.poles.shape[:2] == (6, 6)
     assert ReconConfig().max_ctrl == 40  # a 20,000-point scan would otherwise get 140 x 140
+
+
+def outline_plate(kind: str, spacing: float = 500.0):
+    """Grid plates of other outlines on a gently curved surface, mm: an L-shaped plate (one
+    concave corner) or a rectangle with a hole measured by 10 rim points. Returns (points,
+    labels)."""
+    xs, ys = np.arange(0, 8001, spacing), np.arange(0, 4001, spacing)
+    x, y = (a.ravel() for a in np.meshgrid(xs, ys, indexing="ij"))
+    labels = np.where((x == 0) | (x == 8000) | (y == 0) | (y == 4000), 1, 0)
+    labels[((x == 0) | (x == 8000)) & ((y == 0) | (y == 4000))] = 2
+    if kind == "L":
+        keep = (x <= 4000) | (y <= 2000)
+        x, y, labels = x[keep], y[keep], labels[keep]
+        labels[((x == 4000) & (y >= 2000)) | ((x >= 4000) & (y == 2000))] = 1
+        labels[((x == 4000) & (y == 4000)) | ((x == 8000) & (y == 2000))
+               | ((x == 4000) & (y == 2000))] = 2
+    else:
+        keep = np.hypot(x - 4000, y - 2000) > 800
+        x, y, labels = x[keep], y[keep], labels[keep]
+        t = np.linspace(0, 2 * np.pi, 10, endpoint=False)
+        x = np.r_[x, 4000 + 600 * np.cos(t)]
+        y = np.r_[y, 2000 + 600 * np.sin(t)]
+        labels = np.r_[labels, np.full(10, 3)]
+    z = 300.0 * ((x - 4000) / 4000) ** 2 + 100.0 * (y / 4000)
+    return np.c_[x + 51_000.0, y + 3_000.0, z - 1_500.0], labels.astype(np.int8)
+
+
+def test_classify_an_l_shaped_plate_finds_six_corners_one_concave():
+    points, labels = outline_plate("L")
+    result = classify(points)
+    np.testing.assert_array_equal(result.labels, labels)
+    assert len(result.corners) == len(result.chains) == 6
+    for a, b in zip(result.chains, result.chains[1:] + result.chains[:1]):
+        assert a[-1] == b[0]
+    report = result.report()
+    assert len(report["boundary"]) == 6 and report["holes"] == []
+
+
+def test_classify_a_plate_with_a_hole_labels_its_rim():
+    points, labels = outline_plate("hole")
+    result = classify(points)
+    np.testing.assert_array_equal(result.labels, labels)
+    assert len(result.corners) == 4 and len(result.holes) == 1
+    assert sorted(result.holes[0].tolist()) == np.flatnonzero(labels == 3).tolist()
+    report = result.report()
+    assert [lab for lab in report["labels"] if lab == "hole"] == ["hole"] * 10
+    assert report["holes"] == [[int(i) for i in result.holes[0]]]
+    # a four-sided plate keeps four chains and an empty hole list
+    assert len(report["corners"]) == 4 and len(report["boundary"]) == 4
+
+
+def test_classify_can_be_told_the_corner_count():
+    points, _ = outline_plate("L")
+    assert len(classify(points, config=ReconConfig(n_corners=6)).corners) == 6
+    assert len(classify(points, config=ReconConfig(n_corners=4)).corners) == 4

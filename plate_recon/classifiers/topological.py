@@ -53,13 +53,22 @@ from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import ClassificationError
 from plate_recon.geometry.frames import as_points, noise_sigma
 from plate_recon.geometry.loops import pick_corners
-from plate_recon.geometry.triangulation import PlateMesh, plate_mesh, rim_loops, surface_triangles
+from plate_recon.geometry.triangulation import (
+    PLATE_FLAT_DEG,
+    PLATE_LENGTH_FACTOR,
+    PlateMesh,
+    open_concave_corners,
+    plate_mesh,
+    rim_loops,
+    surface_triangles,
+)
 
-FLAT_ANGLE_DEG = 145.0
-"""Peel rim triangles whose angle opposite the rim edge exceeds this (deg)."""
+FLAT_ANGLE_DEG = PLATE_FLAT_DEG
+"""Peel rim triangles whose angle opposite the rim edge exceeds this (deg): 145, the plate
+triangulation's own (:data:`plate_recon.geometry.triangulation.PLATE_FLAT_DEG`)."""
 
-LENGTH_FACTOR = 2.5
-"""Peel obtuse rim triangles whose rim edge exceeds this many local spacings."""
+LENGTH_FACTOR = PLATE_LENGTH_FACTOR
+"""Peel obtuse rim triangles whose rim edge exceeds this many local spacings (2.5)."""
 
 DENT_SIGMA = 5.0
 """A dent is deeper than this many noise standard deviations (of its residual)..."""
@@ -141,10 +150,14 @@ def topo_boundary(
     mesh = plate_mesh(p) if mesh is None else mesh
     uv = mesh.uv
     sigma = noise_sigma(p)
-    alive, _ = surface_triangles(
-        uv, mesh.simplices, mesh.neighbors, np.deg2rad(flat_angle_deg), length_factor
-    )
-    loop, holes = rim_loops(uv, mesh.simplices[alive & ~mesh.hole])
+    if flat_angle_deg == PLATE_FLAT_DEG and length_factor == PLATE_LENGTH_FACTOR:
+        surface = mesh.surface  # the plate's own peeling: made once
+    else:
+        alive, _ = surface_triangles(
+            uv, mesh.simplices, mesh.neighbors, np.deg2rad(flat_angle_deg), length_factor
+        )
+        surface = open_concave_corners(uv, mesh.simplices, alive) & ~mesh.hole
+    loop, holes = rim_loops(uv, mesh.simplices[surface])
     if len(loop) < 4:
         raise ClassificationError(
             f"found {len(loop)} boundary point(s): the plate's rim needs at least 4 "

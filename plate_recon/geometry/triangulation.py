@@ -228,6 +228,94 @@ def triangle_components(mask: np.ndarray, nbrs: np.ndarray) -> list[np.ndarray]:
     return [ids[g] for g in np.split(order, splits)]
 
 
+#: A rim triangle cuts a concave corner off when its apex lies within this fraction of its rim
+#: edge's length of where the rim's neighbouring edges, extended, meet.
+CONCAVE_CORNER_TOL = 0.25
+#: ...and the rim turns concave by at least this (rad) at both ends of that edge (the cut
+#: corner's turn, split in two).
+CONCAVE_CORNER_MIN_TURN = np.deg2rad(20.0)
+
+
+def _line_intersections(p1, p2, q1, q2) -> np.ndarray:
+    """``(m, 2)`` intersections of lines p1-p2 and q1-q2 (``(m, 2)`` each); nan if parallel."""
+    d1, d2 = p2 - p1, q2 - q1
+    den = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    rel = q1 - p1
+    t = np.divide(rel[:, 0] * d2[:, 1] - rel[:, 1] * d2[:, 0], den,
+                  out=np.full(len(den), np.nan), where=np.abs(den) > 1e-12 * (
+                      np.linalg.norm(d1, axis=1) * np.linalg.norm(d2, axis=1)))
+    return p1 + t[:, None] * d1
+
+
+def _in_triangle(pts: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                 tol: float) -> np.ndarray:
+    """``(m,) bool``: points ``(m, 2)`` inside triangle a, b, c (``(2,)`` each), edges
+    included within ``tol`` (in units of twice the triangle's area)."""
+    def side(p, q, r):
+        return (q[0] - p[0]) * (r[:, 1] - p[1]) - (q[1] - p[1]) * (r[:, 0] - p[0])
+
+    area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    s1, s2, s3 = side(a, b, pts), side(b, c, pts), side(c, a, pts)
+    if area2 < 0:
+        s1, s2, s3 = -s1, -s2, -s3
+    lim = -tol * abs(area2)
+    return (s1 >= lim) & (s2 >= lim) & (s3 >= lim)
+
+
+def open_concave_corners(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """Peel the rim triangles that hide a concave corner -> new ``alive`` ``(m,) bool``.
+
+    At a concave corner (an L-shaped plate, a notch) the Delaunay triangles between the corner
+    point and its neighbours lie outside the plate, but they are as well shaped as triangles
+    inside, so the peeling keeps them: the rim then cuts the corner, turning concave at both
+    ends of the cut. The corner point lies where the rim's edges on either side of the cut,
+    extended, meet (within :data:`CONCAVE_CORNER_TOL` of the cut's length) while the rim turns
+    concave at both ends (:data:`CONCAVE_CORNER_MIN_TURN`): the triangles between the cut and
+    that point are peeled, so the rim runs through it and continues both edges straight. A cut
+    whose triangle to that point holds another point strictly inside is left alone.
+    Repeated until no cut qualifies.
+
+    Args:
+        uv: ``(N, 2)`` plane coordinates; tris: ``(m, 3)`` int triangles; alive: ``(m,) bool``.
+    """
+    from scipy.spatial import cKDTree
+
+    alive = alive.copy()
+    tree = cKDTree(uv)
+    centroids = uv[tris].mean(axis=1)
+    for _ in range(len(tris)):
+        ids = np.flatnonzero(alive)
+        if ids.size < 2:
+            return alive
+        outer, _ = rim_loops(uv, tris[ids])
+        if len(outer) < 5:
+            return alive
+        a, b = outer, np.roll(outer, -1)
+        prev, nxt = np.roll(outer, 1), np.roll(outer, -2)
+        turn = loop_turning(uv, outer)
+        cut = (turn <= -CONCAVE_CORNER_MIN_TURN) & (np.roll(turn, -1) <= -CONCAVE_CORNER_MIN_TURN)
+        x = _line_intersections(uv[prev], uv[a], uv[b], uv[nxt])
+        cut &= np.all(np.isfinite(x), axis=1)
+        on_rim = np.zeros(len(uv), dtype=bool)
+        on_rim[outer] = True
+        peel = np.zeros(len(tris), dtype=bool)
+        for e in np.flatnonzero(cut):
+            ab = float(np.linalg.norm(uv[b[e]] - uv[a[e]]))
+            dist, c = tree.query(x[e])
+            if dist > CONCAVE_CORNER_TOL * ab or on_rim[c]:
+                continue
+            pa, pb, pc = uv[a[e]], uv[b[e]], uv[c]
+            inside = _in_triangle(uv, pa, pb, pc, -1e-9)  # strictly inside
+            inside[[a[e], b[e], c]] = False
+            if inside.any():
+                continue
+            peel |= alive & _in_triangle(centroids, pa, pb, pc, 1e-9)
+        if not peel.any():
+            return alive
+        alive &= ~peel
+    return alive
+
+
 #: A triangle is empty (a candidate hole triangle) when its circumradius exceeds this many
 #: spacings of its sparsest vertex: regular triangles are 0.58-0.71 spacings, every triangle
 #: spanning a circular hole has the hole's radius, >= 1 rim spacing for up to 6 rim points.
@@ -298,9 +386,10 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
 
 
 #: Sliver angle and long-edge factor of the peeling that decides which triangles are the plate
-#: before it is unrolled (the ``topo`` classifier's own, :mod:`plate_recon.classifiers.topological`).
-UNROLL_FLAT_DEG = 145.0
-UNROLL_LENGTH_FACTOR = 2.5
+#: (its ``surface``, rims and unrolling; the ``topo`` classifier's,
+#: :mod:`plate_recon.classifiers.topological`).
+PLATE_FLAT_DEG = 145.0
+PLATE_LENGTH_FACTOR = 2.5
 
 
 @dataclass(frozen=True)
@@ -321,8 +410,9 @@ class PlateMesh:
         normal_turn_deg: spread of the plate's triangle normals (deg) that decided it.
         hole: ``(m,) bool`` triangles spanning a hole (:func:`hole_triangles`); the steps
             leave them out of the plate however they peel its outer rim.
-        surface: ``(m,) bool`` the plate's triangles: peeled with :data:`UNROLL_FLAT_DEG`,
-            :data:`UNROLL_LENGTH_FACTOR`, holes removed.
+        surface: ``(m,) bool`` the plate's triangles: peeled with :data:`PLATE_FLAT_DEG`,
+            :data:`PLATE_LENGTH_FACTOR`, concave corners opened
+            (:func:`open_concave_corners`), holes removed.
         outer: ``(k,) int`` the rim loop of ``surface``, counter-clockwise
             (:func:`rim_loops`).
         holes: one ``(h,) int`` rim loop per hole, clockwise (the plate on its left).
@@ -356,8 +446,8 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
     """Plane picture and Delaunay triangulation of a plate (:class:`PlateMesh`).
 
     The points are projected on their principal plane and triangulated; the triangles outside
-    the plate are peeled (:func:`surface_triangles` with :data:`UNROLL_FLAT_DEG`,
-    :data:`UNROLL_LENGTH_FACTOR`). If the normals of what is left spread more than
+    the plate are peeled (:func:`surface_triangles` with :data:`PLATE_FLAT_DEG`,
+    :data:`PLATE_LENGTH_FACTOR`). If the normals of what is left spread more than
     :data:`plate_recon.geometry.flatten.FLAT_TURN_DEG`, that surface is unrolled by LSCM and the
     unrolled points are triangulated again (``unroll=False`` keeps the projection).
 
@@ -370,8 +460,8 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
     p = np.asarray(points, dtype=float)
     uv = pca_uv(p)
     tri = _delaunay(uv)
-    flat_rad = np.deg2rad(UNROLL_FLAT_DEG)
-    alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad, UNROLL_LENGTH_FACTOR)
+    flat_rad = np.deg2rad(PLATE_FLAT_DEG)
+    alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad, PLATE_LENGTH_FACTOR)
     turn = 0.0
     unrolled = False
     if unroll:
@@ -385,7 +475,8 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
             if np.all(np.isfinite(flat)) and np.mean(same) > 0.999:
                 uv, tri, unrolled = flat, _delaunay(flat), True
                 alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad,
-                                             UNROLL_LENGTH_FACTOR)
+                                             PLATE_LENGTH_FACTOR)
+    alive = open_concave_corners(uv, tri.simplices, alive)
     hole = hole_triangles(uv, tri.simplices, tri.neighbors, alive)
     surface = alive & ~hole
     outer, holes = rim_loops(uv, tri.simplices[surface])

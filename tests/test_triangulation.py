@@ -1,0 +1,145 @@
+"""The plate's triangulation (plate_recon.geometry.triangulation, flatten, loops): plane
+picture, unrolling, holes, rim loops, corners."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from plate_recon.geometry.flatten import lscm_uv
+from plate_recon.geometry.loops import loop_turning, pick_corners, signed_area
+from plate_recon.geometry.triangulation import plate_mesh, rim_loops
+
+
+def grid(length=8000.0, width=3000.0, spacing=600.0):
+    """(n, 2) grid points of a length x width rectangle, mm."""
+    xs = np.linspace(0, length, int(round(length / spacing)) + 1)
+    ys = np.linspace(0, width, int(round(width / spacing)) + 1)
+    x, y = np.meshgrid(xs, ys, indexing="ij")
+    return np.c_[x.ravel(), y.ravel()]
+
+
+def lift(uv, *, rot=(20, -35, 60), offset=(61_000.0, 4_000.0, -2_500.0)):
+    """Plane points (n, 2) (or points (n, 3)) -> (n, 3) mm, rigidly moved."""
+    p = uv if uv.shape[1] == 3 else np.c_[uv, np.zeros(len(uv))]
+    return Rotation.from_euler("xyz", rot, degrees=True).apply(p) + offset
+
+
+def holed_grid(holes=((4000.0, 1500.0, 500.0),), k=10, spacing=600.0):
+    """Grid plate with circular holes (centre x, y, radius) measured by k rim points each.
+    Returns (uv (n, 2), hole point ids per hole)."""
+    uv = grid(spacing=spacing)
+    for cx, cy, r in holes:
+        uv = uv[np.hypot(uv[:, 0] - cx, uv[:, 1] - cy) > r + 0.3 * spacing]
+    ids, rims = len(uv), []
+    for cx, cy, r in holes:
+        t = np.linspace(0, 2 * np.pi, k, endpoint=False)
+        rims.append(np.arange(ids, ids + k))
+        uv = np.vstack([uv, np.c_[cx + r * np.cos(t), cy + r * np.sin(t)]])
+        ids += k
+    return uv, rims
+
+
+def test_rim_loops_outer_and_hole_orientation():
+    # a 3 x 3 block of unit squares with the middle one missing: one outer loop, one hole
+    xy = np.array([[x, y] for y in range(4) for x in range(4)], dtype=float)
+    tris = []
+    for y in range(3):
+        for x in range(3):
+            if (x, y) == (1, 1):
+                continue
+            a = 4 * y + x
+            tris += [[a, a + 1, a + 5], [a, a + 5, a + 4]]
+    outer, holes = rim_loops(xy, np.array(tris))
+    assert len(outer) == 12 and signed_area(xy, outer) == pytest.approx(9.0)
+    assert len(holes) == 1
+    assert sorted(holes[0].tolist()) == [5, 6, 9, 10]
+    assert signed_area(xy, holes[0]) == pytest.approx(-1.0)  # the plate on its left
+
+
+@pytest.mark.parametrize("n_holes", [1, 2])
+def test_plate_mesh_finds_measured_holes(n_holes):
+    holes = ((2200.0, 1500.0, 450.0), (5800.0, 1400.0, 600.0))[:n_holes]
+    uv, rims = holed_grid(holes)
+    mesh = plate_mesh(lift(uv))
+    assert len(mesh.holes) == n_holes
+    found = sorted(sorted(h.tolist()) for h in mesh.holes)
+    assert found == sorted(sorted(r.tolist()) for r in rims)
+    assert len(mesh.outer) == 2 * (14 + 6) - 4  # the 14 x 6 grid's rim
+
+
+def test_plate_mesh_sees_no_hole_between_measuring_lines_or_in_a_gap():
+    # line-by-line measuring: points 3x closer along the lines than across them
+    xs, ys = np.linspace(0, 8000, 41), np.linspace(0, 3000, 6)
+    x, y = np.meshgrid(xs, ys, indexing="ij")
+    assert plate_mesh(lift(np.c_[x.ravel(), y.ravel()])).holes == ()
+    # an ordinary grid with one point missing
+    uv = grid()
+    assert plate_mesh(lift(np.delete(uv, len(uv) // 2, axis=0))).holes == ()
+
+
+def bilge(turn_deg=85.0, radius=2500.0, length=8000.0, spacing=600.0):
+    """A plate rolled round a cylinder through turn_deg across its girth: (points, flat uv)."""
+    arc = radius * np.deg2rad(turn_deg)
+    s, t = grid(length, arc, spacing).T
+    ang = t / radius
+    return np.c_[s, radius * np.sin(ang), radius * (1 - np.cos(ang))], np.c_[s, t]
+
+
+def test_strongly_curved_plate_is_unrolled_isometrically():
+    points, flat = bilge()
+    mesh = plate_mesh(lift(points))
+    assert mesh.unrolled and mesh.normal_turn_deg > 70
+    # distances in the picture are those along the (developable) plate, up to chord effects
+    i, j = np.triu_indices(len(flat), 1)
+    d_pic = np.linalg.norm(mesh.uv[i] - mesh.uv[j], axis=1)
+    d_true = np.linalg.norm(flat[i] - flat[j], axis=1)
+    assert np.max(np.abs(d_pic - d_true) / d_true) < 0.01
+    # while the PCA projection shortens the girth by about cos(42.5 deg) at the sides
+    flat_mesh = plate_mesh(lift(points), unroll=False)
+    assert not flat_mesh.unrolled
+    assert np.ptp(flat_mesh.uv, axis=0).min() < 0.93 * np.ptp(flat[:, 1])
+
+
+def test_lscm_of_a_plane_mesh_is_a_similarity():
+    uv = grid(3000, 2000, 500) + np.random.default_rng(2).normal(0, 40, (35, 2))
+    from scipy.spatial import Delaunay
+
+    tris = Delaunay(uv).simplices
+    out = lscm_uv(lift(uv), tris, start=uv)
+    i, j = np.triu_indices(len(uv), 1)
+    ratio = np.linalg.norm(out[i] - out[j], axis=1) / np.linalg.norm(uv[i] - uv[j], axis=1)
+    np.testing.assert_allclose(ratio, 1.0, atol=1e-6)
+
+
+def polygon_loop(corners, per_edge=4):
+    """Counter-clockwise loop through polygon corners with per_edge - 1 points on each edge."""
+    pts = []
+    for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+        pts += [a + (b - a) * t for t in np.arange(per_edge) / per_edge]
+    return np.array(pts), np.arange(0, len(pts), per_edge)
+
+
+@pytest.mark.parametrize("corners", [
+    [[0, 0], [6, 0], [3, 5]],                                      # triangle
+    [[0, 0], [8, 0], [8, 3], [0, 3]],                              # rectangle
+    [[0, 0], [8, 0], [8, 2], [7, 3], [0, 3]],                      # a corner cut off
+    [[0, 0], [8, 0], [8, 2], [4, 2], [4, 4], [0, 4]],              # L-shaped: one concave
+    [[0, 0], [3, 0], [3, 1], [5, 1], [5, 0], [8, 0], [8, 3], [0, 3]],  # notched edge
+], ids=["3", "4", "5", "L6", "notch8"])
+def test_pick_corners_counts_the_corners_of_any_outline(corners):
+    uv, truth = polygon_loop(np.array(corners, dtype=float) * 1000.0)
+    loop = np.arange(len(uv))
+    np.testing.assert_array_equal(pick_corners(uv, loop), truth)
+    assert np.sum(loop_turning(uv, loop)) == pytest.approx(2 * np.pi)
+
+
+def test_pick_corners_given_a_count_and_never_a_dent():
+    uv, truth = polygon_loop(np.array([[0, 0], [8, 0], [8, 3], [0, 3]], float) * 1000.0)
+    uv[2] += [0.0, 1000.0]  # an interior point exposed on the bottom edge: a deep dent
+    loop = np.arange(len(uv))
+    assert loop_turning(uv, loop)[2] < -np.deg2rad(40)
+    np.testing.assert_array_equal(pick_corners(uv, loop), truth)
+    np.testing.assert_array_equal(pick_corners(uv, loop, n=4), truth)
+    assert len(pick_corners(uv, loop, n=5)) == 5
