@@ -105,7 +105,8 @@ def topological_index(
 def _full_index(mesh: PlateMesh, n: int, flat: float, length_factor: float) -> np.ndarray:
     """Whole plate as the neighbourhood of every point: one plane picture, one triangulation."""
     alive, angles = surface_triangles(mesh.uv, mesh.simplices, mesh.neighbors, flat, length_factor)
-    alive = open_concave_corners(mesh.uv, mesh.simplices, alive) & ~mesh.hole
+    alive = open_concave_corners(mesh.uv, mesh.simplices, mesh.neighbors, alive, flat=flat,
+                                 length_factor=length_factor) & ~mesh.hole
     total = np.bincount(
         mesh.simplices[alive].ravel(), weights=angles[alive].ravel(), minlength=n
     )

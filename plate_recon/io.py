@@ -214,9 +214,9 @@ def _read_text(path: Path) -> tuple[np.ndarray, np.ndarray | None, dict[str, str
         rows.append(tuple(xyz))  # type: ignore[arg-type]
         if label_col is not None:
             value = _to_float(tokens[label_col])
-            if value is None or value not in (0.0, 1.0, 2.0):
+            if value is None or value not in (0.0, 1.0, 2.0, 3.0):
                 raise InputError(
-                    f"label {tokens[label_col][:20]!r} is not 0, 1 or 2", path=path, line=lineno
+                    f"label {tokens[label_col][:20]!r} is not 0, 1, 2 or 3", path=path, line=lineno
                 )
             labels.append(int(value))
     if header is not None and not rows:

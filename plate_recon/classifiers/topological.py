@@ -20,9 +20,9 @@ edges meeting at corners, around the plate and around each hole.
 2. **Corners.** The outline's points that turn most, convex or concave
    (:func:`plate_recon.geometry.loops.pick_corners`: as many as turn by 40 deg or more, at
    least three; or ``n_corners``), kept apart along the loop.
-3. **Dents.** Each corner-to-corner chain is a smooth curve, and so is each hole's loop. Every
-   chain point but the corners is compared with the circle fitted to its two neighbours on each
-   side (:func:`chain_residuals`; a circle follows an edge however much it bends). A point inside
+3. **Dents.** Each corner-to-corner chain is a smooth curve. Every chain point but the corners
+   is compared with the circle fitted to its two neighbours on each side
+   (:func:`chain_residuals`; a circle follows an edge however much it bends). A point inside
    that circle by more than its tolerance, ``max(dent_sigma x noise sigma x sqrt(var),
    dent_rel x neighbour gap x gap factor)``, around which the loop also turns as a dent turns
    it (inwards at the point, outwards at both neighbours), is an interior point that the
@@ -156,7 +156,10 @@ def topo_boundary(
         alive, _ = surface_triangles(
             uv, mesh.simplices, mesh.neighbors, np.deg2rad(flat_angle_deg), length_factor
         )
-        surface = open_concave_corners(uv, mesh.simplices, alive) & ~mesh.hole
+        surface = open_concave_corners(
+            uv, mesh.simplices, mesh.neighbors, alive, flat=np.deg2rad(flat_angle_deg),
+            length_factor=length_factor,
+        ) & ~mesh.hole
     loop, holes = rim_loops(uv, mesh.simplices[surface])
     if len(loop) < 4:
         raise ClassificationError(
@@ -174,15 +177,10 @@ def topo_boundary(
         if np.array_equal(np.sort(again), np.sort(corners)):
             break
         corners = again
-    kept_holes = []
-    for hole in holes:
-        hole, removed = remove_dents(
-            uv, hole, np.zeros(0, dtype=np.int64), sigma=sigma, dent_sigma=dent_sigma,
-            dent_rel=dent_rel,
-        )
-        dents += removed
-        if len(hole) >= 3:
-            kept_holes.append(hole)
+    # Hole loops are not dent-tested: the mesh's hole regions are convex rings of closely
+    # measured points with no point inside (hole_triangles), and a rim's tight bends (the
+    # rounded corners of a sea chest) would read as dents into the plate.
+    kept_holes = [hole for hole in holes if len(hole) >= 3]
     is_boundary = np.zeros(len(p), dtype=bool)
     is_boundary[loop] = True
     for hole in kept_holes:

@@ -20,6 +20,8 @@ def surface_triangles(
     nbrs: np.ndarray,
     flat: float,
     length_factor: float,
+    *,
+    alive: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Peel outside triangles off one or many planar Delaunay triangulations.
 
@@ -31,6 +33,8 @@ def surface_triangles(
             convex hull (as ``Delaunay.neighbors``).
         flat: peel a rim triangle whose angle opposite its rim edge exceeds this (rad).
         length_factor: peel a rim triangle whose rim edge exceeds this many local spacings.
+        alive: ``(m,) bool`` the triangles to start from (default all): the peeling goes on
+            from the rim of these.
 
     Returns:
         ``(alive (m,) bool, angles (m, 3) float rad)``: triangles kept as part of the surface
@@ -53,7 +57,7 @@ def surface_triangles(
     # normal boundary triangle whatever the spacing estimate says (anisotropic plates).
     bad = (angles > flat) | ((angles > 0.5 * np.pi) & (lengths > length_factor * ref[:, None]))
 
-    alive = np.ones(len(tris), dtype=bool)
+    alive = np.ones(len(tris), dtype=bool) if alive is None else np.array(alive, dtype=bool)
     has_nb = nbrs >= 0
     safe_nb = np.where(has_nb, nbrs, 0)
     while True:
@@ -232,8 +236,12 @@ def triangle_components(mask: np.ndarray, nbrs: np.ndarray) -> list[np.ndarray]:
 #: edge's length of where the rim's neighbouring edges, extended, meet.
 CONCAVE_CORNER_TOL = 0.25
 #: ...and the rim turns concave by at least this (rad) at both ends of that edge (the cut
-#: corner's turn, split in two).
+#: corner's turn, split in two)...
 CONCAVE_CORNER_MIN_TURN = np.deg2rad(20.0)
+#: ...and the edge is at least this many times as long as its neighbours (it skips the corner)...
+CONCAVE_CORNER_CUT = 1.25
+#: ...and the rim would turn at the corner by at least this (rad).
+CONCAVE_CORNER_TURN = np.deg2rad(45.0)
 
 
 def _line_intersections(p1, p2, q1, q2) -> np.ndarray:
@@ -262,21 +270,37 @@ def _in_triangle(pts: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
     return (s1 >= lim) & (s2 >= lim) & (s3 >= lim)
 
 
-def open_concave_corners(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray) -> np.ndarray:
+def _segment_distances(pts: np.ndarray, a: np.ndarray, c: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(m,)`` distance of points ``(m, 2)`` from the nearer of the segments a-c and c-b."""
+    def dist(p, q):
+        d = q - p
+        t = np.clip((pts - p) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
+        return np.linalg.norm(pts - (p + t[:, None] * d), axis=1)
+
+    return np.minimum(dist(a, c), dist(c, b))
+
+
+def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
+                         *, flat: float, length_factor: float) -> np.ndarray:
     """Peel the rim triangles that hide a concave corner -> new ``alive`` ``(m,) bool``.
 
     At a concave corner (an L-shaped plate, a notch) the Delaunay triangles between the corner
     point and its neighbours lie outside the plate, but they are as well shaped as triangles
-    inside, so the peeling keeps them: the rim then cuts the corner, turning concave at both
-    ends of the cut. The corner point lies where the rim's edges on either side of the cut,
-    extended, meet (within :data:`CONCAVE_CORNER_TOL` of the cut's length) while the rim turns
-    concave at both ends (:data:`CONCAVE_CORNER_MIN_TURN`): the triangles between the cut and
-    that point are peeled, so the rim runs through it and continues both edges straight. A cut
-    whose triangle to that point holds another point strictly inside is left alone.
-    Repeated until no cut qualifies.
+    inside, so the peeling keeps them: the rim cuts the corner. The sign of a cut: the rim
+    turns concave at both ends of one edge (:data:`CONCAVE_CORNER_MIN_TURN`) and a point lies
+    where the rim's edges on either side, extended, meet (:data:`CONCAVE_CORNER_TOL` of the
+    cut's length), the cut is longer than the rim edges beside it (:data:`CONCAVE_CORNER_CUT`)
+    and the rim would turn sharply there (:data:`CONCAVE_CORNER_TURN`): the triangles between the
+    cut and that point are peeled. Points inside the
+    cut on its two edges (edge points before the corner) join the rim too; a cut with another
+    point inside is left alone.
+
+    After each round the ordinary peeling (``flat``, ``length_factor``, as
+    :func:`surface_triangles`) goes on from the new rim; repeated until nothing changes.
 
     Args:
-        uv: ``(N, 2)`` plane coordinates; tris: ``(m, 3)`` int triangles; alive: ``(m,) bool``.
+        uv: ``(N, 2)`` plane coordinates; tris, nbrs: ``(m, 3)`` Delaunay triangles and
+            neighbours; alive: ``(m,) bool`` the peeled triangles.
     """
     from scipy.spatial import cKDTree
 
@@ -293,62 +317,83 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray) ->
         a, b = outer, np.roll(outer, -1)
         prev, nxt = np.roll(outer, 1), np.roll(outer, -2)
         turn = loop_turning(uv, outer)
-        cut = (turn <= -CONCAVE_CORNER_MIN_TURN) & (np.roll(turn, -1) <= -CONCAVE_CORNER_MIN_TURN)
-        x = _line_intersections(uv[prev], uv[a], uv[b], uv[nxt])
-        cut &= np.all(np.isfinite(x), axis=1)
         on_rim = np.zeros(len(uv), dtype=bool)
         on_rim[outer] = True
         peel = np.zeros(len(tris), dtype=bool)
+        # (1) a corner hidden behind a cut that turns concave at both ends
+        cut = (turn <= -CONCAVE_CORNER_MIN_TURN) & (np.roll(turn, -1) <= -CONCAVE_CORNER_MIN_TURN)
+        x = _line_intersections(uv[prev], uv[a], uv[b], uv[nxt])
+        cut &= np.all(np.isfinite(x), axis=1)
         for e in np.flatnonzero(cut):
             ab = float(np.linalg.norm(uv[b[e]] - uv[a[e]]))
+            beside = 0.5 * (np.linalg.norm(uv[a[e]] - uv[prev[e]]) + np.linalg.norm(uv[nxt[e]] - uv[b[e]]))
+            if ab < CONCAVE_CORNER_CUT * beside:
+                continue  # as long as its neighbours: a concave curve's chord, not a cut
             dist, c = tree.query(x[e])
             if dist > CONCAVE_CORNER_TOL * ab or on_rim[c]:
                 continue
+            if loop_turning(uv, np.array([a[e], c, b[e]]))[1] > -CONCAVE_CORNER_TURN:
+                continue  # the corner would be blunt: a curve, not a corner
             pa, pb, pc = uv[a[e]], uv[b[e]], uv[c]
             inside = _in_triangle(uv, pa, pb, pc, -1e-9)  # strictly inside
             inside[[a[e], b[e], c]] = False
-            if inside.any():
-                continue
+            near = _segment_distances(uv[inside], pa, pc, pb)
+            if np.any(near > 0.5 * CONCAVE_CORNER_TOL * ab):
+                continue  # a point inside the cut that is not on its two edges
             peel |= alive & _in_triangle(centroids, pa, pb, pc, 1e-9)
         if not peel.any():
             return alive
-        alive &= ~peel
+        alive, _ = surface_triangles(uv, tris, nbrs, flat, length_factor, alive=alive & ~peel)
     return alive
 
 
-#: A triangle is empty (a candidate hole triangle) when its circumradius exceeds this many
-#: spacings of its sparsest vertex: regular triangles are 0.58-0.71 spacings, every triangle
-#: spanning a circular hole has the hole's radius, >= 1 rim spacing for up to 6 rim points.
-HOLE_EMPTY_FACTOR = 0.9
-#: A hole's rim has at least this many points...
-HOLE_MIN_POINTS = 5
-#: ...measured closer than this many of the plate's own spacings (holes are measured on their
-#: rim, more densely than the plate)...
-HOLE_RIM_DENSITY = 0.8
-#: ...evenly (largest gap along the rim at most this many median gaps)...
+#: Inside a hole every Delaunay edge is a chord between rim points, longer than this many of
+#: its end points' own spacings (a chord skipping one rim point is about 1.8-2 rim gaps), while
+#: the rim's own edges and the edges between plate points are about one spacing long...
+HOLE_CHORD_FACTOR = 1.2
+#: ...the rim is measured more densely than the plate around it: its median gap is at most
+#: this many of the median spacing of the plate points beside it (random gaps of uneven
+#: sampling are ringed by points as far apart as their neighbours)...
+HOLE_RING_SPACING = 0.68
+#: A ring of at least this many points, very evenly spaced (largest gap at most
+#: HOLE_EVEN_RING_EVENNESS median gaps) round a very round region (HOLE_EVEN_RING_ROUNDNESS), is
+#: a measured rim up to HOLE_EVEN_RING_SPACING spacings of its neighbours: chance rings of
+#: uneven sampling have 5-7 points and gaps up to 1.4-1.5 times their median.
+HOLE_EVEN_RING_POINTS = 8
+HOLE_EVEN_RING_EVENNESS = 1.25
+HOLE_EVEN_RING_ROUNDNESS = 0.85
+HOLE_EVEN_RING_SPACING = 0.78
+#: ...with at least this many points (a cut-out is measured deliberately, by 6-16 points;
+#: five-point rings of ordinary points around a gap in uneven sampling are common)...
+HOLE_MIN_POINTS = 6
+#: ...evenly spaced (largest gap along the rim at most this many median gaps)...
 HOLE_RIM_EVENNESS = 1.5
-#: ...around a round region: ``4 pi area / perimeter^2`` at least this (1 for a circle, 0.79 for
-#: a square, 0.6 for an ellipse 3:1; the strip between two measuring lines is far below).
-HOLE_ROUNDNESS = 0.55
-#: The rim of a cut-out is convex (circles, ellipses, rounded rectangles): the loop may turn
+#: ...around a round region: ``4 pi area / perimeter^2`` at least this (0.9-1 for circles and
+#: ellipses up to 2:1 sampled by 6-16 points, 0.82-0.88 for rounded rectangles; the gaps of
+#: uneven sampling ringed by 6-7 points mostly below, the strip between measuring lines far
+#: below)...
+HOLE_ROUNDNESS = 0.8
+#: ...whose rim turns one way (a cut-out is convex: circles, ellipses, rounded rectangles):
 #: the other way by at most this much (rad) at any point.
-HOLE_MAX_REVERSE_TURN = np.deg2rad(20.0)
+HOLE_MAX_REVERSE_TURN = np.deg2rad(10.0)
 
 
 def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
                    alive: np.ndarray) -> np.ndarray:
     """Triangles of a peeled triangulation that span a hole of the plate.
 
-    A hole (a cut-out measured on its rim) leaves an empty region inside the plate that the
-    Delaunay triangulation covers with triangles whose circumradius is large against the spacing
-    of their own vertices. Such triangles (:data:`HOLE_EMPTY_FACTOR`) are grouped into
-    edge-connected regions; a region is a hole when it does not reach the plate's outer rim,
-    its rim loop has at least :data:`HOLE_MIN_POINTS` points and no point inside, the loop
-    turns one way (convex, :data:`HOLE_MAX_REVERSE_TURN`) around a round region
-    (:data:`HOLE_ROUNDNESS`), and its points are spaced evenly (:data:`HOLE_RIM_EVENNESS`) and
-    closer than :data:`HOLE_RIM_DENSITY` times the plate's median spacing. Uneven or
-    line-by-line sampling leaves empty regions too, but ringed by the plate's ordinary points at
-    its ordinary spacing, or long and thin.
+    A hole (a cut-out measured on its rim) is an empty region inside the plate ringed by its rim
+    points; the Delaunay triangles inside it join rim points only, across chords that are long
+    against the spacing of their own end points (:data:`HOLE_CHORD_FACTOR`), while its rim's
+    edges are about one spacing long, as are the edges between ordinary plate points. So the
+    plate's triangles are grouped into regions that meet across such long chords; a region is a
+    hole when it does not reach the plate's outer rim, has no point inside, and its rim loop has
+    at least :data:`HOLE_MIN_POINTS` points, spaced evenly (:data:`HOLE_RIM_EVENNESS`) and more
+    closely than the plate points beside it (:data:`HOLE_RING_SPACING`; a long, very even ring
+    a little less closely, :data:`HOLE_EVEN_RING_POINTS`), around a round
+    (:data:`HOLE_ROUNDNESS`) and convex (:data:`HOLE_MAX_REVERSE_TURN`) region. The strip
+    between two measuring lines is a region too, but it reaches the outer rim and is long and
+    thin.
 
     Args:
         uv: ``(N, 2)`` float vertex coordinates (mm).
@@ -358,16 +403,32 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     Returns:
         ``(m,) bool``, True for the triangles inside a hole.
     """
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
     holes = np.zeros(len(tris), dtype=bool)
     if not alive.any():
         return holes
-    spacing = vertex_spacing(uv, tris, nbrs)
-    plate_spacing = float(np.median(spacing[np.unique(tris[alive])]))
-    empty = alive & (circumradii(uv, tris) > HOLE_EMPTY_FACTOR * spacing[tris].max(axis=1))
+    lengths = _edge_lengths(uv, tris)
+    spacing = _second_shortest_edge(tris, nbrs, lengths, len(uv))
+    ends = np.stack([np.maximum(spacing[tris[:, (j + 1) % 3]], spacing[tris[:, (j + 2) % 3]])
+                     for j in range(3)], axis=1)
     safe = np.where(nbrs >= 0, nbrs, 0)
-    for comp in triangle_components(empty, nbrs):
-        if np.any((nbrs[comp] < 0) | ~alive[safe[comp]]):
-            continue  # reaches the outer rim: the peeling's business, not a hole
+    inside = (nbrs >= 0) & alive[safe] & alive[:, None]   # edge shared by two plate triangles
+    chord = inside & (lengths > HOLE_CHORD_FACTOR * ends)
+    m = len(tris)
+    rows = np.repeat(np.arange(m), 3).reshape(m, 3)
+    graph = scipy.sparse.coo_matrix((np.ones(int(chord.sum())), (rows[chord], nbrs[chord])),
+                                    shape=(m, m))
+    region = scipy.sparse.csgraph.connected_components(graph, directed=False)[1]
+    # a region reaching the outer rim (an edge with no plate triangle beyond it) is no hole
+    reaches = np.zeros(m, dtype=bool)
+    reaches[np.unique(region[alive & np.any(alive[:, None] & ~inside, axis=1)])] = True
+    sizes = np.bincount(region[alive], minlength=m)
+    for r in np.unique(region[alive & ~reaches[region]]):
+        if sizes[r] < HOLE_MIN_POINTS - 2:
+            continue  # a polygon of k points has k - 2 triangles
+        comp = np.flatnonzero(alive & (region == r))
         ring, inner = rim_loops(uv, tris[comp])
         if inner or len(ring) < HOLE_MIN_POINTS:
             continue
@@ -377,10 +438,16 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
             continue
         q = uv[ring]
         gaps = np.linalg.norm(q - np.roll(q, -1, axis=0), axis=1)
-        rim_gap = float(np.median(gaps))
         roundness = 4.0 * np.pi * abs(signed_area(uv, ring)) / float(gaps.sum()) ** 2
-        if (rim_gap <= HOLE_RIM_DENSITY * plate_spacing and roundness >= HOLE_ROUNDNESS
-                and gaps.max() <= HOLE_RIM_EVENNESS * rim_gap):
+        beside = np.setdiff1d(np.unique(tris[alive & np.any(np.isin(tris, ring), axis=1)]), ring)
+        if not beside.size:
+            continue
+        evenness = float(gaps.max() / np.median(gaps))
+        density = float(np.median(gaps) / np.median(spacing[beside]))
+        measured = (len(ring) >= HOLE_EVEN_RING_POINTS and evenness <= HOLE_EVEN_RING_EVENNESS
+                    and roundness >= HOLE_EVEN_RING_ROUNDNESS and density <= HOLE_EVEN_RING_SPACING)
+        if measured or (roundness >= HOLE_ROUNDNESS and evenness <= HOLE_RIM_EVENNESS
+                        and density <= HOLE_RING_SPACING):
             holes[comp] = True
     return holes
 
@@ -476,7 +543,8 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
                 uv, tri, unrolled = flat, _delaunay(flat), True
                 alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad,
                                              PLATE_LENGTH_FACTOR)
-    alive = open_concave_corners(uv, tri.simplices, alive)
+    alive = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
+                                 length_factor=PLATE_LENGTH_FACTOR)
     hole = hole_triangles(uv, tri.simplices, tri.neighbors, alive)
     surface = alive & ~hole
     outer, holes = rim_loops(uv, tri.simplices[surface])

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import InputError, PlateReconError
 from ..io import read_points, write_text_atomic
-from ..labels import BOUNDARY, CORNER, INTERIOR
+from ..labels import BOUNDARY, CORNER, HOLE, INTERIOR
 
 SurfaceFn = Callable[[np.ndarray], np.ndarray]
 """True surface: uv (m, 2) float in [0, 1]^2 -> (m, 3) float (mm for full-scale plates)."""
@@ -106,8 +106,8 @@ class LabelledPlate:
                 f"plate {self.name!r}: points {self.points.shape} and labels "
                 f"{self.labels.shape} must be (n, 3) and (n,)"
             )
-        if not np.isin(self.labels, (INTERIOR, BOUNDARY, CORNER)).all():
-            raise InputError(f"plate {self.name!r}: labels must be 0, 1 or 2")
+        if not np.isin(self.labels, (INTERIOR, BOUNDARY, CORNER, HOLE)).all():
+            raise InputError(f"plate {self.name!r}: labels must be 0, 1, 2 or 3")
 
     @property
     def n(self) -> int:
