@@ -78,6 +78,9 @@ DENT_REL = 0.02
 points 0.04 x spacing inside an edge are about 0.035 of it; bends of real edges that a
 circle misses stay below 0.02 where the sampling is even)."""
 
+CORNER_DENT_FACTOR = 1.5
+"""Dent tolerance factor of the points beside a corner."""
+
 _MAX_ROUNDS = 4  # corner / dent rounds (the corners settle after one or two)
 
 
@@ -338,6 +341,10 @@ def chain_dent_scores(
     if m >= 3:
         gap1[1:-1] = np.linalg.norm(pts[2:] - pts[:-2], axis=1)
     tol = np.maximum(dent_sigma * sigma * np.sqrt(s_var), dent_rel * gap1 * _gap_factor(gap1, ref))
+    if m >= 3:
+        # next to a corner the circle is fitted to one side only: the edge's own bend there (an
+        # S-shaped butt leaving its corner) is less sure, so the point must dent deeper
+        tol[[1, -2]] *= CORNER_DENT_FACTOR
     raw = np.where(tol > 0, res / np.where(tol > 0, tol, 1.0), 0.0)
     # turning inside the chain; the corners count as turning fully (they are never dents)
     turn = np.full(m, np.pi)

@@ -7,10 +7,16 @@ import numpy as np
 
 from plate_recon.errors import ClassificationError
 
-CORNER_TURN_DEG = 40.0
-"""Where the number of corners is not given, a corner is a loop point turning by at least
-this much (deg), convex or concave: plate corners turn 50-130 deg, the points of a smooth edge
-far less (a concave edge of sagitta 15 % seen through one middle point turns 33 deg)."""
+CORNER_TURN_DEG = 30.0
+"""Where the number of corners is not given (:func:`corner_like`), a corner is a loop point
+turning by at least this much (deg), convex or concave (plate corners turn 50-130 deg, a
+chamfer's two corners 30-45 each)..."""
+
+CORNER_SHARP_DEG = 60.0
+"""...always, where it turns by this much (deg)..."""
+
+CORNER_EXCESS_DEG = 25.0
+"""...and otherwise only where it turns by this much more than one of its neighbours (deg)."""
 
 MIN_CORNERS = 3
 """An outline has at least three corners."""
@@ -31,6 +37,18 @@ def loop_turning(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
     e_out = np.roll(q, -1, axis=0) - q
     cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
     return np.arctan2(cross, np.einsum("ij,ij->i", e_in, e_out))
+
+
+def corner_like(turn: np.ndarray) -> np.ndarray:
+    """``(k,) bool``: loop points that turn like a corner, from the sizes of their turning
+    ``(k,) rad`` (dents already set to 0): a sharp turn (:data:`CORNER_SHARP_DEG`), or a turn of
+    :data:`CORNER_TURN_DEG` that stands out from at least one neighbour by
+    :data:`CORNER_EXCESS_DEG` (the knee of an S-shaped butt turns its neighbours too; a corner,
+    even one of a short chamfer, has a straight edge on one side)."""
+    beside = np.minimum(np.roll(turn, 1), np.roll(turn, -1))
+    sharp = turn >= np.deg2rad(CORNER_SHARP_DEG)
+    return sharp | ((turn >= np.deg2rad(CORNER_TURN_DEG))
+                    & (turn - beside >= np.deg2rad(CORNER_EXCESS_DEG)))
 
 
 def pick_corners(
@@ -57,9 +75,11 @@ def pick_corners(
     back = np.roll(signed, 1) + signed + np.roll(signed, -1)
     dent = (signed < 0) & (np.abs(back) < 0.5 * np.abs(signed))
     turn = np.where(dent, 0.0, np.abs(signed))
-    ranking = np.argsort(-turn, kind="stable")
+    like = corner_like(turn)
+    # points that turn like corners first, each group by the size of its turn
+    ranking = np.lexsort((-turn, ~like))
     if n is None:
-        want = max(MIN_CORNERS, int(np.sum(turn >= np.deg2rad(CORNER_TURN_DEG))))
+        want = max(MIN_CORNERS, int(np.sum(like)))
     sep = min(min_separation, max(k // want, 1))
     while True:
         chosen: list[int] = []
