@@ -158,9 +158,12 @@ def read_independent(path: Path):
 
 
 def independent_plates(folder: Path):
+    """The plates of one folder, as source ``independent-<split>`` (the folder's parent:
+    ``dev`` or ``heldout``)."""
+    source = f"independent-{folder.resolve().parent.name}"
     for path in sorted(folder.glob("*.csv")):
         plate, truth, meta = read_independent(path)
-        yield "independent", meta.get("kind", "?"), float(meta.get("noise_mm", 0.0)), plate, truth
+        yield source, meta.get("kind", "?"), float(meta.get("noise_mm", 0.0)), plate, truth
 
 
 def evaluate(source_iter, *, coons: bool = True) -> list[Row]:

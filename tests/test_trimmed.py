@@ -118,12 +118,12 @@ def test_closed_pcurve_matches_occt_and_reverses():
 def test_flattening_keeps_lengths_on_a_plate_rolled_by_85_deg():
     """The start parameters of a plate turning 85 deg across its girth: the conformal map keeps
     the lengths (the plane projection shrinks them by up to cos 42.5 deg = 0.74)."""
-    from plate_recon.fitting.flatten import flatten_plate
+    from plate_recon.fitting.start_params import start_parameters
 
     plate = analytic_outline_plate(8, kind="hole1", surface_kind="rolled", n_points=120,
                                    turn_deg=85.0, placed=False)
     holes = [np.asarray(h) for h in plate.holes]
-    uv, conformal = flatten_plate(plate.points, np.asarray(plate.loop), holes)
+    uv, conformal = start_parameters(plate.points, np.asarray(plate.loop), holes)
     assert conformal
     true_xy = plate.uv * np.asarray(plate.size)            # isometric plane coordinates, mm
     i, j = np.triu_indices(plate.n, 1)

@@ -45,7 +45,7 @@ Modules: :mod:`.curves` (step 1), :mod:`.coons` (steps 2-4 and :func:`fit_coons_
 
 Plates of any outline (issue 12, docs/trimmed.md): :mod:`.trimmed`
 (:func:`fit_trimmed_surface`: one surface over the plate trimmed by its outline and holes),
-:mod:`.flatten` (start parameters), :mod:`.pcurves` (trim curves in the parameter space),
+:mod:`.start_params` (start parameters), :mod:`.pcurves` (trim curves in the parameter space),
 :mod:`.occ_trimmed` (the checked trimmed OCCT face); :mod:`.orientation` turns either kind of
 fit so that its normal points to the side wanted.
 """

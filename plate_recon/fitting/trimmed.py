@@ -5,7 +5,7 @@ its holes (issue 12).
 corner (convex or concave corners), each hole as one closed loop of rim points, and the interior
 points:
 
-1. the points are flattened into a plane (:func:`plate_recon.fitting.flatten.flatten_plate`: a
+1. the points are flattened into a plane (:func:`plate_recon.fitting.start_params.start_parameters`: a
    conformal map of their triangulation, so the parameters are close to arc length even on a
    plate that turns by 85 deg), rotated to their smallest bounding rectangle, which is widened
    by ``MARGIN_REL`` on every side and mapped onto the surface domain ``[0, 1]^2``: the surface
@@ -70,10 +70,10 @@ from .fairing import (
     _ubre_relative,
     surface_fairing_matrix,
 )
-from .flatten import flatten_plate
 from .joint import _solve_joint
 from .pcurves import PCurve, fit_pcurves
 from .projection import _project, _signed_distances, _unit_normals
+from .start_params import start_parameters
 from .surface import DAMPING_START, FittedSurface, _interior_design
 
 #: Margin of the surface domain beyond the points' bounding rectangle, as a fraction of its
@@ -476,7 +476,7 @@ def _prepare_plate(chains_xyz, holes_xyz, interior) -> _Plate:
     starts = np.cumsum([n_out, *hole_sizes])
     outer_idx = np.arange(n_out)
     hole_idx = [np.arange(s - k, s) for s, k in zip(starts[1:], hole_sizes, strict=True)]
-    flat, conformal = flatten_plate(pts, outer_idx, hole_idx)
+    flat, conformal = start_parameters(pts, outer_idx, hole_idx)
     check_loops(flat[outer_idx], [flat[h] for h in hole_idx], what="rim points",
                 outer_3d=pts[outer_idx], holes_3d=[pts[h] for h in hole_idx])
     lo, hi = flat.min(axis=0), flat.max(axis=0)

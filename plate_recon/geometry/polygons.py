@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import loops
+
 
 def signed_area(poly: np.ndarray) -> float:
-    """Shoelace area of a closed polygon ``(k, 2)``: positive when counter-clockwise."""
+    """Shoelace area of a closed polygon ``(k, 2)``: positive when counter-clockwise
+    (:func:`plate_recon.geometry.loops.signed_area` of the whole polygon)."""
     p = np.asarray(poly, dtype=float)
-    q = np.roll(p, -1, axis=0)
-    return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
+    return loops.signed_area(p, np.arange(len(p)))
 
 
 def points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
