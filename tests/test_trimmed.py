@@ -193,6 +193,21 @@ def test_l_plate_concave_corner_stays_sharp(l_plate, l_fit):
     assert [i for i, z in enumerate(turn) if z < 0] == [concave]
 
 
+def test_a_missed_corner_shows_in_the_rim_offsets(l_plate, l_fit):
+    """Fitted with the concave corner missed (its two chains merged), the smooth edge cuts the
+    corner: the rim points lie far from their trim curve, a reason to review the plate."""
+    from plate_recon.lab.labelled import labelled_chains
+
+    chains = labelled_chains(l_plate.loop, l_plate.corners)
+    merged = chains[:2] + [np.concatenate([chains[2], chains[3][1:]])] + chains[4:]
+    interior = l_plate.points[l_plate.interior_index]
+    wrong = fit_trimmed_surface([l_plate.points[c] for c in merged], [], interior)
+    assert l_fit.rim_offsets.shape == (l_fit.n_outline,)
+    assert l_fit.rim_max_error < 1.0                   # mm: the right outline
+    assert wrong.rim_max_error > 10.0 * l_fit.rim_max_error
+    assert wrong.rim_max_error > 5.0
+
+
 @pytest.mark.parametrize(("kind", "corners"), [("triangle", 3), ("pentagon", 5), ("notch", 8)])
 def test_other_outlines_give_valid_faces(kind, corners):
     plate = analytic_outline_plate(11, kind=kind, surface_kind="saddle", n_points=60)

@@ -127,6 +127,11 @@ class TrimmedSurfaceFit(FittedSurface):
             (:func:`plate_recon.fitting.orientation.orient_fit`); the outline is then still
             counter-clockwise in uv but runs the chains in reverse order.
         rms_history: RMS (mm) after each least-squares solve.
+        rim_offsets: ``(n_outline + sum(hole_sizes),)`` mm, how far each rim point's foot
+            point lies from its trim curve within the surface (at its curve parameter): the
+            noise across the edge on a right outline; far more than the noise where the loop
+            is not what the points say (e.g. a corner missed, so a smooth edge cuts a concave
+            corner) — a reason to review the plate (:attr:`rim_max_error`).
     """
 
     poles: np.ndarray
@@ -147,7 +152,18 @@ class TrimmedSurfaceFit(FittedSurface):
     conformal: bool = True
     reversed_u: bool = False
     rms_history: tuple[float, ...] = ()
+    rim_offsets: np.ndarray = field(default_factory=lambda: np.zeros(0))
     _cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    @property
+    def rim_rmse(self) -> float:
+        """RMS of :attr:`rim_offsets`, mm."""
+        return float(np.sqrt(np.mean(self.rim_offsets ** 2))) if self.rim_offsets.size else 0.0
+
+    @property
+    def rim_max_error(self) -> float:
+        """Largest of :attr:`rim_offsets`, mm."""
+        return float(np.max(self.rim_offsets)) if self.rim_offsets.size else 0.0
 
     @property
     def n_corners(self) -> int:
@@ -507,16 +523,20 @@ def _fit_once(plate: _Plate, nu: int, nv: int, config: ReconConfig) -> TrimmedSu
     holes_uv = [uv[h] for h in plate.hole_index]
     outer, hole_curves, curve_rel = fit_pcurves(chain_uv, holes_uv, lengths,
                                                 fairing=config.fairing_weight)
+    scale = np.asarray(lengths)
+    rim = [np.linalg.norm((c.evaluate(c.params[:-1]) - cuv[:-1]) * scale, axis=1)
+           for c, cuv in zip(outer, chain_uv, strict=True)]
+    rim += [np.linalg.norm((h.evaluate(h.params) - huv) * scale, axis=1)
+            for h, huv in zip(hole_curves, holes_uv, strict=True)]
     fit = TrimmedSurfaceFit(poles=poles, knots_u=ku, knots_v=kv, degree=DEGREE, outer=outer,
                             holes=hole_curves, uv=uv, distances=dist, points=pts,
                             n_outline=n_out, hole_sizes=tuple(len(h) for h in plate.hole_index),
                             lengths=lengths, iterations=iterations, fairing_weight=float(rel),
                             curve_fairing_weight=float(curve_rel), conformal=plate.conformal,
-                            rms_history=tuple(history))
+                            rms_history=tuple(history), rim_offsets=np.concatenate(rim))
     loops = fit.loops_uv(CHECK_SAMPLES_PER_SPAN)
     if np.any(np.vstack(loops) <= 0.0) or np.any(np.vstack(loops) >= 1.0):
         raise FitError("a trim curve leaves the surface's domain")
-    scale = np.asarray(lengths)
     loops_3d = [fit.evaluate(loop) for loop in loops]
     check_loops(loops[0] * scale, [h * scale for h in loops[1:]], what="trim curves",
                 outer_3d=loops_3d[0], holes_3d=loops_3d[1:])
