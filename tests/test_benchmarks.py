@@ -50,6 +50,6 @@ def test_trimmed_benchmark_writes_its_tables_between_markers(tmp_path):
     plates, good, area1 = (int(v) for v in totals.split("|")[3:6])
     assert plates == 7 and good == 7 and area1 == 7     # 7 shapes: valid, holes open, area 1 %
     shapes = [line.split("|")[2].strip() for line in text.splitlines()
-              if line.startswith("| analytic | ") and line.split("|")[3].strip().isdigit()]
+              if line.startswith("| analytic | ") and not line.split("|")[2].strip().isdigit()]
     assert shapes == ["triangle", "pentagon", "L", "notch", "quad", "hole1", "hole2"]
     assert "trimmed path against the Coons path" in text
