@@ -34,6 +34,11 @@ _EXPORTS = {
     "ReconstructionResult": "pipeline",
     "classify": "pipeline",
     "reconstruct": "pipeline",
+    "CompareConfig": "asbuilt",
+    "ComparisonResult": "asbuilt",
+    "DesignError": "errors",
+    "RegistrationError": "errors",
+    "compare": "asbuilt",
 }
 
 __all__ = [
@@ -41,6 +46,9 @@ __all__ = [
     "MIN_POINTS",
     "Classification",
     "ClassificationError",
+    "CompareConfig",
+    "ComparisonResult",
+    "DesignError",
     "ExportError",
     "FitError",
     "InputError",
@@ -49,7 +57,9 @@ __all__ = [
     "PointCloud",
     "ReconConfig",
     "ReconstructionResult",
+    "RegistrationError",
     "classify",
+    "compare",
     "read_points",
     "reconstruct",
 ]
@@ -70,14 +80,17 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # for type checkers and IDEs
+    from .asbuilt import CompareConfig, ComparisonResult, compare
     from .config import DEFAULT_CONFIG, ReconConfig
     from .errors import (
         ClassificationError,
+        DesignError,
         ExportError,
         FitError,
         InputError,
         OrderingError,
         PlateReconError,
+        RegistrationError,
     )
     from .io import PointCloud, read_points
     from .pipeline import MIN_POINTS, Classification, ReconstructionResult, classify, reconstruct

@@ -42,3 +42,13 @@ class FitError(PlateReconError):
 
 class ExportError(PlateReconError):
     """A STEP or IGES file could not be written or read back."""
+
+
+class DesignError(PlateReconError):
+    """A design file (STEP / IGES) that cannot be used: unreadable, no face, unknown units, or no
+    face the measured points belong to. The message names the file and the problem."""
+
+
+class RegistrationError(PlateReconError):
+    """The measured points could not be placed on the design face (no convergence, or a residual
+    too large for the points to be this plate)."""
