@@ -103,6 +103,9 @@ class BatchOptions:
         formats: output formats, a subset of :data:`FORMATS` (``"step"``, ``"iges"``).
         corner_rule: ``"lowest-index"`` or ``"turning"``.
         schema: STEP schema, ``"AP214"`` or ``"AP242"``.
+        design: compare every plate with its design: a folder (matched by file name) or one
+            STEP / IGES file (matched by position); None = no comparison.
+        compare: the comparison's options (a ``plate_recon.asbuilt.CompareConfig``).
     """
 
     method: str = DEFAULT_METHOD
@@ -111,6 +114,8 @@ class BatchOptions:
     formats: tuple[str, ...] = ("step",)
     corner_rule: str = "lowest-index"
     schema: str = "AP214"
+    design: str | None = None
+    compare: Any = None
 
     def __post_init__(self) -> None:
         formats = tuple(dict.fromkeys(f.strip().lower() for f in self.formats if f.strip()))
@@ -163,6 +168,7 @@ class PlateOutcome:
     seconds: float = 0.0
     input: str = ""
     outputs: tuple[str, ...] = ()
+    compare: dict[str, str] | None = None  # COMPARE_COLUMNS of a batch with --design
 
     @property
     def converted(self) -> bool:
@@ -185,6 +191,7 @@ class PlateOutcome:
             "max_error": fmt(self.max_error),
             "seconds": f"{self.seconds:.3f}",
             "input": self.input,
+            **(self.compare or {}),
         }
 
 
@@ -350,7 +357,16 @@ def _report_outcome(task: PlateTask, report: dict, status: str, seconds: float) 
         seconds=round(seconds, 3),
         input=str(task.path),
         outputs=(*report.get("outputs", ()), f"{task.name}{REPORT_SUFFIX}"),
+        compare=_compare_fields(report),
     )
+
+
+def _compare_fields(report: dict) -> dict[str, str] | None:
+    if "compare" not in report:
+        return None
+    from .asbuilt.batch import summary_fields
+
+    return summary_fields(report["compare"])
 
 
 def _done_report(out_dir: Path, name: str, options: BatchOptions) -> dict | None:
@@ -365,6 +381,11 @@ def _done_report(out_dir: Path, name: str, options: BatchOptions) -> dict | None
     outputs = set(report.get("outputs") or ())
     for fname in options.output_names(name):
         if fname not in outputs or not (out_dir / fname).is_file():
+            return None
+    if options.design is not None:  # compared, with the same design, mode and tolerance
+        done = report.get("compare") or {}
+        if (done.get("align") != options.compare.align
+                or done.get("tolerance_mm") != options.compare.tolerance_mm):
             return None
     return report
 
@@ -496,6 +517,11 @@ def convert_plate(
         # File names relative to the output folder: the folder can move, or be mounted at
         # another path on a Dask worker, and the reports stay right.
         report = result.report(outputs=outputs)
+        if options.design is not None:
+            from .asbuilt.batch import compare_in_batch
+
+            report["compare"] = compare_in_batch(task.name, task.path, result,
+                                                 design=options.design, config=options.compare)
         write_text_atomic(out / f"{task.name}{REPORT_SUFFIX}", json.dumps(report, indent=1))
         return _report_outcome(task, report, "ok", time.perf_counter() - start)
     except Exception as exc:  # noqa: BLE001 - one bad plate must not stop the batch
@@ -515,9 +541,9 @@ def convert_plate(
 # ------------------------------------------------------------------------------- summary
 
 
-def _summary_text(outcomes: Sequence[PlateOutcome]) -> str:
+def _summary_text(outcomes: Sequence[PlateOutcome], columns: Sequence[str] = SUMMARY_COLUMNS) -> str:
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=SUMMARY_COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n")
     writer.writeheader()
     for outcome in outcomes:
         writer.writerow(outcome.row())
@@ -777,6 +803,8 @@ def run_batch(
     progress: bool | None = None,
     stream: TextIO | None = None,
     reconstruct_fn: ReconstructFn | None = None,
+    design: str | os.PathLike | None = None,
+    compare: Any = None,
 ) -> BatchSummary:
     """Convert many plates: ``OUT_DIR/<name>.step`` (``.igs``), ``<name>.json``, ``summary.csv``.
 
@@ -803,13 +831,28 @@ def run_batch(
         stream: where progress goes (default stdout).
         reconstruct_fn: replaces :func:`plate_recon.reconstruct` (picklable for workers), for
             tests.
+        design: compare every plate with its design (a folder of STEP / IGES files named like
+            the plates, or one file whose faces the plates are matched to by position);
+            ``summary.csv`` then has the :data:`plate_recon.asbuilt.batch.COMPARE_COLUMNS` too.
+        compare: options of the comparison (``plate_recon.asbuilt.CompareConfig``; default
+            its defaults).
 
     Raises:
         BatchError: no inputs or bad options (nothing is converted).
     """
     start = time.perf_counter()
+    columns: tuple[str, ...] = SUMMARY_COLUMNS
+    if design is not None:
+        from .asbuilt import CompareConfig
+        from .asbuilt.batch import COMPARE_COLUMNS
+
+        if not Path(design).exists():
+            raise BatchError(f"{design}: no such design file or folder")
+        compare = CompareConfig(units=units, method=method, recon=config) if compare is None else compare
+        columns = SUMMARY_COLUMNS + COMPARE_COLUMNS
+        design = str(design)
     options = BatchOptions(method=method, config=config, units=units, formats=tuple(formats),
-                           corner_rule=corner_rule, schema=schema)
+                           corner_rule=corner_rule, schema=schema, design=design, compare=compare)
     if workers is not None and workers < 1:
         raise BatchError(f"workers must be at least 1, got {workers}")
     paths = collect_inputs(inputs)
@@ -840,7 +883,8 @@ def run_batch(
     last_write = [0.0]
 
     def write_summary() -> None:
-        write_text_atomic(out / SUMMARY_NAME, _summary_text([outcomes[i] for i in sorted(outcomes)]))
+        write_text_atomic(out / SUMMARY_NAME,
+                          _summary_text([outcomes[i] for i in sorted(outcomes)], columns))
         last_write[0] = time.monotonic()
 
     def on_done(i: int, outcome: PlateOutcome) -> None:

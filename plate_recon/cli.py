@@ -47,6 +47,16 @@ def _add_fit(p: argparse.ArgumentParser) -> None:
                    help="fairing weight (default: chosen automatically)")
 
 
+def _add_compare(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--tolerance", type=float, default=3.0, metavar="MM",
+                   help="a plate is within tolerance when every |deviation| <= this "
+                        "(default: %(default)s mm)")
+    p.add_argument("--align", default="boundary", choices=["boundary", "best-fit", "none"],
+                   help="boundary: edges and corners onto the design's (the plate is cut before "
+                        "it is formed); best-fit: least squares of all points to the face; none: "
+                        "the points are in the design's coordinates (default: %(default)s)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="plate-recon",
@@ -95,6 +105,11 @@ def build_parser() -> argparse.ArgumentParser:
     dask.add_argument("--scheduler", default=None, metavar="ADDRESS",
                       help="run on the Dask scheduler at ADDRESS (tcp://host:8786); its workers "
                            "must see INPUT and OUT_DIR at the same paths")
+    p.add_argument("--design", default=None, metavar="DIR_OR_FILE",
+                   help="also compare every plate with its design: a folder of STEP/IGES files "
+                        "named like the plates, or one file (a shell) whose faces the plates are "
+                        "matched to by position (see compare; --tolerance, --align)")
+    _add_compare(p)
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None,
                      help="progress bar with ETA (default on a terminal)")
@@ -102,6 +117,27 @@ def build_parser() -> argparse.ArgumentParser:
                      help="one plain line per plate (default when not on a terminal)")
     _add_common(p)
     _add_fit(p)
+
+    p = sub.add_parser("compare", help="check a formed plate's points against its design face",
+                       description="Register the measured points of a formed plate on its design "
+                                   "face (STEP/IGES: one face, or a shell whose face the points "
+                                   "belong to is found) and write every point's deviation along "
+                                   "the design normal, the verdict and the transform to a JSON "
+                                   "report (docs/compare.md). Exit status 0 when the comparison "
+                                   "is done, whatever the verdict (it is in the report).")
+    p.add_argument("input", type=Path, help="point file (.xyz .txt .csv .ply .npy)")
+    p.add_argument("design", type=Path, help="design STEP or IGES file")
+    p.add_argument("-o", "--output", type=Path, required=True, help="JSON report to write")
+    _add_compare(p)
+    p.add_argument("--face", type=int, default=None, metavar="N",
+                   help="compare with face N of the design (0-based, file order; default: the "
+                        "face the points belong to)")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
+                   help="also draw the deviation map here")
+    p.add_argument("--units", default="mm", help="unit of the input coordinates: mm, cm, m, in "
+                                                 "(default: %(default)s)")
+    p.add_argument("--method", default=DEFAULT_METHOD, help="boundary classifier (default: "
+                                                            "%(default)s)")
 
     p = sub.add_parser("view", help="interactive 3D view (HTML) of a point file or STEP/IGES")
     p.add_argument("input", type=Path, help="point file (reconstructed first) or .step/.igs")
@@ -212,10 +248,17 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         print(f"plate-recon: error: --workers must be at least 1, got {args.workers}", file=sys.stderr)
         return EXIT_USAGE
     formats = tuple(f.strip().lower() for f in args.format.split(",") if f.strip())
+    compare = None
+    if args.design is not None:
+        from .asbuilt import CompareConfig
+
+        compare = CompareConfig(align=args.align, tolerance_mm=args.tolerance, units=args.units,
+                                method=args.method, recon=_config(args))
     summary = run_batch(args.input, args.output, method=args.method, config=_config(args),
                         units=args.units, formats=formats, force=args.force,
                         corner_rule=args.corner_rule, schema=args.schema, workers=args.workers,
-                        dask=args.dask, scheduler=args.scheduler, progress=args.progress)
+                        dask=args.dask, scheduler=args.scheduler, progress=args.progress,
+                        design=args.design, compare=compare)
     print(f"{summary.describe()} -> {summary.summary_path}")
     for outcome in summary.failed:
         print(f"failed: {outcome.name}: {outcome.error}", file=sys.stderr)
@@ -227,6 +270,28 @@ def _cmd_batch(args: argparse.Namespace) -> int:
             print(f"no picture: {name}: {error}", file=sys.stderr)
         print(f"report -> {write_html_report(args.output)}")
     return EXIT_OK if summary.all_ok else EXIT_ERROR
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .asbuilt import CompareConfig, compare
+    from .io import write_text_atomic
+
+    config = CompareConfig(align=args.align, tolerance_mm=args.tolerance, face=args.face,
+                           units=args.units, method=args.method)
+    result = compare(args.input, args.design, config=config)
+    outputs = []
+    if args.plot is not None:
+        from .asbuilt.plotting import plot_deviation_map
+
+        outputs.append(str(plot_deviation_map(result, args.plot).path))
+    write_text_atomic(args.output, json.dumps(result.report(outputs=outputs), indent=1))
+    verdict = ("within" if result.within_tolerance else
+               f"OUT OF TOLERANCE ({result.outside.size} points outside)")
+    print(f"{args.input}: {len(result.points)} points against {args.design} face "
+          f"{result.face.index} ({args.align}): RMS {result.rms_mm:.2f} mm, max {result.max_mm:.2f} "
+          f"mm, p95 {result.p95_mm:.2f} mm; +-{args.tolerance:g} mm: {verdict} -> "
+          f"{', '.join([str(args.output), *outputs])}")
+    return EXIT_OK
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
@@ -282,6 +347,7 @@ COMMANDS = {
     "reconstruct": _cmd_reconstruct,
     "classify": _cmd_classify,
     "batch": _cmd_batch,
+    "compare": _cmd_compare,
     "train": _cmd_train,
     "evaluate": _cmd_evaluate,
     "make-dataset": _cmd_make_dataset,

@@ -27,7 +27,7 @@ __all__ = ["PlateRow", "collect_rows", "write_html_report"]
 STATUS_RANK = {"failed": 0, "skipped": 2, "ok": 3}
 
 # PlateRow field -> summary.csv column (batch.SUMMARY_COLUMNS), where the two names differ.
-_COLUMN = {"boundary": "boundary_points"}
+_COLUMN = {"boundary": "boundary_points", "dev_rms": "dev_rms_mm", "dev_max": "dev_max_mm"}
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,11 @@ class PlateRow:
     max_error: float | None = None
     seconds: float | None = None
     picture: Path | None = None
+    # batch --design: the comparison's figures (mm), verdict and deviation map
+    verdict: str = ""
+    dev_rms: float | None = None
+    dev_max: float | None = None
+    dev_picture: Path | None = None
 
     @property
     def sort_key(self) -> tuple[int, str]:
@@ -65,7 +70,8 @@ def _read_summary(path: Path) -> dict[str, dict[str, str]]:
     """summary.csv (as :func:`plate_recon.batch.read_summary` reads it) -> {name: {field: text}}."""
     from .batch import read_summary
 
-    fields = ("name", "status", "error", "points", "boundary", "rmse", "max_error", "seconds")
+    fields = ("name", "status", "error", "points", "boundary", "rmse", "max_error", "seconds",
+              "verdict", "dev_rms", "dev_max")
     try:
         lines = read_summary(path)
     except (OSError, csv.Error, UnicodeDecodeError) as exc:
@@ -97,6 +103,10 @@ def _from_report(path: Path) -> dict[str, Any]:
         "max_error": surface.get("max_error"),
         "seconds": (report.get("timings_s") or {}).get("total"),
     }
+    compare = report.get("compare")
+    if isinstance(compare, dict):
+        out.update(verdict="within" if compare.get("within_tolerance") else "outside",
+                   dev_rms=compare.get("rms_mm"), dev_max=compare.get("max_mm"))
     if "status" in report:
         out["status"] = report["status"]
     elif surface:
@@ -129,6 +139,7 @@ def collect_rows(out_dir: str | os.PathLike) -> list[PlateRow]:
             if key != "name" and text != "":
                 fields[key] = text
         picture = out / f"{name}.png"
+        dev_picture = out / f"{name}.dev.png"
         rows.append(PlateRow(
             name=name,
             status=str(fields.get("status", "unknown")).strip().lower(),
@@ -139,6 +150,10 @@ def collect_rows(out_dir: str | os.PathLike) -> list[PlateRow]:
             max_error=_number(fields.get("max_error"), float),
             seconds=_number(fields.get("seconds"), float),
             picture=picture if picture.exists() else None,
+            verdict=str(fields.get("verdict") or ""),
+            dev_rms=_number(fields.get("dev_rms"), float),
+            dev_max=_number(fields.get("dev_max"), float),
+            dev_picture=dev_picture if dev_picture.exists() else None,
         ))
     return sorted(rows, key=lambda r: r.sort_key)
 
@@ -153,6 +168,7 @@ th.asc::after { content: " \\25B2"; } th.desc::after { content: " \\25BC"; }
 td.name, td.error { text-align: left; } td.error { max-width: 32em; color: #a00; }
 tr.failed { background: #fdecea; } tr.skipped { color: #666; }
 td.status { font-weight: bold; } tr.ok td.status { color: #1a7f37; } tr.failed td.status { color: #c00; }
+td.verdict.outside { color: #c00; font-weight: bold; } td.verdict.within { color: #1a7f37; }
 img { height: 90px; display: block; }
 """
 
@@ -180,6 +196,8 @@ document.querySelectorAll("th").forEach(function (th, col) {
 
 _COLUMNS = ("plate", "status", "points", "boundary", "RMS (mm)", "max (mm)", "time (s)",
             "picture", "error")
+#: Added after "picture" when the batch compared the plates with their designs.
+_COMPARE_COLUMNS = ("verdict", "deviation RMS (mm)", "deviation max (mm)", "deviation map")
 
 
 def _cell(value: Any, text: str, cls: str = "") -> str:
@@ -192,18 +210,19 @@ def _fmt(value: float | int | None, spec: str) -> str:
     return "" if value is None else format(value, spec)
 
 
-def _thumbnail(row: PlateRow, out: Path, embed: bool) -> str:
-    if row.picture is None:
+def _thumbnail(row: PlateRow, out: Path, embed: bool, picture: Path | None = None) -> str:
+    picture = row.picture if picture is None else picture
+    if picture is None:
         return ""
     if embed:
-        data = base64.b64encode(row.picture.read_bytes()).decode("ascii")
+        data = base64.b64encode(picture.read_bytes()).decode("ascii")
         src = f"data:image/png;base64,{data}"
     else:
-        src = html.escape(os.path.relpath(row.picture, out).replace(os.sep, "/"))
+        src = html.escape(os.path.relpath(picture, out).replace(os.sep, "/"))
     return f'<a href="{src}"><img src="{src}" alt="{html.escape(row.name)}" loading="lazy"></a>'
 
 
-def _row_html(row: PlateRow, out: Path, embed: bool) -> str:
+def _row_html(row: PlateRow, out: Path, embed: bool, compared: bool = False) -> str:
     name = html.escape(row.name)
     cells = [
         _cell(row.name, name, "name"),
@@ -214,8 +233,16 @@ def _row_html(row: PlateRow, out: Path, embed: bool) -> str:
         _cell(row.max_error, _fmt(row.max_error, ".3f")),
         _cell(row.seconds, _fmt(row.seconds, ".2f")),
         _cell(1 if row.picture else 0, _thumbnail(row, out, embed)),
-        _cell(row.error, html.escape(row.error), "error"),
     ]
+    if compared:
+        cells += [
+            _cell(row.verdict, html.escape(row.verdict), f"verdict {row.verdict}"),
+            _cell(row.dev_rms, _fmt(row.dev_rms, ".2f")),
+            _cell(row.dev_max, _fmt(row.dev_max, ".2f")),
+            _cell(1 if row.dev_picture else 0,
+                  _thumbnail(row, out, embed, row.dev_picture) if row.dev_picture else ""),
+        ]
+    cells.append(_cell(row.error, html.escape(row.error), "error"))
     return f'<tr class="{html.escape(row.status)}" id="plate-{name}">' + "".join(cells) + "</tr>"
 
 
@@ -244,8 +271,10 @@ def write_html_report(out_dir: str | os.PathLike, *, path: str | os.PathLike | N
     tally = ", ".join(f"{n} {s}" for s, n in sorted(counts.items(),
                                                       key=lambda kv: STATUS_RANK.get(kv[0], 1)))
     heading = html.escape(title if title is not None else f"plate-recon batch: {out.resolve().name}")
-    header = "".join(f"<th>{html.escape(c)}</th>" for c in _COLUMNS)
-    body = "\n".join(_row_html(r, target.parent, embed) for r in rows)
+    compared = any(r.verdict for r in rows)
+    columns = (_COLUMNS[:-1] + _COMPARE_COLUMNS + _COLUMNS[-1:]) if compared else _COLUMNS
+    header = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
+    body = "\n".join(_row_html(r, target.parent, embed, compared) for r in rows)
     page = (
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
         f"<title>{heading}</title><style>{_STYLE}</style></head><body>\n"

@@ -464,6 +464,12 @@ def plot_batch(out_dir: str | os.PathLike, *, force: bool = False,
             continue
         if not isinstance(content, dict) or "labels" not in content:
             continue  # a failed plate's report, or not a plate report: nothing to draw
+        if isinstance(content.get("compare"), dict):  # batch --design: the deviation map too
+            from .asbuilt.plotting import plot_compare_report
+
+            error = plot_compare_report(report, content["compare"], force=force, dpi=dpi)
+            if error:
+                failures[report.stem] = error
         if not force and png.exists() and png.stat().st_mtime >= report.stat().st_mtime:
             continue
         try:
