@@ -312,6 +312,17 @@ def test_points_far_from_every_face_and_too_few_points(formed, tmp_path, capsys)
         compare(pair.points[:5], design, config=CompareConfig(align="best-fit"))
 
 
+def test_points_of_another_plate_fail_registration_with_a_message(formed, tmp_path, capsys):
+    _, points, _ = formed
+    other = _pair(30, amplitude=2.0, length=4000.0)           # 4 m long, the points are 6 m
+    design = write_step(other.design_face, tmp_path / "other.step")
+    out = tmp_path / "r.json"
+    assert main(["compare", str(points), str(design), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert str(points) in err and "registration left a residual" in err and str(design) in err
+    assert not out.exists()
+
+
 # ------------------------------------------------------------------------ command line
 
 

@@ -303,7 +303,7 @@ def compare(
         reg = register(pts, face, align=config.align, boundary=boundary, corners=corners,
                        config=config, where=where)
     registered = reg.apply(pts)
-    proj = face.project(registered)
+    proj = reg.projection if reg.projection is not None else face.project(registered)
     timer["register"] = time.perf_counter() - t0
     if config.align == "none":
         distance = np.linalg.norm(registered - proj.foot, axis=1)

@@ -65,9 +65,9 @@ class CompareConfig:
     huber_k: float = 2.5
     huber_floor_mm: float = 0.3
     face_candidates: int = 4
-    outline_spacing_mm: float = 5.0
+    outline_spacing_mm: float = 10.0
     surface_samples: int = 61
-    reconstructed_grid: int = 31
+    reconstructed_grid: int = 25
 
     def __post_init__(self) -> None:
         from ..errors import PlateReconError

@@ -309,7 +309,7 @@ class DesignFace:
     """
 
     def __init__(self, face, index: int, path: Path, *, samples: int = 61,
-                 outline_spacing_mm: float = 5.0) -> None:
+                 outline_spacing_mm: float = 10.0) -> None:
         self.face = face
         self.index = int(index)
         self.path = Path(path)
@@ -556,7 +556,7 @@ class Design:
     """
 
     def __init__(self, path: Path, faces: list, *, units: str, samples: int = 61,
-                 outline_spacing_mm: float = 5.0) -> None:
+                 outline_spacing_mm: float = 10.0) -> None:
         self.path = Path(path)
         self.units = units
         self.faces = [DesignFace(f, i, self.path, samples=samples,
@@ -581,7 +581,7 @@ _CACHE: OrderedDict[tuple, Design] = OrderedDict()
 
 
 def read_design(path: str | os.PathLike, *, samples: int = 61,
-                outline_spacing_mm: float = 5.0) -> Design:
+                outline_spacing_mm: float = 10.0) -> Design:
     """Read a design file (STEP or IGES, coordinates in mm), cached per process by path,
     modification time and size.
 

@@ -24,8 +24,9 @@ terms cannot bias what the primary ones determine, however large the forming err
 Starts: the identity (the points may already be in place), the four measured corners onto the
 four design corners (4 cyclic shifts x 2 directions, Kabsch), and the principal axes of the
 points onto those of the face (4 proper rotations). The few best by a quick KD-tree score are
-refined; the lowest final residual wins, and among residuals alike (a symmetric plate) the
-smallest motion.
+refined; the lowest final residual wins; among residuals alike (a nearly symmetric plate) the
+lowest residual of the other terms (the outline in ``best-fit``, the surface in ``boundary``),
+and among those still alike (symmetric in both) the smallest motion.
 
 Lengths in mm, transforms act on the points: ``x_design = R @ x_measured + t``.
 """
@@ -39,7 +40,7 @@ import numpy as np
 from ..errors import RegistrationError
 from ..geometry.frames import principal_frame
 from .config import CompareConfig
-from .design import DesignFace
+from .design import DesignFace, Projection
 
 __all__ = ["Registration", "kabsch", "register", "rotation_vector_matrix"]
 
@@ -71,6 +72,8 @@ class Registration:
         start: which start it came from ("identity", "corners 2+", "principal axes 1", ...).
         converged: the last round moved no point by more than ``step_tol_mm``.
         free_directions: directions of motion left to the secondary terms in the last round.
+        projection: the registered points' foot points on the face (their deviations are its
+            ``height``).
     """
 
     rotation: np.ndarray
@@ -82,6 +85,7 @@ class Registration:
     start: str
     converged: bool
     free_directions: int
+    projection: Projection | None = None
 
     @property
     def matrix(self) -> np.ndarray:
@@ -288,21 +292,27 @@ class _Problem:
                 break
             if moved > WARM_START_MM:
                 self._uv[:] = np.nan  # far moves: start the foot-point searches afresh
-        return _Trial(r, t, self.residual(r, t), rounds, start, converged, free)
+        outline_rms, surface_rms = self.residuals(r, t)
+        primary, secondary = ((outline_rms, surface_rms) if self.align == "boundary"
+                              else (surface_rms, outline_rms))
+        return _Trial(r, t, primary, secondary, rounds, start, converged, free)
 
-    def residual(self, r: np.ndarray, t: np.ndarray) -> float:
-        """RMS of the primary terms: boundary points to the outline, or all points to the face."""
+    def residuals(self, r: np.ndarray, t: np.ndarray) -> tuple[float, float]:
+        """RMS distance of the boundary points to the outline (0 without any) and of all points
+        to the face."""
         q = self.points @ r.T + t
-        if self.align == "boundary":
+        outline_rms = 0.0
+        if self.boundary.any():
             foot, _, _ = self.face.outline.foot(q[self.boundary])
-            return float(np.sqrt(np.mean(np.sum((q[self.boundary] - foot) ** 2, axis=1))))
+            outline_rms = float(np.sqrt(np.mean(np.sum((q[self.boundary] - foot) ** 2, axis=1))))
         uv0 = None if np.isnan(self._uv).any() else self._uv
-        return float(np.sqrt(np.mean(self.face.project(q, uv0=uv0).height ** 2)))
+        surface_rms = float(np.sqrt(np.mean(self.face.project(q, uv0=uv0).height ** 2)))
+        return outline_rms, surface_rms
 
     def summary(self, trial: _Trial) -> Registration:
         q = self.points @ trial.rotation.T + trial.translation
-        height = self.face.project(q).height
-        surface_rms = float(np.sqrt(np.mean(height**2)))
+        proj = self.face.project(q)
+        surface_rms = float(np.sqrt(np.mean(proj.height**2)))
         boundary_rms = None
         if self.boundary.any():
             foot, _, _ = self.face.outline.foot(q[self.boundary])
@@ -312,7 +322,7 @@ class _Problem:
                             residual_mm=float(residual), boundary_rms_mm=boundary_rms,
                             surface_rms_mm=surface_rms, iterations=trial.iterations,
                             start=trial.start, converged=trial.converged,
-                            free_directions=trial.free)
+                            free_directions=trial.free, projection=proj)
 
     def quick_score(self, r: np.ndarray, t: np.ndarray) -> float:
         """KD-tree distances only: RMS to the face samples, plus the boundary's to the outline."""
@@ -332,6 +342,7 @@ class _Trial:
     rotation: np.ndarray
     translation: np.ndarray
     residual_mm: float
+    secondary_mm: float
     iterations: int
     start: str
     converged: bool
@@ -341,6 +352,11 @@ class _Trial:
         """How far the placement moves the points (mm, RMS)."""
         moved = points @ self.rotation.T + self.translation - points
         return float(np.sqrt(np.mean(np.sum(moved**2, axis=1))))
+
+
+def _alike(trials: list[_Trial], key) -> list[_Trial]:
+    best = min(key(trial) for trial in trials)
+    return [trial for trial in trials if key(trial) <= TIE_FACTOR * best + TIE_MM]
 
 
 def register(points: np.ndarray, face: DesignFace, *, align: str,
@@ -366,7 +382,7 @@ def register(points: np.ndarray, face: DesignFace, *, align: str,
     problem = _Problem(points, face, align=align, boundary=boundary, corners=corners,
                        config=config)
     if align == "none":
-        return problem.summary(_Trial(np.eye(3), np.zeros(3), 0.0, 0, "identity", True, 0))
+        return problem.summary(_Trial(np.eye(3), np.zeros(3), 0.0, 0.0, 0, "identity", True, 0))
     if align == "boundary" and (boundary is None or boundary.sum() < 3):
         raise RegistrationError(f"{where}boundary registration needs the plate's boundary "
                                 "points; fewer than 3 were found")
@@ -396,8 +412,11 @@ def register(points: np.ndarray, face: DesignFace, *, align: str,
             f"{where}the {align} registration did not converge in {config.max_iterations} "
             f"rounds from any start (best residual {best.residual_mm:.3g} mm, start "
             f"{best.start}): the points may not be this plate, or too few to place it")
-    best_residual = min(trial.residual_mm for trial in done)
-    alike = [trial for trial in done if trial.residual_mm <= TIE_FACTOR * best_residual + TIE_MM]
+    # The lowest primary residual; among alike ones (a plate that is nearly symmetric) the
+    # lowest secondary residual (the outline, or the surface, tells them apart); among those
+    # still alike (symmetric in both), the smallest motion.
+    alike = _alike(done, lambda trial: trial.residual_mm)
+    alike = _alike(alike, lambda trial: trial.secondary_mm)
     best = min(alike, key=lambda trial: trial.motion(points))
     if not best.residual_mm <= config.max_residual_mm:
         raise RegistrationError(

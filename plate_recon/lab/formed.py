@@ -33,7 +33,6 @@ import numpy as np
 
 from ..errors import PlateReconError
 from ..geometry.bspline import basis_matrices, clamped_uniform_knots
-from ..labels import INTERIOR
 from .synthetic import (
     LAYOUTS,
     N_POINTS,
@@ -347,7 +346,3 @@ def formed_dataset(seed: int, *, n_analytic: int, n_hull: int = 0,
             pairs.append(pair)
     return pairs
 
-
-def interior_mask(pair: FormedPair) -> np.ndarray:
-    """``(n,) bool`` the pair's interior points (true labels)."""
-    return pair.labels == INTERIOR
