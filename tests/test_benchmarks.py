@@ -34,3 +34,19 @@ def test_accuracy_benchmark_writes_edge_split_and_floor(tmp_path, capsys):
     assert inplane >= floor
     assert interior < 1.0 and normal < 1.5
     assert "analytic plates only" in capsys.readouterr().err
+
+
+def test_compare_benchmark_writes_its_section(tmp_path, capsys):
+    compare = _load("compare")
+    doc = tmp_path / "compare.md"
+    doc.write_text("# Compare\n\nbefore\n\n<!-- benchmarks/compare.py: begin -->\nold\n"
+                   "<!-- benchmarks/compare.py: end -->\n\nafter\n")
+    assert compare.main(["--seed", "5", "--analytic", "2", "--hull-plates", "0", "--no-batch",
+                         "--modes", "boundary", "--markdown", str(doc), "--picture", ""]) == 0
+    text = doc.read_text()
+    assert text.startswith("# Compare\n\nbefore") and text.rstrip().endswith("after")
+    assert "old" not in text
+    row = next(line for line in text.splitlines() if line.startswith("| boundary |"))
+    cells = [c.strip() for c in row.split("|")[1:-1]]
+    assert cells[1] == "2" and cells[2] == "0" and cells[3] == "2/2 (100 %)"
+    assert float(cells[4]) < 0.35                              # median RMS error, mm

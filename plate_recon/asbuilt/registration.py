@@ -140,8 +140,8 @@ def _starts(points: np.ndarray, corners: np.ndarray | None,
                 r, t = kabsch(measured, design_corners[order])
                 starts.append((f"corners {shift}{sign}", r, t))
     cm, fm, _ = principal_frame(points)
-    cd, fd, _ = principal_frame(face.sample_points)
-    fm, fd = _right_handed(fm), _right_handed(fd)
+    fm = _right_handed(fm)
+    cd, fd = face.principal_axes
     for k, signs in enumerate(((1, 1, 1), (1, -1, -1), (-1, 1, -1), (-1, -1, 1))):
         r = fd.T @ np.diag(signs) @ fm
         starts.append((f"principal axes {k}", r, cd - r @ cm))
