@@ -117,7 +117,9 @@ def check_units(path: Path) -> str:
             prefix = match.group(1).strip(".").lower()
             return {"milli": "mm", "centi": "cm", "": "m", "$": "m", "kilo": "km",
                     "micro": "um"}.get(prefix, "m")
-        return "step-declared"  # a conversion-based unit (inch, foot): OCCT converts it
+        named = re.search(r"CONVERSION_BASED_UNIT\s*\(\s*'([^']*)'", text)
+        # a conversion-based unit (inch, foot, ...): OCCT converts it
+        return named.group(1).strip().lower() if named else "declared"
     try:
         params = _iges_global_params(text)
         flag = int(float(params[13]))
