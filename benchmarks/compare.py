@@ -56,6 +56,7 @@ VERDICT_MARGIN_MM = 0.6
 TOLERANCE_MM = (2.0, 6.0)
 TIME_RANGE = (100, 500)
 TARGET_S = 0.5
+PICTURE_TOLERANCE_MM = 3.0
 BEGIN = "<!-- benchmarks/compare.py: begin -->"
 END = "<!-- benchmarks/compare.py: end -->"
 
@@ -205,13 +206,22 @@ def markdown(rows: list[Row], batch: list[tuple[int, str, float, float]], *, see
         "time. CPU seconds are this process's; wall seconds include waiting for the other jobs "
         "on the machine.", "",
         "| plates | converted and compared | of 100-500 points | median CPU s | 90th pct CPU s | "
-        "median wall s | 90th pct wall s | target <= 0.5 s a plate |",
-        "|---:|---:|---:|---:|---:|---:|---:|---|",
+        "max CPU s | median wall s | 90th pct wall s | max wall s | target <= 0.5 s a plate |",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|",
         f"| {len(batch)} | {len(ok)} | {len(sized)} | {np.median(cpu):.3f} | "
-        f"{np.percentile(cpu, 90):.3f} | {np.median(wall):.3f} | {np.percentile(wall, 90):.3f} | "
-        f"CPU: {'met' if np.median(cpu) <= TARGET_S else 'not met'}; wall: "
-        f"{'met' if np.median(wall) <= TARGET_S else 'not met'} (medians) |",
+        f"{np.percentile(cpu, 90):.3f} | {np.max(cpu):.3f} | {np.median(wall):.3f} | "
+        f"{np.percentile(wall, 90):.3f} | {np.max(wall):.3f} | "
+        f"median CPU {'met' if np.median(cpu) <= TARGET_S else 'not met'}, median wall "
+        f"{'met' if np.median(wall) <= TARGET_S else 'not met'}; "
+        f"{sum(c <= TARGET_S for c in cpu)}/{len(cpu)} plates within it (CPU) |",
+        "", "By size (converted plates, medians):", "",
+        "| points | plates | CPU s | wall s |", "|---|---:|---:|---:|",
     ]
+    for lo, hi in ((0, 99), (100, 199), (200, 349), (350, 500)):
+        band = [b for b in ok if lo <= b[0] <= hi]
+        if band:
+            lines.append(f"| {lo}-{hi} | {len(band)} | {np.median([b[3] for b in band]):.3f} | "
+                         f"{np.median([b[2] for b in band]):.3f} |")
     per_mode = []
     for mode in MODES:
         mine = [r for r in rows if r.mode == mode and r.err_rms is not None
@@ -281,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
             from plate_recon.asbuilt.plotting import plot_deviation_map
 
             result = compare(files[hull.name][0], files[hull.name][1],
-                             config=CompareConfig(tolerance_mm=tolerances[hull.name]))
+                             config=CompareConfig(tolerance_mm=PICTURE_TOLERANCE_MM))
             plot_deviation_map(result, args.picture, title=f"{hull.name} ({hull.source})", dpi=80)
             picture = os.path.relpath(args.picture, args.markdown.parent)
     command = "python benchmarks/compare.py" + (f" --seed {args.seed}" if args.seed != FORMED_HELDOUT_SEED

@@ -127,6 +127,29 @@ def test_flat_design_in_plane_placement_comes_from_the_outline(tmp_path):
     assert np.abs(result.deviations - pair.bestfit_error).max() < 0.05
 
 
+def test_interior_points_fix_only_what_the_outline_leaves_free(tmp_path):
+    """Boundary points on two straight parallel edges only (no corners): the outline cannot
+    see a slide along them, the interior (a bump that varies along them) fixes it."""
+    from plate_recon.asbuilt.design import read_design
+    from plate_recon.asbuilt.registration import register
+
+    def patch(uv):
+        u, v = uv[:, 0], uv[:, 1]
+        z = 200.0 * (v - 0.5) ** 2 + 1200.0 * v * (1 - v) * (u - 0.5) ** 2
+        return np.column_stack([6000.0 * u, 2500.0 * v, z]) + OFFSET
+
+    pair = formed_pair(patch, np.random.default_rng(40), name="slide", source="test",
+                       amplitude_mm=0.0, noise_mm=0.0, placement_kind="in place", spacing_mm=700.0)
+    design = write_step(pair.design_face, tmp_path / "slide.step")
+    face = read_design(design).faces[0]
+    long_edges = (pair.labels == 1) & ((pair.uv[:, 1] < 1e-9) | (pair.uv[:, 1] > 1 - 1e-9))
+    moved = pair.points + [150.0, 0.0, 0.0]
+    reg = register(moved, face, align="boundary", boundary=long_edges, corners=None,
+                   config=CompareConfig())
+    assert reg.free_directions == 1
+    np.testing.assert_allclose(reg.apply(moved), pair.points, atol=1e-3)
+
+
 # ---------------------------------------------------------------------- sign, verdict
 
 
@@ -378,3 +401,21 @@ def test_batch_design_folder_matched_by_name(tmp_path):
     assert not (out / "nodesign.json").exists() and not (out / "nodesign.step").exists()
     report = json.loads((out / "p21.json").read_text())
     assert len(report["compare"]["deviations_mm"]) == len(pairs[1].points)
+
+
+def test_batch_design_shell_matched_by_position(shell, tmp_path):
+    from plate_recon.batch import read_summary, run_batch
+
+    pairs, design, _ = shell
+    plates = tmp_path / "plates"
+    for pair in (pairs[0], pairs[2]):
+        pair.write(tmp_path / "all")
+        plates.mkdir(exist_ok=True)
+        (tmp_path / "all" / f"{pair.name}.csv").rename(plates / f"{pair.name}.csv")
+    summary = run_batch(plates, tmp_path / "out", design=design, workers=1, progress=False)
+    rows = {r["name"]: r for r in read_summary(summary.summary_path)}
+    assert rows[pairs[0].name]["face"] == "0" and rows[pairs[2].name]["face"] == "2"
+    for pair in (pairs[0], pairs[2]):
+        report = json.loads((tmp_path / "out" / f"{pair.name}.json").read_text())["compare"]
+        assert report["face_choice"] == "nearest"
+        np.testing.assert_allclose(report["deviations_mm"], pair.forming_error, atol=0.02)

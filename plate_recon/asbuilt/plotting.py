@@ -172,7 +172,7 @@ def _contour(ax, drawing: DeviationDrawing, norm, cmap) -> bool:
         lines = ax.tricontour(tri, d, levels=[-tol, tol], colors="black", linewidths=1.1,
                               linestyles="dashed", zorder=2)
         if lines.allsegs and any(len(s) for s in lines.allsegs):
-            ax.clabel(lines, fmt={-tol: f"-{tol:g}", tol: f"+{tol:g}"}, fontsize=8)
+            ax.clabel(lines, fmt={-tol: f"-{tol:.3g}", tol: f"+{tol:.3g}"}, fontsize=8)
     return True
 
 
@@ -204,7 +204,7 @@ def draw_deviation_map(drawing: DeviationDrawing, path: str | os.PathLike, *,
     if outside.size:
         ax.scatter(drawing.points[outside, 0], drawing.points[outside, 1], s=230,
                    facecolors="none", edgecolors="black", linewidths=1.6, zorder=5,
-                   label=f"outside +-{tol:g} mm ({outside.size})")
+                   label=f"outside +-{tol:.3g} mm ({outside.size})")
     if d.size:
         i = int(np.argmax(np.abs(d)))
         ax.annotate(f"{d[i]:+.2f} mm", xy=drawing.points[i], xytext=(10, 10),
@@ -228,7 +228,7 @@ def draw_deviation_map(drawing: DeviationDrawing, path: str | os.PathLike, *,
     p95 = float(np.percentile(np.abs(d), 95)) if d.size else 0.0
     verdict = "within tolerance" if not outside.size else f"OUT OF TOLERANCE ({outside.size} points)"
     ax.set_title(f"{drawing.caption}\nRMS {rms:.2f} mm, max {worst:.2f} mm, p95 {p95:.2f} mm, "
-                 f"tolerance +-{tol:g} mm", fontsize=10)
+                 f"tolerance +-{tol:.3g} mm", fontsize=10)
     fig.suptitle(f"{title if title is not None else drawing.name}: {verdict}", fontsize=13,
                  fontweight="bold")
     path = Path(path)

@@ -178,9 +178,9 @@ class _Problem:
         return rows, proj.height
 
     def outline_terms(self, q: np.ndarray, c: np.ndarray, lever: float):
-        """Rows ``(k, 6)``, residuals ``(k,)`` and groups ``(k,)`` (one per point) of the
-        boundary points across the outline (2 each) and the corners onto the design corners
-        (3 each)."""
+        """Rows ``(k, 6)``, residuals ``(k,)`` and groups ``(k,)`` (the point of each row) of
+        the boundary points to the outline (2 rows across the edge, a third along it that is
+        zero unless the foot is a vertex) and of the corners onto the design corners (3 each)."""
         rows, res, group = [], [], []
         outline = self.face.outline
         ids = np.flatnonzero(self.boundary)
@@ -239,8 +239,8 @@ class _Problem:
         return w[group]
 
     def step(self, q: np.ndarray) -> tuple[np.ndarray, int]:
-        """One lexicographic Gauss-Newton step ``(6,)`` (rotation x lever in mm, translation
-        mm) about the centroid of ``q``, and the number of free directions."""
+        """One lexicographic Gauss-Newton step about the centroid of ``q``: ``(6,)`` rotation
+        vector (rad) and translation (mm), and the number of free directions."""
         c = q.mean(axis=0)
         lever = float(np.sqrt(np.mean(np.sum((q - c) ** 2, axis=1)))) or 1.0
         if self.align == "boundary":
