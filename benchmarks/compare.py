@@ -4,8 +4,9 @@ One command::
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/compare.py     # writes the tables into docs/compare.md
 
-Pairs: ``--analytic`` design faces on analytic patches and ``--hull-plates`` cut from the real
-hulls in ``--hulls`` (full scale), made by :mod:`plate_recon.lab.formed` on the held-out seed
+Pairs: ``--analytic`` design faces on analytic patches, ``--hull-plates`` cut from the real
+hulls in ``--hulls`` (full scale) and ``--large`` analytic ones measured densely (about 300-500
+points), made by :mod:`plate_recon.lab.formed` on the held-out seed
 (``--seed`` to tune on another, e.g. ``lab.formed.FORMED_DEV_SEED``): forming errors of 1-8 mm
 vanishing at the edges, measuring noise 0.2 mm, half the plates out of place (35 % by 1-4 deg
 and up to 300 mm, 15 % by 20-180 deg and 1-10 m). Every pair is written as a point file and a
@@ -217,7 +218,7 @@ def markdown(rows: list[Row], batch: list[tuple[int, str, float, float]], *, see
         "", "By size (converted plates, medians):", "",
         "| points | plates | CPU s | wall s |", "|---|---:|---:|---:|",
     ]
-    for lo, hi in ((0, 99), (100, 199), (200, 349), (350, 500)):
+    for lo, hi in ((0, 99), (100, 199), (200, 349), (350, 600)):
         band = [b for b in ok if lo <= b[0] <= hi]
         if band:
             lines.append(f"| {lo}-{hi} | {len(band)} | {np.median([b[3] for b in band]):.3f} | "
@@ -253,6 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=FORMED_HELDOUT_SEED)
     parser.add_argument("--analytic", type=int, default=70, help="pairs on analytic patches")
     parser.add_argument("--hull-plates", type=int, default=50, help="pairs cut from the hulls")
+    parser.add_argument("--large", type=int, default=14,
+                        help="analytic pairs measured densely (about 300-500 points)")
     parser.add_argument("--hulls", type=Path, default=DEFAULT_HULL_DIR)
     parser.add_argument("--modes", default=",".join(MODES))
     parser.add_argument("--no-batch", action="store_true", help="skip the batch timing")
@@ -266,7 +269,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.hull_plates and not n_hull:
         print(f"no hulls in {args.hulls}: analytic plates only", file=sys.stderr)
     t0 = time.perf_counter()
-    pairs = formed_dataset(args.seed, n_analytic=args.analytic, n_hull=n_hull, hull_dir=args.hulls)
+    pairs = formed_dataset(args.seed, n_analytic=args.analytic, n_hull=n_hull, hull_dir=args.hulls,
+                           n_large=args.large)
     print(f"{len(pairs)} pairs in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     rng = np.random.default_rng(args.seed + 1)
     tolerances = {p.name: float(rng.uniform(*TOLERANCE_MM)) for p in pairs}

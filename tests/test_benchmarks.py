@@ -41,7 +41,7 @@ def test_compare_benchmark_writes_its_section(tmp_path, capsys):
     doc = tmp_path / "compare.md"
     doc.write_text("# Compare\n\nbefore\n\n<!-- benchmarks/compare.py: begin -->\nold\n"
                    "<!-- benchmarks/compare.py: end -->\n\nafter\n")
-    assert compare.main(["--seed", "5", "--analytic", "2", "--hull-plates", "0", "--no-batch",
+    assert compare.main(["--seed", "5", "--analytic", "2", "--hull-plates", "0", "--large", "0", "--no-batch",
                          "--modes", "boundary", "--markdown", str(doc), "--picture", ""]) == 0
     text = doc.read_text()
     assert text.startswith("# Compare\n\nbefore") and text.rstrip().endswith("after")

@@ -160,9 +160,14 @@ class ComparisonResult:
         }
 
 
-def _load_points(points, units: str) -> PointCloud:
+def _load_points(points, units: str, reconstruction=None) -> PointCloud:
     if isinstance(points, PointCloud):
         return points
+    if (reconstruction is not None and isinstance(points, (str, os.PathLike))
+            and reconstruction.source == str(points) and reconstruction.units == units):
+        # the batch's reconstruction of this very file: no need to read it again
+        return PointCloud(points=np.asarray(reconstruction.points), path=Path(points),
+                          units=units)
     if isinstance(points, (str, os.PathLike)):
         return read_points(points, units=units)
     return PointCloud(points=as_point_array(points) * unit_scale(units), units=units)
@@ -261,7 +266,7 @@ def compare(
     """
     timer: dict[str, float] = {}
     start = t0 = time.perf_counter()
-    cloud = _load_points(points, config.units)
+    cloud = _load_points(points, config.units, reconstruction)
     source = None if cloud.path is None else str(cloud.path)
     where = f"{source}: " if source else ""
     pts = cloud.points

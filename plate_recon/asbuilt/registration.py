@@ -48,6 +48,8 @@ __all__ = ["Registration", "kabsch", "register", "rotation_vector_matrix"]
 #: whose score is within SCORE_FACTOR of it (a symmetric plate has several).
 N_STARTS = 3
 SCORE_FACTOR = 3.0
+#: Points of each kind (all, boundary) the quick score of a start looks at.
+SCORE_POINTS = 100
 #: Final residuals within this factor (plus ``TIE_MM``) of the best count as alike.
 TIE_FACTOR = 1.1
 TIE_MM = 0.05
@@ -325,12 +327,17 @@ class _Problem:
                             free_directions=trial.free, projection=proj)
 
     def quick_score(self, r: np.ndarray, t: np.ndarray) -> float:
-        """KD-tree distances only: RMS to the face samples, plus the boundary's to the outline."""
-        q = self.points @ r.T + t
-        d_surface, _ = self.face.nearest_sample(q)
+        """KD-tree distances only, of at most SCORE_POINTS points of each kind: RMS to the face
+        samples, plus the boundary points' to the outline (it only ranks the starts)."""
+        def some(ids: np.ndarray) -> np.ndarray:
+            return ids[:: max(1, -(-ids.size // SCORE_POINTS))]
+
+        every = some(np.arange(len(self.points)))
+        d_surface, _ = self.face.nearest_sample(self.points[every] @ r.T + t)
         score = float(np.sqrt(np.mean(d_surface**2)))
-        if self.boundary.any():
-            d_out, _ = self.face.outline.tree.query(q[self.boundary])
+        edge = some(np.flatnonzero(self.boundary))
+        if edge.size:
+            d_out, _ = self.face.outline.tree.query(self.points[edge] @ r.T + t)
             score += float(np.sqrt(np.mean(d_out**2)))
         return score
 

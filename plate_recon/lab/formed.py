@@ -70,6 +70,8 @@ ANALYTIC_KINDS = ("curved-edge", "concave-edge", "uneven", "line-by-line", "near
                   "hull-like")
 LAYOUT_OF = {"uneven": "uneven", "line-by-line": "lines", "near-edge": "near-edge"}
 HULL_LAYOUTS = ("grid", "grid", "lines", "uneven", "near-edge")
+#: Target point counts of the densely measured pairs (a grid of about this many points).
+LARGE_POINTS = (280.0, 430.0)
 #: Relative singular value below which a best fit does not move the plate (the square root of
 #: the eigenvalue ratio 1e-3 that ``CompareConfig.free_ratio`` uses; docs/compare.md).
 BESTFIT_RCOND = 1e-3 ** 0.5
@@ -310,16 +312,19 @@ def formed_pair(surface: SurfaceFn, rng: np.random.Generator, *, name: str, sour
 
 
 def formed_dataset(seed: int, *, n_analytic: int, n_hull: int = 0,
-                   hull_dir: str | os.PathLike | None = None) -> list[FormedPair]:
-    """``n_analytic`` pairs on analytic patches (the kinds of :data:`ANALYTIC_KINDS` in turn)
-    and ``n_hull`` on patches cut from the hulls in ``hull_dir`` (full scale), reproducible.
+                   hull_dir: str | os.PathLike | None = None, n_large: int = 0) -> list[FormedPair]:
+    """``n_analytic`` pairs on analytic patches (the kinds of :data:`ANALYTIC_KINDS` in turn),
+    ``n_hull`` on patches cut from the hulls in ``hull_dir`` (full scale) and ``n_large``
+    analytic pairs measured densely (about 300-500 points: the large end of a plate's measurement),
+    reproducible.
 
     Pair i draws from its own child of ``SeedSequence(seed)``; names are
-    ``"{kind}-{i:03d}"`` / ``"hull-{i:03d}"``. Plates outside 70-500 points are drawn again.
+    ``"{kind}-{i:03d}"`` / ``"hull-{i:03d}"`` / ``"large-{i:03d}"``. Analytic plates outside
+    70-500 points are drawn again.
     """
     from .synthetic import realistic_plate
 
-    seeds = np.random.SeedSequence(int(seed)).spawn(3)
+    seeds = np.random.SeedSequence(int(seed)).spawn(4)
     pairs: list[FormedPair] = []
     for i, child in enumerate(seeds[0].spawn(n_analytic)):
         rng = np.random.default_rng(child)
@@ -344,5 +349,13 @@ def formed_dataset(seed: int, *, n_analytic: int, n_hull: int = 0,
             pair = formed_pair(patch.surface, rng, name=f"hull-{i:03d}",
                                source=f"hull:{patch.name.rsplit('-', 1)[0]}", layout=layout)
             pairs.append(pair)
+    for i, child in enumerate(seeds[3].spawn(n_large)):
+        rng = np.random.default_rng(child)
+        kind = ANALYTIC_KINDS[i % len(ANALYTIC_KINDS)]
+        patch = realistic_plate(rng, kind=kind)
+        lu, lv = _mid_lengths(patch.surface)
+        spacing = float(np.sqrt(lu * lv / rng.uniform(*LARGE_POINTS)))
+        pairs.append(formed_pair(patch.surface, rng, name=f"large-{i:03d}",
+                                 source=f"analytic:{kind}", layout="grid", spacing_mm=spacing))
     return pairs
 
