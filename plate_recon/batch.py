@@ -383,9 +383,9 @@ def _done_report(out_dir: Path, name: str, options: BatchOptions) -> dict | None
         if fname not in outputs or not (out_dir / fname).is_file():
             return None
     if options.design is not None:  # compared, with the same design, mode and tolerance
-        done = report.get("compare") or {}
-        if (done.get("align") != options.compare.align
-                or done.get("tolerance_mm") != options.compare.tolerance_mm):
+        from .asbuilt.batch import compared_alike
+
+        if not compared_alike(report.get("compare"), name, options.design, options.compare):
             return None
     return report
 

@@ -401,6 +401,17 @@ def test_batch_design_folder_matched_by_name(tmp_path):
     assert not (out / "nodesign.json").exists() and not (out / "nodesign.step").exists()
     report = json.loads((out / "p21.json").read_text())
     assert len(report["compare"]["deviations_mm"]) == len(pairs[1].points)
+    # a rerun skips what was compared alike, and redoes it with another tolerance
+    again = run_batch(plates, out, design=designs, compare=CompareConfig(tolerance_mm=4.0),
+                      workers=1, progress=False)
+    assert again.count("skipped") == 2
+    rows = {r["name"]: r for r in read_summary(again.summary_path)}
+    assert rows["p21"]["verdict"] == "outside" and rows["p21"]["tolerance_mm"] == "4.0"
+    other = run_batch(plates, out, design=designs, compare=CompareConfig(tolerance_mm=9.0),
+                      workers=1, progress=False)
+    assert other.count("ok") == 2
+    rows = {r["name"]: r for r in read_summary(other.summary_path)}
+    assert rows["p21"]["verdict"] == "within"
 
 
 def test_batch_design_shell_matched_by_position(shell, tmp_path):

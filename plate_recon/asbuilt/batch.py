@@ -18,7 +18,7 @@ from ..errors import DesignError
 from .config import CompareConfig
 from .design import DESIGN_SUFFIXES
 
-__all__ = ["COMPARE_COLUMNS", "compare_in_batch", "design_for", "summary_fields"]
+__all__ = ["COMPARE_COLUMNS", "compare_in_batch", "compared_alike", "design_for", "summary_fields"]
 
 #: Extra ``summary.csv`` columns of a batch with ``--design``: the design file and face, the
 #: align mode and tolerance, the deviation figures (mm) and the verdict ("within" / "outside")
@@ -59,6 +59,20 @@ def compare_in_batch(name: str, points: Path, reconstruction: Any, *, design: st
     result = compare(points, design_for(name, design), config=config,
                      reconstruction=reconstruction)
     return result.report()
+
+
+def compared_alike(report: dict | None, name: str, design: str | os.PathLike,
+                   config: CompareConfig) -> bool:
+    """True when a plate's earlier comparison report used the design it would use now, the
+    same align mode and tolerance (so a rerun may skip it)."""
+    if not report:
+        return False
+    try:
+        wanted = design_for(name, design)
+    except DesignError:
+        return False
+    return (report.get("design") == str(wanted) and report.get("align") == config.align
+            and report.get("tolerance_mm") == config.tolerance_mm)
 
 
 def summary_fields(report: dict | None) -> dict[str, str]:
