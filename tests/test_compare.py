@@ -150,6 +150,55 @@ def test_interior_points_fix_only_what_the_outline_leaves_free(tmp_path):
     np.testing.assert_allclose(reg.apply(moved), pair.points, atol=1e-3)
 
 
+def _pentagon(tmp_path):
+    """A flat five-sided plate (a trimmed plane face, tilted in space) and its points: boundary
+    points about 500 mm apart, a 500 mm grid inside."""
+    from matplotlib.path import Path as Polygon
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakePolygon
+    from OCP.gp import gp_Pnt
+
+    corners2 = np.array([[0, 0], [6000, 0], [6500, 1500], [3000, 3000], [-300, 2000]], float)
+    c, s = np.cos(0.4), np.sin(0.4)
+    frame = np.array([[1.0, 0.0, 0.0], [0.0, c, s]])            # plane spanned by the rows
+
+    def lift(xy):
+        return xy @ frame + OFFSET
+
+    wire = BRepBuilderAPI_MakePolygon()
+    for p in lift(corners2):
+        wire.Add(gp_Pnt(*p.tolist()))
+    wire.Close()
+    face = BRepBuilderAPI_MakeFace(wire.Wire(), True).Face()
+    design = write_step(face, tmp_path / "pentagon.step")
+    edge = []
+    for a, b in zip(corners2, np.roll(corners2, -1, axis=0)):
+        k = int(np.ceil(np.linalg.norm(b - a) / 500.0))
+        edge += [a + (b - a) * t for t in np.arange(k) / k]
+    g = np.stack(np.meshgrid(np.arange(-250, 6600, 500.0), np.arange(250, 3000, 500.0)), -1)
+    g = g.reshape(-1, 2)
+    inside = Polygon(corners2).contains_points(g, radius=-200.0) & \
+        Polygon(corners2).contains_points(g, radius=200.0)
+    return design, lift(np.vstack([np.array(edge), g[inside]]))
+
+
+def test_a_five_sided_trimmed_flat_design(tmp_path):
+    """Five corners on both sides (a trimmed plane face): the corner starts pair them in all
+    five shifts; far off, the plate comes back exactly."""
+    from plate_recon.asbuilt.registration import rotation_vector_matrix
+
+    design, points = _pentagon(tmp_path)
+    rot = rotation_vector_matrix(np.radians(70.0) * np.array([0.3, -0.5, 0.8]) / np.sqrt(0.98))
+    moved = (points - OFFSET) @ rot.T + OFFSET + [2500.0, -4000.0, 1200.0]
+    for align in ("boundary", "best-fit"):
+        result = compare(moved, design, config=CompareConfig(align=align))
+        assert len(result.corners) == 5 and len(result.face.outline.corners) == 5
+        assert not result.face.natural
+        np.testing.assert_allclose(result.registered, points, atol=1e-3)
+        assert np.abs(result.deviations).max() < 1e-3
+    assert result.registration.free_directions == 3        # a flat face: the outline places it
+    assert result.reconstruction_error is not None and "corners" in result.reconstruction_error
+
+
 # ---------------------------------------------------------------------- sign, verdict
 
 

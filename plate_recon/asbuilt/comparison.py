@@ -63,7 +63,7 @@ class ComparisonResult:
         source: the point file, or None for an array.
         labels: ``(n,) int8`` boundary labels of the points (0 interior, 1 boundary,
             2 corner), or None when the points were not classified.
-        corners: ``(4,)`` input indices of the measured corners, or None.
+        corners: ``(c,)`` input indices of the measured corners (loop order), or None.
         reconstruction: the reconstructed face (a ``ReconstructionResult``), or None.
         difference: the reconstructed face against the design, or None.
         reconstruction_error: why there is no reconstruction, or None.

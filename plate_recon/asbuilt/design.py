@@ -10,8 +10,7 @@ A :class:`DesignFace` holds
 * a dense sample of the face (the parameter grid, trimmed to the face) in a KD-tree, which
   gives every Newton search its start;
 * its outer wire (``outline``): dense samples of its edges, with the curve tangent and the face
-  normal at each, in a KD-tree, and the four corners (the four wire vertices where the outline
-  turns most);
+  normal at each, in a KD-tree, and its corners (the wire vertices where the outline turns);
 * its area (OCCT) and the sign of its normal (a reversed face points the other way).
 
 Everything is in mm, at the design's coordinates.
@@ -49,6 +48,8 @@ APPROX_REL_TOL = 1e-7
 #: curve in uv needs few: they only measure its length in space).
 EDGE_PCURVE_SAMPLES = 257
 EDGE_LINE_SAMPLES = 33
+#: A wire vertex is a corner of the outline when the outline turns there by more than this.
+CORNER_TURN_DEG = 20.0
 #: Foot points are searched until they move less than this (mm), in at most FOOT_ROUNDS.
 FOOT_TOL_MM = 1e-6
 FOOT_ROUNDS = 12
@@ -251,8 +252,10 @@ class Outline:
         points: ``(m, 3)`` samples, mm (the first is not repeated at the end).
         tangents: ``(m, 3)`` unit tangents along the loop.
         normals: ``(m, 3)`` unit face normals at the samples.
-        corners: ``(4, 3)`` the four corners in loop order, or None (fewer than 4 vertices).
-        corner_index: ``(4,)`` their sample indices, or None.
+        corners: ``(c, 3)`` the corners in loop order (the wire vertices where the outline
+            turns by more than CORNER_TURN_DEG; four on an ordinary plate), or None (fewer
+            than three).
+        corner_index: ``(c,)`` their sample indices, or None.
         length_mm: the loop's length.
         tree: KD-tree of ``points``.
     """
@@ -544,19 +547,18 @@ def surface_area(surface) -> float:
 
 
 def _corner_samples(pts: np.ndarray, vertex_idx: np.ndarray, spacing: float) -> np.ndarray | None:
-    """The four wire vertices where the outline turns most, in loop order (None: < 4)."""
+    """The wire vertices where the outline turns by more than CORNER_TURN_DEG, in loop order
+    (None: fewer than three). A vertex where two edges meet smoothly is no corner."""
     vertex_idx = np.unique(vertex_idx)
-    if len(vertex_idx) < 4:
-        return None
     m = len(pts)
     step = max(1, int(round(50.0 / spacing)))  # compare directions 50 mm either side
     before = pts[vertex_idx] - pts[(vertex_idx - step) % m]
     after = pts[(vertex_idx + step) % m] - pts[vertex_idx]
     cos = np.einsum("ij,ij->i", before, after) / np.maximum(
         np.linalg.norm(before, axis=1) * np.linalg.norm(after, axis=1), 1e-300)
-    turning = np.arccos(np.clip(cos, -1.0, 1.0))
-    keep = np.sort(np.argsort(-turning, kind="stable")[:4])
-    return vertex_idx[keep]
+    turning = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    corners = vertex_idx[turning > CORNER_TURN_DEG]
+    return corners if len(corners) >= 3 else None
 
 
 class Design:

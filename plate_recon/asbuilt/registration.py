@@ -3,7 +3,7 @@
 Modes (docs/compare.md, "Registration"):
 
 * ``boundary``: PRIMARY terms are the measured boundary points' distances to the design outline
-  (both directions across the edge: along the face normal and within the face) and the four
+  (both directions across the edge: along the face normal and within the face) and the
   measured corners' distances to the design corners; SECONDARY terms are the interior points'
   distances to the face along its normal. A plate is cut to its outline before it is formed,
   so its edges are the reference, and the forming error (along the normal, largest inside the
@@ -21,12 +21,13 @@ motion they determine (eigenvectors of their normal matrix whose eigenvalue is a
 compare in mm), and the secondary terms only in the remaining directions. So the secondary
 terms cannot bias what the primary ones determine, however large the forming error.
 
-Starts: the identity (the points may already be in place), the four measured corners onto the
-four design corners (4 cyclic shifts x 2 directions, Kabsch), and the principal axes of the
-points onto those of the face (4 proper rotations). The few best by a quick KD-tree score are
-refined; the lowest final residual wins; among residuals alike (a nearly symmetric plate) the
-lowest residual of the other terms (the outline in ``best-fit``, the surface in ``boundary``),
-and among those still alike (symmetric in both) the smallest motion.
+Starts: the identity (the points may already be in place), the measured corners onto the
+design corners when both outlines have as many (every cyclic shift, both directions, Kabsch),
+and the principal axes of the points onto those of the face (4 proper rotations). The few
+best by a quick KD-tree score are refined; the lowest final residual wins; among residuals
+alike (a nearly symmetric plate) the lowest residual of the other terms (the outline in
+``best-fit``, the surface in ``boundary``), and among those still alike (symmetric in both)
+the smallest motion.
 
 Lengths in mm, transforms act on the points: ``x_design = R @ x_measured + t``.
 """
@@ -134,11 +135,13 @@ def _starts(points: np.ndarray, corners: np.ndarray | None,
             face: DesignFace) -> list[tuple[str, np.ndarray, np.ndarray]]:
     starts = [("identity", np.eye(3), np.zeros(3))]
     design_corners = face.outline.corners
-    if corners is not None and design_corners is not None:
+    if (corners is not None and design_corners is not None and len(corners) >= 3
+            and len(corners) == len(design_corners)):
         measured = points[corners]
+        c = len(corners)
         for direction, sign in ((1, "+"), (-1, "-")):
-            for shift in range(4):
-                order = [(shift + direction * k) % 4 for k in range(4)]
+            for shift in range(c):
+                order = [(shift + direction * k) % c for k in range(c)]
                 r, t = kabsch(measured, design_corners[order])
                 starts.append((f"corners {shift}{sign}", r, t))
     cm, fm, _ = principal_frame(points)
@@ -218,17 +221,18 @@ class _Problem:
         return np.vstack(rows), np.concatenate(res), np.concatenate(group)
 
     def _corner_pairs(self, q: np.ndarray):
-        """Measured corners ``(4, 3)`` with their nearest design corners, when that pairing is
-        one to one; else None."""
+        """Measured corners ``(k, 3)`` and design corners ``(k, 3)`` that are each other's
+        nearest (a corner the other side lacks stays unpaired); None when none pair."""
         design = self.face.outline.corners
-        if self.corners is None or design is None:
+        if self.corners is None or design is None or len(self.corners) == 0:
             return None
         measured = q[self.corners]
         d = np.linalg.norm(measured[:, None] - design[None], axis=2)
-        pick = d.argmin(axis=1)
-        if len(set(pick.tolist())) != 4:
+        to_design, to_measured = d.argmin(axis=1), d.argmin(axis=0)
+        mutual = to_measured[to_design] == np.arange(len(measured))
+        if not mutual.any():
             return None
-        return measured, design[pick]
+        return measured[mutual], design[to_design[mutual]]
 
     # ---------------------------------------------------------------- rounds
 
@@ -377,7 +381,7 @@ def register(points: np.ndarray, face: DesignFace, *, align: str,
         align: ``"boundary"``, ``"best-fit"`` or ``"none"``.
         boundary: ``(n,) bool`` the measured boundary points (corners included); needed by
             ``boundary``, used by ``best-fit`` for the motions the surface leaves free.
-        corners: ``(4,)`` indices of the measured corners in loop order, or None.
+        corners: ``(c,)`` indices of the measured corners in loop order, or None.
         config: tolerances.
         where: the point file, for messages.
 
