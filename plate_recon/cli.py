@@ -131,14 +131,23 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("make-dataset", help="write the held-out labelled plates for evaluate")
     p.add_argument("output", type=Path, help="folder to write labelled CSV plates into")
     p.add_argument("--seed", type=int, default=None, help="seed (default: the README's held-out seed)")
-    p.add_argument("--per-kind", type=int, default=30, help="plates per realistic kind")
+    p.add_argument("--per-kind", type=int, default=None,
+                   help="plates per kind (default: 30 per realistic kind; the independent sets' own counts)")
     p.add_argument("--hull-plates", type=int, default=60,
                    help="plates cut from the real hulls (needs --hulls)")
     p.add_argument("--hulls", type=Path, default=None,
                    help="folder of hull IGES files (default: $PLATE_RECON_HULLS or ../shared/hulls)")
+    p.add_argument("--generator", choices=("training", "independent"), default="training",
+                   help="training: the project's own held-out set (default); independent: the "
+                        "field-plate sets of docs/evaluation.md, with truth files")
+    p.add_argument("--split", choices=("heldout", "dev"), default="heldout",
+                   help="independent generator: heldout (report only) or dev (tune on it)")
+    p.add_argument("--sets", default=None,
+                   help="independent generator: comma-separated sets (default: analytic,hull,hard,outline)")
 
-    p = sub.add_parser("evaluate", help="compare classifiers on a folder of labelled plates")
-    p.add_argument("input", type=Path, help="folder of labelled plates (CSV x,y,z,label)")
+    p = sub.add_parser("evaluate", help="compare classifiers on folders of labelled plates")
+    p.add_argument("input", type=Path, nargs="+",
+                   help="folders of labelled plates (CSV x,y,z,label; searched recursively)")
     p.add_argument("--methods", default="topo,pointnet-topo,index,gap,bpd,pointnet,pointnet-xyz",
                    help="comma-separated methods (default: %(default)s)")
     p.add_argument("--markdown", type=Path, default=None, help="write the Markdown table here")
@@ -254,10 +263,20 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_make_dataset(args: argparse.Namespace) -> int:
-    from .lab.datasets import HELDOUT_SEED, write_dataset
+    from .lab.datasets import DEFAULT_HULL_DIR, HELDOUT_SEED, write_dataset
 
+    if args.generator == "independent":
+        from .lab.fieldplates import write_sets
+
+        sets = None if args.sets is None else [s.strip() for s in args.sets.split(",") if s.strip()]
+        paths = write_sets(args.output, split=args.split, sets=sets, per_kind=args.per_kind,
+                           hull_dir=DEFAULT_HULL_DIR if args.hulls is None else args.hulls,
+                           log=lambda msg: print(f"plate-recon: {msg}", file=sys.stderr))
+        print(f"{len(paths)} labelled plates ({args.split}) -> {args.output}")
+        return EXIT_OK
     paths = write_dataset(args.output, seed=HELDOUT_SEED if args.seed is None else args.seed,
-                          per_kind=args.per_kind, hull_plates=args.hull_plates, hull_dir=args.hulls)
+                          per_kind=30 if args.per_kind is None else args.per_kind,
+                          hull_plates=args.hull_plates, hull_dir=args.hulls)
     print(f"{len(paths)} labelled plates -> {args.output}")
     return EXIT_OK
 
@@ -265,10 +284,11 @@ def _cmd_make_dataset(args: argparse.Namespace) -> int:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from .config import ReconConfig
     from .io import write_text_atomic
-    from .lab.evaluate import evaluate_folder
+    from .lab.evaluate import evaluate_folders
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    report = evaluate_folder(args.input, methods=methods, config=ReconConfig())
+    report = evaluate_folders(args.input, methods=methods, config=ReconConfig(),
+                              progress=lambda msg: print(msg, file=sys.stderr))
     markdown = report.to_markdown()
     print(markdown)
     if args.markdown is not None:

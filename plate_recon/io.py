@@ -52,11 +52,11 @@ class PointCloud:
         points: ``(n, 3) float`` coordinates in mm (already scaled from ``units``).
         path: the file read, or None for an array.
         units: the unit the file was written in (``"mm"``, ``"m"``, ...).
-        labels: ``(n,) int`` label codes (0 interior, 1 boundary, 2 corner) when the file has a
+        labels: ``(n,) int`` label codes (0 interior, 1 boundary, 2 corner, 3 hole) when the file has a
             ``label`` column, else None.
         kind: plate kind from a ``# kind=...`` comment line, else None.
         meta: every ``# key=value`` comment line of a text file (e.g. name, kind, corners,
-            loop of a labelled plate written by :func:`plate_recon.lab.synthetic.write_plate`).
+            loop, holes of a labelled plate written by :func:`plate_recon.lab.plates.write_plate`).
     """
 
     points: np.ndarray
@@ -214,9 +214,9 @@ def _read_text(path: Path) -> tuple[np.ndarray, np.ndarray | None, dict[str, str
         rows.append(tuple(xyz))  # type: ignore[arg-type]
         if label_col is not None:
             value = _to_float(tokens[label_col])
-            if value is None or value not in (0.0, 1.0, 2.0):
+            if value is None or value not in (0.0, 1.0, 2.0, 3.0):
                 raise InputError(
-                    f"label {tokens[label_col][:20]!r} is not 0, 1 or 2", path=path, line=lineno
+                    f"label {tokens[label_col][:20]!r} is not 0, 1, 2 or 3", path=path, line=lineno
                 )
             labels.append(int(value))
     if header is not None and not rows:

@@ -203,7 +203,7 @@ def test_read_plate_errors(tmp_path):
     with pytest.raises(InputError, match="line 2"):
         syn.read_plate(bad)
     bad.write_text("x,y,z,label\n1,2,3,7\n")
-    with pytest.raises(InputError, match="label '7' is not 0, 1 or 2"):
+    with pytest.raises(InputError, match="label '7' is not 0, 1, 2 or 3"):
         syn.read_plate(bad)
     bad.write_text("x,y,z\n1,2,3\n")
     with pytest.raises(InputError, match="no label column"):

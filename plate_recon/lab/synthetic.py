@@ -16,26 +16,20 @@ Kinds:
 * realistic plates at full ship scale (2-3.5 m x 5-12 m, points 400-1400 mm apart, 70-500
   points, ship coordinates): ``REALISTIC_KINDS``.
 
-Plate files (:func:`write_plate` / :func:`read_plate`): CSV with header ``x,y,z,label``,
-preceded by comment lines ``# key=value`` (``name``, ``kind``, ``units=mm``, ``corners`` and
-``loop`` as 0-based data-row indices). Readers skip lines starting with ``#``.
+Plate files: :func:`write_plate` / :func:`read_plate` and :class:`LabelledPlate` live in
+:mod:`plate_recon.lab.plates` (shared with the other generators) and are re-exported here.
 """
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError, PlateReconError
-from ..io import read_points, write_text_atomic
+from ..errors import PlateReconError
 from ..labels import BOUNDARY, CORNER, INTERIOR
-
-SurfaceFn = Callable[[np.ndarray], np.ndarray]
-"""True surface: uv (m, 2) float in [0, 1]^2 -> (m, 3) float (mm for full-scale plates)."""
+from .plates import LabelledPlate, SurfaceFn, read_plate, write_plate  # noqa: F401 (re-exported)
 
 PAPER_KINDS: tuple[str, ...] = (
     "plane",
@@ -67,57 +61,6 @@ N_POINTS = (70, 500)
 WIGLEY_L_MM = 100_000.0
 WIGLEY_B_MM = 10_000.0
 WIGLEY_T_MM = 6_250.0
-
-
-@dataclass
-class LabelledPlate:
-    """One labelled plate.
-
-    Attributes:
-        name: unique, file-name safe.
-        kind: one of ``KINDS`` (or "hull" for plates cut from real hulls).
-        points: (n, 3) float, mm (unit scale for the paper kinds).
-        labels: (n,) int8, 0 interior / 1 boundary / 2 corner.
-        surface: true surface, uv (m, 2) in [0, 1]^2 -> (m, 3); None when unknown
-            (e.g. read from a file).
-        corners: (4,) int indices of the corners in loop order (uv (0,0), (1,0), (1,1), (0,1)).
-        loop: (k,) int indices of all boundary and corner points in loop order, starting at
-            ``corners[0]``.
-        uv: (n, 2) float true parameters: ``surface(uv)`` is the noise-free point.
-        meta: generator parameters (seed-free, JSON-able values).
-    """
-
-    name: str
-    kind: str
-    points: np.ndarray
-    labels: np.ndarray
-    surface: SurfaceFn | None = None
-    corners: np.ndarray | None = None
-    loop: np.ndarray | None = None
-    uv: np.ndarray | None = None
-    meta: dict = field(default_factory=dict)
-
-    def __post_init__(self) -> None:
-        self.points = np.asarray(self.points, dtype=np.float64)
-        self.labels = np.asarray(self.labels, dtype=np.int8)
-        n = len(self.points)
-        if self.points.shape != (n, 3) or self.labels.shape != (n,):
-            raise InputError(
-                f"plate {self.name!r}: points {self.points.shape} and labels "
-                f"{self.labels.shape} must be (n, 3) and (n,)"
-            )
-        if not np.isin(self.labels, (INTERIOR, BOUNDARY, CORNER)).all():
-            raise InputError(f"plate {self.name!r}: labels must be 0, 1 or 2")
-
-    @property
-    def n(self) -> int:
-        """Number of points."""
-        return len(self.points)
-
-    @property
-    def is_boundary(self) -> np.ndarray:
-        """(n,) bool, True for boundary and corner points."""
-        return self.labels != INTERIOR
 
 
 # --------------------------------------------------------------------------------------------
@@ -914,45 +857,3 @@ def make_dataset(
         plate.name = f"{kind}-{i:05d}"
         plates.append(plate)
     return plates
-
-
-def write_plate(plate: LabelledPlate, path: str | os.PathLike, *, decimals: int = 4) -> Path:
-    """Write a labelled plate CSV: ``# key=value`` comment lines (name, kind, units=mm,
-    corners, loop), the header ``x,y,z,label`` and one row per point. Atomic (tmp, rename)."""
-    lines = [f"# name={plate.name}", f"# kind={plate.kind}", "# units=mm"]
-    if plate.corners is not None:
-        lines.append("# corners=" + ",".join(str(int(i)) for i in plate.corners))
-    if plate.loop is not None:
-        lines.append("# loop=" + ",".join(str(int(i)) for i in plate.loop))
-    lines.append("x,y,z,label")
-    fmt = f"{{:.{decimals}f}}"
-    for p, lab in zip(plate.points, plate.labels):
-        lines.append(",".join(fmt.format(c) for c in p) + f",{int(lab)}")
-    return write_text_atomic(path, "\n".join(lines) + "\n")
-
-
-def read_plate(path: str | os.PathLike) -> LabelledPlate:
-    """Read a labelled plate file (:func:`write_plate`, or any point file with a ``label``
-    column; :func:`plate_recon.io.read_points` does the parsing). ``surface`` and ``uv`` are
-    None; corners and loop come from the ``# corners=`` / ``# loop=`` lines when present."""
-    cloud = read_points(path)
-    if cloud.labels is None:
-        raise InputError("no label column (expected x,y,z,label)", path=path)
-
-    def ints(key: str) -> np.ndarray | None:
-        value = cloud.meta.get(key)
-        if not value:
-            return None
-        try:
-            return np.array([int(v) for v in value.split(",")])
-        except ValueError:
-            raise InputError(f"'# {key}=' is not a list of integers", path=path) from None
-
-    return LabelledPlate(
-        name=cloud.meta.get("name", Path(path).stem),
-        kind=cloud.kind or "unknown",
-        points=cloud.points,
-        labels=cloud.labels.astype(np.int8),
-        corners=ints("corners"),
-        loop=ints("loop"),
-    )

@@ -1,0 +1,378 @@
+"""The independent plate generator (plate_recon.lab.fieldplates): every kind keeps its promises,
+the truth files agree with the plates, plates are reproducible from the seed, files round-trip,
+and `plate-recon make-dataset --generator independent` writes sets that `evaluate` reads."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial import Delaunay, cKDTree
+
+from plate_recon.cli import main
+from plate_recon.lab import fieldplates as fp
+from plate_recon.lab.fieldplates.hullcuts import HullLibrary
+from plate_recon.lab.fieldplates.kinds import make_plate
+from plate_recon.lab.fieldplates.sets import _seed
+from plate_recon.lab.plates import read_plate
+from plate_recon.labels import BOUNDARY, CORNER, HOLE, INTERIOR
+
+TINY = Path(__file__).parent / "data" / "tiny_hull.iges"
+SEED = fp.DEV_SEED
+
+
+@cache
+def plate_of(set_name: str, kind: str, i: int = 0, seed: int = SEED) -> fp.FieldPlate:
+    hulls = _tiny_hulls() if kind in ("side", "bilge") else None
+    rng = np.random.default_rng(_seed(seed, set_name, kind, i))
+    return make_plate(rng, kind, set_name=set_name, name=f"{set_name}-{kind}-{i:03d}", hulls=hulls)
+
+
+@cache
+def _tiny_hulls() -> HullLibrary:
+    return HullLibrary(files={"tiny": TINY}, scales={"tiny": 40.0})
+
+
+# --------------------------------------------------------------------------------------------
+# helpers measuring a plate from its file contents and truth only
+
+
+def _frame(truth: fp.PlateTruth) -> tuple[np.ndarray, np.ndarray]:
+    c = truth.surface_points.mean(axis=0)
+    _, _, vt = np.linalg.svd(truth.surface_points - c, full_matrices=False)
+    n = truth.normals.mean(axis=0)
+    e = vt[:2]
+    if np.cross(e[0], e[1]) @ n < 0:
+        e = e[::-1]
+    return c, e  # projection e (2, 3), seen from the outward side
+
+
+def _signed_area(xy: np.ndarray) -> float:
+    x, y = xy.T
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+
+
+def _surface_offset(points: np.ndarray, truth: fp.PlateTruth, k: int = 12) -> np.ndarray:
+    """Distance (mm) of each point from a quadric fitted to the nearest true surface samples
+    (in their local frame)."""
+    ref = truth.surface_points
+    tree = cKDTree(ref)
+    out = []
+    for p in points:
+        _, j = tree.query(p, k=k)
+        q = ref[j]
+        c = q.mean(axis=0)
+        _, _, vt = np.linalg.svd(q - c)
+        loc = (q - c) @ vt.T
+        x, y, z = loc.T
+        a = np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y])
+        coef = np.linalg.lstsq(a, z, rcond=None)[0]
+        px, py, pz = (p - c) @ vt.T
+        out.append(abs(pz - np.array([1, px, py, px * px, px * py, py * py]) @ coef))
+    return np.asarray(out)
+
+
+def _polyline_distance(points: np.ndarray, line: np.ndarray, closed: bool = True) -> np.ndarray:
+    a = line
+    b = np.roll(line, -1, axis=0) if closed else line[1:]
+    if not closed:
+        a = line[:-1]
+    ab = b - a
+    out = []
+    for p in points:
+        s = np.clip(((p - a) * ab).sum(1) / np.maximum((ab**2).sum(1), 1e-300), 0, 1)
+        out.append(np.linalg.norm(p - (a + s[:, None] * ab), axis=1).min())
+    return np.asarray(out)
+
+
+def _edges(truth: fp.PlateTruth) -> list[np.ndarray]:
+    """The true outline split at its corners: one (k, 3) polyline per edge, corner to corner."""
+    ci = list(truth.corner_index) + [len(truth.outline)]
+    ring = np.vstack([truth.outline, truth.outline[:1]])
+    return [ring[ci[i]:ci[i + 1] + 1] for i in range(len(ci) - 1)]
+
+
+def _length(line: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(line, axis=0), axis=1).sum())
+
+
+def _loop_edges(plate) -> list[np.ndarray]:
+    """Loop positions split at the corners: point indices of each edge, corner to corner."""
+    loop = list(plate.loop)
+    pos = [loop.index(c) for c in plate.corners] + [len(loop)]
+    ring = loop + loop[:1]
+    return [np.asarray(ring[pos[i]:pos[i + 1] + 1]) for i in range(len(plate.corners))]
+
+
+def _check_common(f: fp.FieldPlate) -> None:
+    p, t = f.plate, f.truth
+    lab = p.labels
+    assert p.n == len(lab) == int(p.meta["points"])
+    assert set(np.flatnonzero(lab == CORNER)) == set(p.corners.tolist())
+    outer = np.flatnonzero((lab == BOUNDARY) | (lab == CORNER))
+    assert sorted(p.loop.tolist()) == outer.tolist() and p.loop[0] == p.corners[0]
+    pos = [list(p.loop).index(c) for c in p.corners]
+    assert pos == sorted(pos)  # corners in loop order
+    hole_pts = sorted(int(i) for h in p.holes for i in h)
+    assert hole_pts == np.flatnonzero(lab == HOLE).tolist()
+    # the loop is counter-clockwise seen from outside, and so is the truth outline
+    c, e = _frame(t)
+    assert _signed_area((p.points[p.loop] - c) @ e.T) > 0
+    assert _signed_area((t.outline - c) @ e.T) > 0
+    # corners are the true corners; outline points lie on the true outline, holes on theirs
+    sigma = float(p.meta["noise_mm"])
+    tol = 5 * sigma if sigma else 0.05
+    assert np.linalg.norm(p.points[p.corners] - t.corners, axis=1).max() < tol
+    assert _polyline_distance(p.points[p.loop], t.outline).max() < tol
+    for h, rim in zip(p.holes, t.holes):
+        assert _polyline_distance(p.points[h], rim).max() < tol
+    # interior points lie on the true surface (rim points lie on the true rims, above)
+    off = _surface_offset(p.points[lab == INTERIOR], t)
+    assert off.max() < (6 * sigma if sigma else 0.05)
+    # interior points are inside, away from the rims
+    interior = p.points[lab == INTERIOR]
+    rims = [t.outline, *t.holes]
+    d = np.min([_polyline_distance(interior, r) for r in rims], axis=0)
+    assert d.min() > (0.02 if p.kind != "near-edge" else 0.04) * float(p.meta["spacing_mm"])
+
+
+# --------------------------------------------------------------------------------------------
+# kinds
+
+
+FOUR_SIDED = [("analytic", k) for k, _ in fp.SETS["analytic"]] + [("hard", k) for k, _ in fp.SETS["hard"]]
+
+
+@pytest.mark.parametrize(("set_name", "kind"), FOUR_SIDED)
+def test_four_sided_kinds_are_consistent(set_name, kind):
+    f = plate_of(set_name, kind)
+    assert f.plate.set_name == set_name and f.plate.kind == kind and len(f.plate.corners) == 4
+    _check_common(f)
+    lo, hi = {"sparse": (20, 50), "sparse-curved": (20, 50), "rows": (70, 260),
+              "long": (40, 200)}.get(kind, (70, 200))
+    assert lo <= f.plate.n <= hi
+
+
+def test_sparse_plates_have_one_to_three_points_on_short_edges():
+    for kind in ("sparse", "sparse-curved"):
+        for i in range(3):
+            f = plate_of("hard", kind, i)
+            p = f.plate
+            assert 20 <= p.n <= 50
+            edges = _loop_edges(p)
+            lengths = [_length(e) for e in _edges(f.truth)]
+            short = np.argsort(lengths)[:2]
+            for e in short:
+                assert 1 <= len(edges[e]) - 2 <= 3  # points between the two corners
+            ring = p.points[np.append(p.loop, p.loop[0])]
+            assert np.linalg.norm(np.diff(ring, axis=0), axis=1).max() < 1400 * 1.15
+    assert plate_of("hard", "sparse-curved").plate.meta["girth_turn_deg"] >= 50
+
+
+def test_long_plates_are_four_to_eight_to_one():
+    for i in range(3):
+        t = plate_of("analytic", "long", i).truth
+        lengths = [_length(e) for e in _edges(t)]
+        aspect = (lengths[0] + lengths[2]) / (lengths[1] + lengths[3])
+        assert 4.0 <= aspect <= 8.0
+
+
+def test_bilge_plates_turn_45_to_85_degrees_across_the_girth():
+    turns = []
+    for i in range(3):
+        f = plate_of("analytic", "bilge-turn", i)
+        t = f.truth
+        mids = [e[len(e) // 2] for e in (_edges(t)[0], _edges(t)[2])]
+        _, j = cKDTree(t.surface_points).query(mids)
+        n = t.normals[j]
+        turns.append(np.degrees(np.arccos(np.clip(n[0] @ n[1], -1, 1))))
+        # nearest samples sit a little inside the edges: a little less turn than at the edges
+        assert f.plate.meta["girth_turn_deg"] - 10 <= turns[-1] <= f.plate.meta["girth_turn_deg"]
+        assert 45 <= f.plate.meta["girth_turn_deg"] <= 85
+
+
+def test_concave_edges_have_a_sagitta_of_8_to_15_percent():
+    for i in range(3):
+        f = plate_of("analytic", "concave", i)
+        t = f.truth
+        centre = t.surface_points.mean(axis=0)
+        ratios = []
+        for e in _edges(t):
+            chord = e[-1] - e[0]
+            length = np.linalg.norm(chord)
+            # distance of the edge from its chord, measured in the plate's tangent plane
+            rel = e - e[0]
+            perp = rel - np.outer(rel @ chord / length**2, chord)
+            k = int(np.argmax(np.linalg.norm(perp, axis=1)))
+            inward = np.linalg.norm(e[k] - centre) < np.linalg.norm(0.5 * (e[0] + e[-1]) - centre)
+            ratios.append(np.linalg.norm(perp[k]) / length * (1 if inward else -1))
+        assert 0.075 <= max(ratios) <= 0.16
+        assert max(ratios) == pytest.approx(f.plate.meta["max_concave_sagitta_ratio"], abs=0.02)
+
+
+def test_rows_are_three_times_finer_along_a_line():
+    for i in range(4):
+        p = plate_of("hard", "rows", i).plate
+        pts = p.points[p.labels == INTERIOR]
+        d, _ = cKDTree(pts).query(pts, k=2)
+        along = np.median(d[:, 1])
+        spacing = float(p.meta["line_spacing_mm"])
+        assert along == pytest.approx(spacing / 3, rel=0.12)
+        assert float(p.meta["along_line_mm"]) == pytest.approx(spacing / 3, rel=1e-3)
+
+
+def test_near_edge_points_are_interior_within_015_spacing():
+    for i in range(3):
+        f = plate_of("hard", "near-edge", i)
+        p, t = f.plate, f.truth
+        s = float(p.meta["spacing_mm"])
+        d = _polyline_distance(p.points[p.labels == INTERIOR], t.outline)
+        close = d[d < 0.3 * s]
+        assert len(close) >= 4 and len(close) == int(p.meta["near_edge_points"])
+        assert close.max() <= 0.15 * s and close.min() >= 0.04 * s
+
+
+def test_noise_only_on_the_noisy_kind():
+    noisy = plate_of("analytic", "noisy")
+    sigma = float(noisy.plate.meta["noise_mm"])
+    assert 0.5 <= sigma <= 3.0
+    off = _surface_offset(noisy.plate.points[noisy.plate.labels == INTERIOR], noisy.truth)
+    assert np.sqrt(np.mean(off**2)) == pytest.approx(sigma, rel=0.35)
+    for set_name, kind in FOUR_SIDED:
+        if kind != "noisy":
+            assert float(plate_of(set_name, kind).plate.meta["noise_mm"]) == 0.0
+
+
+# --------------------------------------------------------------------------------------------
+# outlines
+
+
+CORNER_COUNTS = {"three-corner": 3, "five-corner": 5, "l-shape": 6, "notched": 8, "holes": 4}
+CONCAVE = {"three-corner": 0, "five-corner": 0, "l-shape": 1, "notched": 2, "holes": 0}
+
+
+@pytest.mark.parametrize("kind", fp.OUTLINE_KINDS)
+def test_outline_kinds(kind):
+    f = plate_of("outline", kind)
+    p, t = f.plate, f.truth
+    _check_common(f)
+    assert 20 <= p.n <= 150
+    assert len(p.corners) == len(t.corners) == CORNER_COUNTS[kind]
+    # concave corners: the turn of the true outline at the corner, seen from outside
+    c, e = _frame(t)
+    xy = (t.outline - c) @ e.T
+    turns = []
+    for ci in t.corner_index:
+        a, b, d = xy[ci - 3], xy[ci], xy[(ci + 3) % len(xy)]
+        turns.append((b - a)[0] * (d - b)[1] - (b - a)[1] * (d - b)[0])
+    assert sum(x < 0 for x in turns) == CONCAVE[kind]
+    if kind == "holes":
+        assert 1 <= len(p.holes) == len(t.holes) <= 2
+        s = float(p.meta["spacing_mm"])
+        for h, rim in zip(p.holes, t.holes):
+            assert 6 <= len(h) <= 16
+            assert _signed_area((rim - c) @ e.T) < 0  # holes run clockwise
+            assert _signed_area((p.points[h] - c) @ e.T) < 0
+            ring = p.points[np.append(h, h[0])]
+            assert np.linalg.norm(np.diff(ring, axis=0), axis=1).max() < s
+    else:
+        assert p.holes == [] and t.holes == ()
+
+
+def test_truth_area_matches_a_triangulated_estimate():
+    for set_name, kind in [("analytic", "bilge-turn"), ("outline", "holes"), ("outline", "l-shape"),
+                           ("analytic", "twisted")]:
+        t = plate_of(set_name, kind).truth
+        c, e = _frame(t)
+        pts = np.vstack([t.surface_points, t.outline, *t.holes])
+        xy = (pts - c) @ e.T
+        tri = Delaunay(xy)
+        cen = xy[tri.simplices].mean(axis=1)
+        from matplotlib.path import Path as MPath
+
+        keep = MPath((t.outline - c) @ e.T).contains_points(cen)
+        for h in t.holes:
+            keep &= ~MPath((h - c) @ e.T).contains_points(cen)
+        v = pts[tri.simplices[keep]]
+        area = 0.5 * np.linalg.norm(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), axis=1).sum()
+        assert area == pytest.approx(t.area_mm2, rel=3e-3)
+        assert 1000 <= len(t.surface_points) <= 2000
+        assert np.allclose(np.linalg.norm(t.normals, axis=1), 1.0)
+
+
+# --------------------------------------------------------------------------------------------
+# plates cut from a real hull surface
+
+
+@pytest.mark.parametrize("kind", ["side", "bilge"])
+def test_hull_cuts_follow_frames_and_lie_on_the_hull(kind):
+    from OCP.GeomAPI import GeomAPI_ProjectPointOnSurf
+    from OCP.gp import gp_Pnt
+
+    f = plate_of("hull", kind)
+    p, t = f.plate, f.truth
+    _check_common(f)
+    assert p.meta["hull"] == "tiny" and p.meta["butts"] == "frame"
+    # butts are frames: the points of edges 1 and 3 share one x each (to a micrometre)
+    edges = _loop_edges(p)
+    for e in (1, 3):
+        x = p.points[edges[e], 0]
+        assert np.ptp(x) < 1e-3
+    # seams are not frames, and the plate is a full-size shell plate
+    assert np.ptp(p.points[edges[0], 0]) > 3000
+    # every point lies on the hull itself (model scale in the file: 1/40)
+    face = _tiny_hulls().faces["tiny"][int(p.meta["face"])]
+    for q in p.points[::5]:
+        proj = GeomAPI_ProjectPointOnSurf(gp_Pnt(*(q / 40.0).tolist()), face.surface)
+        assert proj.NbPoints() > 0 and proj.LowerDistance() * 40.0 < 1e-3
+    assert t.area_mm2 > 5e6
+
+
+# --------------------------------------------------------------------------------------------
+# seeds, files, command line
+
+
+def test_reproducible_and_seeded():
+    a = plate_of("hard", "rows", 1)
+    rng = np.random.default_rng(_seed(SEED, "hard", "rows", 1))
+    b = make_plate(rng, "rows", set_name="hard", name="hard-rows-001")
+    np.testing.assert_array_equal(a.plate.points, b.plate.points)
+    np.testing.assert_array_equal(a.plate.labels, b.plate.labels)
+    np.testing.assert_array_equal(a.truth.outline, b.truth.outline)
+    other = plate_of("hard", "rows", 1, seed=fp.HELDOUT_SEED)
+    assert other.plate.n != a.plate.n or not np.allclose(other.plate.points, a.plate.points)
+    assert fp.DEV_SEED != fp.HELDOUT_SEED
+
+
+def test_files_round_trip(tmp_path):
+    f = plate_of("outline", "holes")
+    csv = fp.write_field_plate(f, tmp_path)
+    back = read_plate(csv)
+    assert back.set_name == "outline" and back.kind == "holes" and back.name == f.plate.name
+    np.testing.assert_allclose(back.points, f.plate.points, atol=1e-4)
+    np.testing.assert_array_equal(back.labels, f.plate.labels)
+    np.testing.assert_array_equal(back.corners, f.plate.corners)
+    np.testing.assert_array_equal(back.loop, f.plate.loop)
+    assert [h.tolist() for h in back.holes] == [h.tolist() for h in f.plate.holes]
+    assert back.meta["pattern"] == f.plate.meta["pattern"]
+    truth = fp.read_truth(csv)
+    np.testing.assert_array_equal(truth.surface_points, f.truth.surface_points)
+    assert len(truth.holes) == len(f.truth.holes) and truth.area_mm2 == f.truth.area_mm2
+
+
+def test_cli_writes_sets_and_evaluate_reads_them(tmp_path, capsys):
+    out = tmp_path / "indep"
+    assert main(["make-dataset", str(out), "--generator", "independent", "--split", "dev",
+                 "--sets", "hard,hull", "--per-kind", "1", "--hulls", str(tmp_path / "none")]) == 0
+    err = capsys.readouterr().err
+    assert "skipped" in err
+    csvs = sorted((out / "hard").glob("*.csv"))
+    assert [c.stem for c in csvs] == sorted(f"hard-{k}-000" for k, _ in fp.SETS["hard"])
+    assert all(fp.truth_path(c).is_file() for c in csvs) and not (out / "hull").exists()
+    md = tmp_path / "t.md"
+    assert main(["evaluate", str(out), "--methods", "topo", "--markdown", str(md)]) == 0
+    table = md.read_text()
+    assert "| hard | sparse | 1 |" in table and "| hard | **all** | 4 |" in table
+    assert main(["make-dataset", str(out), "--generator", "independent", "--sets", "nope"]) == 1
