@@ -25,7 +25,7 @@ SEED = fp.DEV_SEED
 
 @cache
 def plate_of(set_name: str, kind: str, i: int = 0, seed: int = SEED) -> fp.FieldPlate:
-    hulls = _tiny_hulls() if kind in ("side", "bilge") else None
+    hulls = _tiny_hulls() if fp.sets.needs_hulls(set_name, kind, i) else None
     rng = np.random.default_rng(_seed(seed, set_name, kind, i))
     return make_plate(rng, kind, set_name=set_name, name=f"{set_name}-{kind}-{i:03d}", hulls=hulls)
 
@@ -279,6 +279,16 @@ def test_outline_kinds(kind):
             assert np.linalg.norm(np.diff(ring, axis=0), axis=1).max() < s
     else:
         assert p.holes == [] and t.holes == ()
+
+
+@pytest.mark.parametrize("kind", ["l-shape", "holes"])
+def test_outline_kinds_on_a_real_hull(kind):
+    """Odd outline plates are drawn on a hull chart: still the promised corners and holes."""
+    f = plate_of("outline", kind, 1)
+    assert f.plate.meta["surface"] == "hull" and f.plate.meta["hull"] == "tiny"
+    _check_common(f)
+    assert len(f.plate.corners) == CORNER_COUNTS[kind]
+    assert (len(f.plate.holes) > 0) == (kind == "holes")
 
 
 def test_truth_area_matches_a_triangulated_estimate():

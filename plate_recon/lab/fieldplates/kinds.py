@@ -396,6 +396,33 @@ def _recipe(kind: str, name: str) -> Callable:
     raise ValueError(f"unknown kind {kind!r}")
 
 
+def _count(measured: Measured) -> int:
+    return (sum(len(t) + 1 for t in measured.edge_t) + sum(len(h) for h in measured.holes)
+            + len(measured.interior))
+
+
+def _measure_within(tables: Tables, draw: Draw, rng: np.random.Generator, lo_n: int, hi_n: int
+                    ) -> Measured:
+    """Measure with the draw's pattern at a spacing that gives lo_n..hi_n points: aimed at a
+    random target count, corrected up to three times by sqrt(count / target) (so patterns and
+    plate sizes are not thinned out by redraws); a fixed spacing (features sized on it) gets
+    one try. Raises Redraw when the count stays out of range."""
+    fixed = draw.spacing_mm is not None
+    target = int(rng.integers(lo_n, hi_n + 1))
+    spacing = draw.spacing_mm if fixed else _spacing_for(tables, draw.pattern, target)
+    n = 0
+    for _ in range(1 if fixed else 4):
+        if draw.pattern == "sparse":
+            spacing = min(spacing, MAX_SPARSE_SPACING_MM)
+        spacing = float(np.clip(spacing, 300.0, 1400.0))
+        measured = measure(tables, draw.pattern, spacing, rng)
+        n = _count(measured)
+        if lo_n <= n <= hi_n:
+            return measured
+        spacing *= float(np.sqrt(n / target))
+    raise Redraw(f"{n} points, not {lo_n}-{hi_n}")
+
+
 def _finish(draw: Draw, rng: np.random.Generator, *, kind: str, set_name: str, name: str
             ) -> FieldPlate:
     tables = Tables(draw.outline, draw.sheet)
@@ -403,19 +430,7 @@ def _finish(draw: Draw, rng: np.random.Generator, *, kind: str, set_name: str, n
             draw.sheet.inside_box(h, margin=50.0).all() for h in tables.hole_polygons):
         raise Redraw("outline leaves the sheet")
     lo_n, hi_n = draw.points
-    if draw.spacing_mm is not None:
-        spacing = draw.spacing_mm
-    else:
-        target = int(rng.integers(lo_n, hi_n + 1))
-        spacing = _spacing_for(tables, draw.pattern, target)
-    if draw.pattern == "sparse":
-        spacing = min(spacing, MAX_SPARSE_SPACING_MM)
-    spacing = float(np.clip(spacing, 300.0, 1400.0))
-    measured = measure(tables, draw.pattern, spacing, rng)
-    n = sum(len(t) + 1 for t in measured.edge_t) + sum(len(h) for h in measured.holes) + len(
-        measured.interior)
-    if not lo_n <= n <= hi_n:
-        raise Redraw(f"{n} points, not {lo_n}-{hi_n}")
+    measured = _measure_within(tables, draw, rng, lo_n, hi_n)
     if len(measured.interior) < 1:
         raise Redraw("no interior point")
     placed = place(tables, measured, rng, noise_mm=draw.noise_mm)

@@ -8,7 +8,7 @@ Keys (all mm, ship coordinates):
 * ``outline`` (q, 3): the true outer outline, densely sampled by arc length in loop order
   (counter-clockwise seen from outside), starting at corner 0, not closed (last != first);
   ``corner_index`` (c,) int: where each corner is in ``outline``; ``corners`` (c, 3);
-* ``hole_0``, ``hole_1``, ...: each hole's rim (h, 3), densely sampled, clockwise;
+* ``hole_0``, ``hole_1``, ...: each hole's rim (h, 3), every 4 mm at most, clockwise;
 * ``area_mm2``: the true area of the plate (holes excluded), from Green's theorem in the
   layout plane with the surface's area element;
 * ``spacing_mm``: the grid step of ``surface_points`` in the layout plane.
@@ -140,7 +140,8 @@ def make_truth(tables: Tables, *, target: int = 1500, outline_step_mm: float = 2
     rim_ab = np.vstack(rim)
     holes = []
     for hole, perimeter in zip(outline.holes, tables.hole_perimeters):
-        k = max(360, int(np.ceil(perimeter / outline_step_mm)))
+        # holes have tight rounded corners (radius >= 75 mm): sample every 4 mm at least
+        k = max(720, int(np.ceil(perimeter / min(outline_step_mm, 4.0))))
         holes.append(sheet.exact(hole.at(np.arange(k) / k)))
     rim_xyz = sheet.exact(rim_ab)
     return PlateTruth(surface_points=points, normals=normals, outline=rim_xyz,
