@@ -5,9 +5,13 @@ what is left walked as a closed loop (:func:`rim_loop`). Shared by the index
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from plate_recon.errors import ClassificationError
+
+from .loops import loop_turning, signed_area
 
 
 def surface_triangles(
@@ -16,6 +20,8 @@ def surface_triangles(
     nbrs: np.ndarray,
     flat: float,
     length_factor: float,
+    *,
+    alive: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Peel outside triangles off one or many planar Delaunay triangulations.
 
@@ -27,6 +33,8 @@ def surface_triangles(
             convex hull (as ``Delaunay.neighbors``).
         flat: peel a rim triangle whose angle opposite its rim edge exceeds this (rad).
         length_factor: peel a rim triangle whose rim edge exceeds this many local spacings.
+        alive: ``(m,) bool`` the triangles to start from (default all): the peeling goes on
+            from the rim of these.
 
     Returns:
         ``(alive (m,) bool, angles (m, 3) float rad)``: triangles kept as part of the surface
@@ -49,7 +57,7 @@ def surface_triangles(
     # normal boundary triangle whatever the spacing estimate says (anisotropic plates).
     bad = (angles > flat) | ((angles > 0.5 * np.pi) & (lengths > length_factor * ref[:, None]))
 
-    alive = np.ones(len(tris), dtype=bool)
+    alive = np.ones(len(tris), dtype=bool) if alive is None else np.array(alive, dtype=bool)
     has_nb = nbrs >= 0
     safe_nb = np.where(has_nb, nbrs, 0)
     while True:
@@ -98,39 +106,7 @@ def rim_loop(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
     Raises:
         ClassificationError: no triangles.
     """
-    if len(tris) == 0:
-        raise ClassificationError("no surface triangles are left: cannot find the plate's rim")
-    t = np.asarray(tris, dtype=np.int64)
-    a, b, c = uv[t[:, 0]], uv[t[:, 1]], uv[t[:, 2]]
-    cw = ((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]) < 0
-    t = np.where(cw[:, None], t[:, [0, 2, 1]], t)  # every triangle counter-clockwise
-    directed = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
-    # a rim edge is one whose reverse is not an edge of another kept triangle
-    n = int(t.max()) + 1
-    code = directed[:, 0] * n + directed[:, 1]
-    rev = directed[:, 1] * n + directed[:, 0]
-    rim = directed[~np.isin(code, rev)]
-    out: dict[int, list[int]] = {}
-    for u, v in rim.tolist():
-        out.setdefault(u, []).append(v)
-    start = int(min(out, key=lambda i: (uv[i, 0], uv[i, 1])))
-    walk = [start]
-    prev = None
-    cur = start
-    for _ in range(len(rim)):
-        nxt = out[cur]
-        if len(nxt) == 1 or prev is None:
-            step = nxt[0] if len(nxt) == 1 else _outermost(uv, cur, None, nxt)
-        else:
-            step = _outermost(uv, cur, prev, nxt)
-        out[cur] = [v for v in nxt if v != step]
-        if step == start:
-            break
-        walk.append(step)
-        prev, cur = cur, step
-    loop = np.asarray(walk, dtype=np.int64)
-    _, first = np.unique(loop, return_index=True)
-    return loop[np.sort(first)]
+    return rim_loops(uv, tris)[0]
 
 
 def _outermost(uv: np.ndarray, cur: int, prev: int | None, cands: list[int]) -> int:
@@ -146,12 +122,432 @@ def _outermost(uv: np.ndarray, cur: int, prev: int | None, cands: list[int]) -> 
     return int(best)
 
 
-def loop_turning(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
-    """``(k,)`` signed turning angle (rad) at every point of a counter-clockwise loop of
-    ``(N, 2)`` points: positive where the loop turns left (a convex corner), ~0 on a straight
-    edge, negative at a concave point."""
-    q = uv[loop]
-    e_in = q - np.roll(q, 1, axis=0)
-    e_out = np.roll(q, -1, axis=0) - q
-    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-    return np.arctan2(cross, np.einsum("ij,ij->i", e_in, e_out))
+def twice_signed_areas(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """``(m,)`` twice the signed area of every triangle (positive counter-clockwise)."""
+    a, b, c = (uv[tris[:, j]] for j in range(3))
+    return (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
+
+
+def _ccw_triangles(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """``tris`` with every triangle counter-clockwise in ``uv``."""
+    t = np.asarray(tris, dtype=np.int64)
+    return np.where((twice_signed_areas(uv, t) < 0)[:, None], t[:, [0, 2, 1]], t)
+
+
+def rim_loops(uv: np.ndarray, tris: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+    """Every rim loop of a planar triangle mesh: the outer one and one per hole.
+
+    Args:
+        uv: ``(N, 2)`` float vertex coordinates.
+        tris: ``(m, 3)`` int triangles (any orientation), one edge-connected surface.
+
+    Returns:
+        ``(outer, holes)``: ``outer`` ``(k,) int`` counter-clockwise, starting at the vertex of
+        smallest u (then v), exactly as :func:`rim_loop`; ``holes`` one ``(h,) int`` loop per
+        hole, walked with the surface on its left (clockwise), each starting at its vertex of
+        smallest u, sorted by that vertex. A vertex where the rim touches itself appears once
+        per loop (the walk keeps to the outside, :func:`_outermost`).
+
+    Raises:
+        ClassificationError: no triangles.
+    """
+    if len(tris) == 0:
+        raise ClassificationError("no surface triangles are left: cannot find the plate's rim")
+    t = _ccw_triangles(uv, tris)
+    directed = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]])
+    n = int(t.max()) + 1
+    code = directed[:, 0] * n + directed[:, 1]
+    rev = directed[:, 1] * n + directed[:, 0]
+    rim = directed[~np.isin(code, rev)]
+    out: dict[int, list[int]] = {}
+    for u, v in rim.tolist():
+        out.setdefault(u, []).append(v)
+    loops: list[np.ndarray] = []
+    while any(out.values()):
+        start = int(min((i for i, vs in out.items() if vs), key=lambda i: (uv[i, 0], uv[i, 1])))
+        walk, prev, cur = [start], None, start
+        for _ in range(len(rim)):
+            nxt = out[cur]
+            if not nxt:  # a broken rim (cannot happen for a manifold mesh): close here
+                break
+            step = nxt[0] if len(nxt) == 1 else _outermost(uv, cur, prev, nxt)
+            out[cur] = [v for v in nxt if v != step]
+            if step == start:
+                break
+            walk.append(step)
+            prev, cur = cur, step
+        loop = np.asarray(walk, dtype=np.int64)
+        _, first = np.unique(loop, return_index=True)
+        loop = loop[np.sort(first)]
+        if len(loop) >= 3:
+            loops.append(loop)
+    if not loops:
+        raise ClassificationError("the plate's triangulation has no rim loop")
+    areas = np.array([signed_area(uv, lp) for lp in loops])
+    outer_i = int(np.argmax(areas))
+    holes = [lp for i, lp in enumerate(loops) if i != outer_i and areas[i] < 0]
+    holes.sort(key=lambda lp: (uv[lp[0], 0], uv[lp[0], 1]))
+    return loops[outer_i], tuple(holes)
+
+
+def _edge_lengths(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """``(m, 3)`` length of the edge opposite each corner of each triangle."""
+    return np.stack([np.linalg.norm(uv[tris[:, (j + 2) % 3]] - uv[tris[:, (j + 1) % 3]], axis=1)
+                     for j in range(3)], axis=1)
+
+
+def circumradii(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """``(m,)`` circumradius of every triangle (inf for a degenerate one)."""
+    lengths = _edge_lengths(uv, tris)
+    area2 = np.abs(twice_signed_areas(uv, tris))
+    prod = lengths.prod(axis=1)
+    return np.divide(prod, 2.0 * area2, out=np.full(len(tris), np.inf), where=area2 > 0)
+
+
+def vertex_spacing(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray) -> np.ndarray:
+    """``(N,)`` local point spacing: the second shortest Delaunay edge at each vertex
+    (:func:`_second_shortest_edge`)."""
+    return _second_shortest_edge(tris, nbrs, _edge_lengths(uv, tris), len(uv))
+
+
+def triangle_components(mask: np.ndarray, nbrs: np.ndarray) -> list[np.ndarray]:
+    """Edge-connected components of the triangles where ``mask`` ``(m,) bool`` is True, as
+    arrays of triangle ids (``nbrs`` as ``Delaunay.neighbors``)."""
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
+    ids = np.flatnonzero(mask)
+    if ids.size == 0:
+        return []
+    rows = np.repeat(ids, 3)
+    cols = nbrs[ids].reshape(-1)
+    keep = (cols >= 0) & mask[np.where(cols >= 0, cols, 0)]
+    m = len(mask)
+    graph = scipy.sparse.coo_matrix((np.ones(int(keep.sum())), (rows[keep], cols[keep])),
+                                    shape=(m, m))
+    _, comp = scipy.sparse.csgraph.connected_components(graph, directed=False)
+    comp = comp[ids]
+    order = np.argsort(comp, kind="stable")
+    splits = np.flatnonzero(np.diff(comp[order])) + 1
+    return [ids[g] for g in np.split(order, splits)]
+
+
+#: A rim triangle cuts a concave corner off when its apex lies within this fraction of its rim
+#: edge's length of where the rim's neighbouring edges, extended, meet.
+CONCAVE_CORNER_TOL = 0.25
+#: ...and the rim turns concave by at least this (rad) at both ends of that edge (the cut
+#: corner's turn, split in two)...
+CONCAVE_CORNER_MIN_TURN = np.deg2rad(20.0)
+#: ...and the edge is at least this many times as long as its neighbours (it skips the corner)...
+CONCAVE_CORNER_CUT = 1.25
+#: ...and the rim would turn at the corner by at least this (rad).
+CONCAVE_CORNER_TURN = np.deg2rad(45.0)
+
+
+def _line_intersections(p1, p2, q1, q2) -> np.ndarray:
+    """``(m, 2)`` intersections of lines p1-p2 and q1-q2 (``(m, 2)`` each); nan if parallel."""
+    d1, d2 = p2 - p1, q2 - q1
+    den = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    rel = q1 - p1
+    t = np.divide(rel[:, 0] * d2[:, 1] - rel[:, 1] * d2[:, 0], den,
+                  out=np.full(len(den), np.nan), where=np.abs(den) > 1e-12 * (
+                      np.linalg.norm(d1, axis=1) * np.linalg.norm(d2, axis=1)))
+    return p1 + t[:, None] * d1
+
+
+def _in_triangle(pts: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                 tol: float) -> np.ndarray:
+    """``(m,) bool``: points ``(m, 2)`` inside triangle a, b, c (``(2,)`` each), edges
+    included within ``tol`` (in units of twice the triangle's area)."""
+    def side(p, q, r):
+        return (q[0] - p[0]) * (r[:, 1] - p[1]) - (q[1] - p[1]) * (r[:, 0] - p[0])
+
+    area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    s1, s2, s3 = side(a, b, pts), side(b, c, pts), side(c, a, pts)
+    if area2 < 0:
+        s1, s2, s3 = -s1, -s2, -s3
+    lim = -tol * abs(area2)
+    return (s1 >= lim) & (s2 >= lim) & (s3 >= lim)
+
+
+def _segment_distances(pts: np.ndarray, a: np.ndarray, c: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(m,)`` distance of points ``(m, 2)`` from the nearer of the segments a-c and c-b."""
+    def dist(p, q):
+        d = q - p
+        t = np.clip((pts - p) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
+        return np.linalg.norm(pts - (p + t[:, None] * d), axis=1)
+
+    return np.minimum(dist(a, c), dist(c, b))
+
+
+def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
+                         *, flat: float, length_factor: float) -> np.ndarray:
+    """Peel the rim triangles that hide a concave corner -> new ``alive`` ``(m,) bool``.
+
+    At a concave corner (an L-shaped plate, a notch) the Delaunay triangles between the corner
+    point and its neighbours lie outside the plate, but they are as well shaped as triangles
+    inside, so the peeling keeps them: the rim cuts the corner. The sign of a cut: the rim
+    turns concave at both ends of one edge (:data:`CONCAVE_CORNER_MIN_TURN`) and a point lies
+    where the rim's edges on either side, extended, meet (:data:`CONCAVE_CORNER_TOL` of the
+    cut's length), the cut is longer than the rim edges beside it (:data:`CONCAVE_CORNER_CUT`)
+    and the rim would turn sharply there (:data:`CONCAVE_CORNER_TURN`): the triangles between the
+    cut and that point are peeled. Points inside the
+    cut on its two edges (edge points before the corner) join the rim too; a cut with another
+    point inside is left alone.
+
+    After each round the ordinary peeling (``flat``, ``length_factor``, as
+    :func:`surface_triangles`) goes on from the new rim; repeated until nothing changes.
+
+    Args:
+        uv: ``(N, 2)`` plane coordinates; tris, nbrs: ``(m, 3)`` Delaunay triangles and
+            neighbours; alive: ``(m,) bool`` the peeled triangles.
+    """
+    from scipy.spatial import cKDTree
+
+    alive = alive.copy()
+    tree = cKDTree(uv)
+    centroids = uv[tris].mean(axis=1)
+    for _ in range(len(tris)):
+        ids = np.flatnonzero(alive)
+        if ids.size < 2:
+            return alive
+        outer, _ = rim_loops(uv, tris[ids])
+        if len(outer) < 5:
+            return alive
+        a, b = outer, np.roll(outer, -1)
+        prev, nxt = np.roll(outer, 1), np.roll(outer, -2)
+        turn = loop_turning(uv, outer)
+        on_rim = np.zeros(len(uv), dtype=bool)
+        on_rim[outer] = True
+        peel = np.zeros(len(tris), dtype=bool)
+        # (1) a corner hidden behind a cut that turns concave at both ends
+        cut = (turn <= -CONCAVE_CORNER_MIN_TURN) & (np.roll(turn, -1) <= -CONCAVE_CORNER_MIN_TURN)
+        x = _line_intersections(uv[prev], uv[a], uv[b], uv[nxt])
+        cut &= np.all(np.isfinite(x), axis=1)
+        for e in np.flatnonzero(cut):
+            ab = float(np.linalg.norm(uv[b[e]] - uv[a[e]]))
+            beside = 0.5 * (np.linalg.norm(uv[a[e]] - uv[prev[e]]) + np.linalg.norm(uv[nxt[e]] - uv[b[e]]))
+            if ab < CONCAVE_CORNER_CUT * beside:
+                continue  # as long as its neighbours: a concave curve's chord, not a cut
+            dist, c = tree.query(x[e])
+            if dist > CONCAVE_CORNER_TOL * ab or on_rim[c]:
+                continue
+            if loop_turning(uv, np.array([a[e], c, b[e]]))[1] > -CONCAVE_CORNER_TURN:
+                continue  # the corner would be blunt: a curve, not a corner
+            pa, pb, pc = uv[a[e]], uv[b[e]], uv[c]
+            inside = _in_triangle(uv, pa, pb, pc, -1e-9)  # strictly inside
+            inside[[a[e], b[e], c]] = False
+            near = _segment_distances(uv[inside], pa, pc, pb)
+            if np.any(near > 0.5 * CONCAVE_CORNER_TOL * ab):
+                continue  # a point inside the cut that is not on its two edges
+            peel |= alive & _in_triangle(centroids, pa, pb, pc, 1e-9)
+        if not peel.any():
+            return alive
+        alive, _ = surface_triangles(uv, tris, nbrs, flat, length_factor, alive=alive & ~peel)
+    return alive
+
+
+#: Inside a hole every Delaunay edge is a chord between rim points, longer than this many of
+#: its end points' own spacings (a chord skipping one rim point is about 1.8-2 rim gaps), while
+#: the rim's own edges and the edges between plate points are about one spacing long...
+HOLE_CHORD_FACTOR = 1.2
+#: ...the rim is measured more densely than the plate around it: its median gap is at most
+#: this many of the median spacing of the plate points beside it (random gaps of uneven
+#: sampling are ringed by points as far apart as their neighbours)...
+HOLE_RING_SPACING = 0.68
+#: A ring of at least this many points, very evenly spaced (largest gap at most
+#: HOLE_EVEN_RING_EVENNESS median gaps) round a very round region (HOLE_EVEN_RING_ROUNDNESS), is
+#: a measured rim up to HOLE_EVEN_RING_SPACING spacings of its neighbours: chance rings of
+#: uneven sampling have 5-7 points and gaps up to 1.4-1.5 times their median.
+HOLE_EVEN_RING_POINTS = 8
+HOLE_EVEN_RING_EVENNESS = 1.25
+HOLE_EVEN_RING_ROUNDNESS = 0.85
+HOLE_EVEN_RING_SPACING = 0.78
+#: ...with at least this many points (a cut-out is measured deliberately, by 6-16 points;
+#: five-point rings of ordinary points around a gap in uneven sampling are common)...
+HOLE_MIN_POINTS = 6
+#: ...evenly spaced (largest gap along the rim at most this many median gaps)...
+HOLE_RIM_EVENNESS = 1.5
+#: ...around a round region: ``4 pi area / perimeter^2`` at least this (0.9-1 for circles and
+#: ellipses up to 2:1 sampled by 6-16 points, 0.82-0.88 for rounded rectangles; the gaps of
+#: uneven sampling ringed by 6-7 points mostly below, the strip between measuring lines far
+#: below)...
+HOLE_ROUNDNESS = 0.8
+#: ...whose rim turns one way (a cut-out is convex: circles, ellipses, rounded rectangles):
+#: the other way by at most this much (rad) at any point.
+HOLE_MAX_REVERSE_TURN = np.deg2rad(10.0)
+
+
+def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
+                   alive: np.ndarray) -> np.ndarray:
+    """Triangles of a peeled triangulation that span a hole of the plate.
+
+    A hole (a cut-out measured on its rim) is an empty region inside the plate ringed by its rim
+    points; the Delaunay triangles inside it join rim points only, across chords that are long
+    against the spacing of their own end points (:data:`HOLE_CHORD_FACTOR`), while its rim's
+    edges are about one spacing long, as are the edges between ordinary plate points. So the
+    plate's triangles are grouped into regions that meet across such long chords; a region is a
+    hole when it does not reach the plate's outer rim, has no point inside, and its rim loop has
+    at least :data:`HOLE_MIN_POINTS` points, spaced evenly (:data:`HOLE_RIM_EVENNESS`) and more
+    closely than the plate points beside it (:data:`HOLE_RING_SPACING`; a long, very even ring
+    a little less closely, :data:`HOLE_EVEN_RING_POINTS`), around a round
+    (:data:`HOLE_ROUNDNESS`) and convex (:data:`HOLE_MAX_REVERSE_TURN`) region. The strip
+    between two measuring lines is a region too, but it reaches the outer rim and is long and
+    thin.
+
+    Args:
+        uv: ``(N, 2)`` float vertex coordinates (mm).
+        tris, nbrs: ``(m, 3)`` the full Delaunay triangulation (``simplices``, ``neighbors``).
+        alive: ``(m,) bool`` the triangles left by the outer peeling (:func:`surface_triangles`).
+
+    Returns:
+        ``(m,) bool``, True for the triangles inside a hole.
+    """
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
+    holes = np.zeros(len(tris), dtype=bool)
+    if not alive.any():
+        return holes
+    lengths = _edge_lengths(uv, tris)
+    spacing = _second_shortest_edge(tris, nbrs, lengths, len(uv))
+    ends = np.stack([np.maximum(spacing[tris[:, (j + 1) % 3]], spacing[tris[:, (j + 2) % 3]])
+                     for j in range(3)], axis=1)
+    safe = np.where(nbrs >= 0, nbrs, 0)
+    inside = (nbrs >= 0) & alive[safe] & alive[:, None]   # edge shared by two plate triangles
+    chord = inside & (lengths > HOLE_CHORD_FACTOR * ends)
+    m = len(tris)
+    rows = np.repeat(np.arange(m), 3).reshape(m, 3)
+    graph = scipy.sparse.coo_matrix((np.ones(int(chord.sum())), (rows[chord], nbrs[chord])),
+                                    shape=(m, m))
+    region = scipy.sparse.csgraph.connected_components(graph, directed=False)[1]
+    # a region reaching the outer rim (an edge with no plate triangle beyond it) is no hole
+    reaches = np.zeros(m, dtype=bool)
+    reaches[np.unique(region[alive & np.any(alive[:, None] & ~inside, axis=1)])] = True
+    sizes = np.bincount(region[alive], minlength=m)
+    for r in np.unique(region[alive & ~reaches[region]]):
+        if sizes[r] < HOLE_MIN_POINTS - 2:
+            continue  # a polygon of k points has k - 2 triangles
+        comp = np.flatnonzero(alive & (region == r))
+        ring, inner = rim_loops(uv, tris[comp])
+        if inner or len(ring) < HOLE_MIN_POINTS:
+            continue
+        if np.setdiff1d(np.unique(tris[comp]), ring).size:
+            continue  # a point inside the region: not empty
+        if np.min(loop_turning(uv, ring)) < -HOLE_MAX_REVERSE_TURN:
+            continue
+        q = uv[ring]
+        gaps = np.linalg.norm(q - np.roll(q, -1, axis=0), axis=1)
+        roundness = 4.0 * np.pi * abs(signed_area(uv, ring)) / float(gaps.sum()) ** 2
+        beside = np.setdiff1d(np.unique(tris[alive & np.any(np.isin(tris, ring), axis=1)]), ring)
+        if not beside.size:
+            continue
+        evenness = float(gaps.max() / np.median(gaps))
+        density = float(np.median(gaps) / np.median(spacing[beside]))
+        measured = (len(ring) >= HOLE_EVEN_RING_POINTS and evenness <= HOLE_EVEN_RING_EVENNESS
+                    and roundness >= HOLE_EVEN_RING_ROUNDNESS and density <= HOLE_EVEN_RING_SPACING)
+        if measured or (roundness >= HOLE_ROUNDNESS and evenness <= HOLE_RIM_EVENNESS
+                        and density <= HOLE_RING_SPACING):
+            holes[comp] = True
+    return holes
+
+
+#: Sliver angle and long-edge factor of the peeling that decides which triangles are the plate
+#: (its ``surface``, rims and unrolling; the ``topo`` classifier's,
+#: :mod:`plate_recon.classifiers.topological`).
+PLATE_FLAT_DEG = 145.0
+PLATE_LENGTH_FACTOR = 2.5
+
+
+@dataclass(frozen=True)
+class PlateMesh:
+    """The plate's plane picture and its Delaunay triangulation, made once per plate and handed
+    to the index, the classifier and the ordering.
+
+    Attributes:
+        uv: ``(n, 2)`` float mm, the points in the plane: their projection on the plate's
+            principal plane, or, for a curved plate, its least-squares conformal unrolling
+            (:mod:`plate_recon.geometry.flatten`).
+        simplices: ``(m, 3)`` int Delaunay triangles of ``uv`` (the convex hull's: the
+            steps peel what lies outside the plate themselves).
+        neighbors: ``(m, 3)`` int, as ``scipy.spatial.Delaunay.neighbors``.
+        coplanar: ``(c, 3)`` int, qhull's points left out (exact duplicates), as
+            ``Delaunay.coplanar``.
+        unrolled: True when ``uv`` is the conformal unrolling.
+        normal_turn_deg: spread of the plate's triangle normals (deg) that decided it.
+        hole: ``(m,) bool`` triangles spanning a hole (:func:`hole_triangles`); the steps
+            leave them out of the plate however they peel its outer rim.
+        surface: ``(m,) bool`` the plate's triangles: peeled with :data:`PLATE_FLAT_DEG`,
+            :data:`PLATE_LENGTH_FACTOR`, concave corners opened
+            (:func:`open_concave_corners`), holes removed.
+        outer: ``(k,) int`` the rim loop of ``surface``, counter-clockwise
+            (:func:`rim_loops`).
+        holes: one ``(h,) int`` rim loop per hole, clockwise (the plate on its left).
+    """
+
+    uv: np.ndarray
+    simplices: np.ndarray
+    neighbors: np.ndarray
+    coplanar: np.ndarray
+    unrolled: bool
+    normal_turn_deg: float
+    hole: np.ndarray
+    surface: np.ndarray
+    outer: np.ndarray
+    holes: tuple[np.ndarray, ...]
+
+
+def _delaunay(uv: np.ndarray):
+    from scipy.spatial import Delaunay, QhullError
+
+    scale = float(np.abs(uv).max())
+    try:
+        return Delaunay(uv / (scale if scale > 0 else 1.0))  # O(1) for qhull
+    except QhullError as exc:  # pragma: no cover - principal_frame rejects what qhull would
+        from plate_recon.errors import InputError
+
+        raise InputError(f"points cannot be triangulated: {exc}") from exc
+
+
+def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
+    """Plane picture and Delaunay triangulation of a plate (:class:`PlateMesh`).
+
+    The points are projected on their principal plane and triangulated; the triangles outside
+    the plate are peeled (:func:`surface_triangles` with :data:`PLATE_FLAT_DEG`,
+    :data:`PLATE_LENGTH_FACTOR`). If the normals of what is left spread more than
+    :data:`plate_recon.geometry.flatten.FLAT_TURN_DEG`, that surface is unrolled by LSCM and the
+    unrolled points are triangulated again (``unroll=False`` keeps the projection).
+
+    Args:
+        points: ``(n, 3)`` float mm, duplicates removed, not collinear.
+    """
+    from .flatten import FLAT_TURN_DEG, lscm_uv, normal_turn_deg, pca_uv
+    from .frames import principal_frame
+
+    p = np.asarray(points, dtype=float)
+    uv = pca_uv(p)
+    tri = _delaunay(uv)
+    flat_rad = np.deg2rad(PLATE_FLAT_DEG)
+    alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad, PLATE_LENGTH_FACTOR)
+    turn = 0.0
+    unrolled = False
+    if unroll:
+        kept = tri.simplices[alive]
+        turn = normal_turn_deg(p, kept, principal_frame(p)[1][2]) if len(kept) else 0.0
+        if turn > FLAT_TURN_DEG:
+            flat = lscm_uv(p, kept, start=uv)
+            # a fold in the unrolling (a triangle turned over) means the peeled surface was not
+            # a disc: keep the projection then
+            same = np.sign(twice_signed_areas(flat, kept)) == np.sign(twice_signed_areas(uv, kept))
+            if np.all(np.isfinite(flat)) and np.mean(same) > 0.999:
+                uv, tri, unrolled = flat, _delaunay(flat), True
+                alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad,
+                                             PLATE_LENGTH_FACTOR)
+    alive = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
+                                 length_factor=PLATE_LENGTH_FACTOR)
+    hole = hole_triangles(uv, tri.simplices, tri.neighbors, alive)
+    surface = alive & ~hole
+    outer, holes = rim_loops(uv, tri.simplices[surface])
+    return PlateMesh(uv=uv, simplices=tri.simplices, neighbors=tri.neighbors,
+                     coplanar=tri.coplanar, unrolled=unrolled, normal_turn_deg=turn, hole=hole,
+                     surface=surface, outer=outer, holes=holes)
