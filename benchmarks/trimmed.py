@@ -36,7 +36,6 @@ import sys  # noqa: E402
 import time  # noqa: E402
 from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
-from types import SimpleNamespace  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -133,28 +132,16 @@ def hull_plates(hull_dir: Path, per_shape: int, sigmas, seed: int):
 
 
 def read_independent(path: Path):
-    """One plate of the independent generator's outline set: ``(plate, FaceTruth)``."""
-    meta: dict[str, str] = {}
-    rows = []
-    for line in path.read_text().splitlines():
-        if line.startswith("#"):
-            key, _, value = line[1:].partition("=")
-            meta[key.strip()] = value.strip()
-        elif line.strip() and not line.startswith("x"):
-            rows.append([float(v) for v in line.split(",")])
-    data = np.array(rows)
+    """One plate of the independent generator's outline set: ``(plate, FaceTruth, meta)``
+    (``lab.plates.read_plate`` and ``lab.fieldplates.read_truth``)."""
+    from plate_recon.lab.fieldplates.truthfile import read_truth
+    from plate_recon.lab.plates import read_plate
 
-    def ints(text: str) -> np.ndarray:
-        return np.array([int(v) for v in text.split(",")])
-
-    holes = [ints(h) for h in meta["holes"].split(";")] if meta.get("holes") else []
-    plate = SimpleNamespace(name=meta.get("name", path.stem), points=data[:, :3],
-                            loop=ints(meta["loop"]), corners=ints(meta["corners"]), holes=holes)
-    with np.load(path.with_name(path.stem + ".truth.npz")) as z:
-        truth = FaceTruth(surface_points=z["surface_points"], outline=z["outline"],
-                          holes=tuple(z[f"hole_{j}"] for j in range(len(holes))),
-                          area_mm2=float(z["area_mm2"]))
-    return plate, truth, meta
+    plate = read_plate(path)
+    t = read_truth(path)
+    truth = FaceTruth(surface_points=t.surface_points, outline=t.outline, holes=t.holes,
+                      area_mm2=t.area_mm2)
+    return plate, truth, dict(plate.meta, kind=plate.kind)
 
 
 def independent_plates(folder: Path):

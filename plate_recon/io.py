@@ -52,11 +52,11 @@ class PointCloud:
         points: ``(n, 3) float`` coordinates in mm (already scaled from ``units``).
         path: the file read, or None for an array.
         units: the unit the file was written in (``"mm"``, ``"m"``, ...).
-        labels: ``(n,) int`` label codes (0 interior, 1 boundary, 2 corner) when the file has a
+        labels: ``(n,) int`` label codes (0 interior, 1 boundary, 2 corner, 3 hole) when the file has a
             ``label`` column, else None.
         kind: plate kind from a ``# kind=...`` comment line, else None.
         meta: every ``# key=value`` comment line of a text file (e.g. name, kind, corners,
-            loop of a labelled plate written by :func:`plate_recon.lab.synthetic.write_plate`).
+            loop, holes of a labelled plate written by :func:`plate_recon.lab.plates.write_plate`).
     """
 
     points: np.ndarray
