@@ -32,7 +32,7 @@ from plate_recon.batch import (
     run_batch,
 )
 from plate_recon.errors import FitError
-from plate_recon.io import read_points, write_text_atomic
+from plate_recon.io import atomic_write, read_points, write_text_atomic
 
 TESTS_DIR = Path(__file__).resolve().parent
 
@@ -58,7 +58,16 @@ class FakeResult:
         return write_text_atomic(path, self._text(f"STEP-{schema}"))
 
     def write_iges(self, path):
-        return write_text_atomic(path, self._text("IGES"))
+        gate = os.environ.get("FAKE_HOLD_FROM")
+        if gate is None or Path(self.source).stem < gate:
+            return write_text_atomic(path, self._text("IGES"))
+        # Plates from FAKE_HOLD_FROM on stop half-written (STEP done, IGES in its temporary
+        # file) until the process is interrupted: the interrupt lands mid-plate every time.
+        with atomic_write(path) as tmp:
+            tmp.write_text(self._text("IGES"))
+            while True:
+                time.sleep(0.01)
+        return Path(path)
 
     def report(self, *, outputs=None):
         return {
@@ -72,7 +81,8 @@ class FakeResult:
 
 def fake_reconstruct(path, *, method, config, units, corner_rule):
     """Reads the file for real; a name containing 'crash' kills the process, 'bug' raises a
-    non-project exception, 'fitfail' a FitError; $FAKE_DELAY seconds per plate."""
+    non-project exception, 'fitfail' a FitError; $FAKE_DELAY seconds per plate; plates named
+    from $FAKE_HOLD_FROM on hang in their IGES write (FakeResult.write_iges)."""
     cloud = read_points(path, units=units)
     name = Path(path).stem
     if "crash" in name:
@@ -300,35 +310,56 @@ if __name__ == "__main__":  # spawned workers import this file again
 
 @pytest.mark.parametrize(("sig", "workers"), [(signal.SIGINT, 2), (signal.SIGTERM, 1)])
 def test_interrupted_run_resumes_to_the_clean_result(tmp_path, sig, workers):
+    """Interrupted while plates are half-written, the run stops cleanly; the next run resumes
+    to exactly the files of a clean run.
+
+    Deterministic: plate_00-02 convert, every later plate hangs inside its IGES write
+    (``FAKE_HOLD_FROM``) until the signal, and the signal is sent once the three reports
+    exist AND every worker holds a half-written plate (its temporary IGES file exists), so
+    the same plates are done, and the same are cut off, however busy the machine is.
+    """
     folder = make_folder(tmp_path / "in", 10, extra={"plate_zz_bad.xyz": "nan 0 0\n"})
     out = tmp_path / "out"
     script = tmp_path / "job.py"
     script.write_text(textwrap.dedent(_SCRIPT.format(tests=str(TESTS_DIR), inp=str(folder),
                                                      out=str(out), workers=workers)))
-    env = {**os.environ, "FAKE_DELAY": "0.25", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    env = {**os.environ, "FAKE_HOLD_FROM": "plate_03", "OPENBLAS_NUM_THREADS": "1",
+           "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen([sys.executable, str(script)], env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 40
-    while len(list(out.glob("*.json"))) < 3 and time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.05)
+    done = {"plate_00", "plate_01", "plate_02"}
+    held = {f"plate_{i:02d}" for i in range(3, 3 + workers)}   # the plates in flight
+
+    def holding() -> bool:
+        reports = {p.stem for p in out.glob("*.json")}
+        parts = {p.name.split(".")[1] for p in out.glob(".*.igs.*.part")}
+        return reports == done and parts == held
+
+    deadline = time.monotonic() + 300  # only a hang guard: the wait ends on files, not time
+    while not holding():
+        assert proc.poll() is None, proc.communicate()[1]
+        assert time.monotonic() < deadline, "the batch never reached the held plates"
+        time.sleep(0.02)
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=30)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
-    done_before = {p.stem for p in out.glob("*.json")}
-    assert 3 <= len(done_before) < 10
+    # Exactly the plates converted before the signal are done; the held ones were cut off
+    # mid-write: their STEP file exists, their report and IGES do not, no temporary is left.
+    assert {p.stem for p in out.glob("*.json")} == done
     assert not list(out.glob(".*.part"))
+    for name in held:
+        assert (out / f"{name}.step").exists()
+        assert not (out / f"{name}.igs").exists() and not (out / f"{name}.json").exists()
     partial = read_summary(out / "summary.csv")
-    # The summary says ok for the plates this run saw finish: all of them done (a plate can
-    # finish in the instant between its report and the stop, then the next run skips it).
-    ok = {r["name"] for r in partial if r["status"] == "ok"}
-    assert ok <= done_before and len(ok) >= 3
+    assert {r["name"] for r in partial if r["status"] == "ok"} == done
     # Every plate with a report has all its outputs (the report is written last).
-    for name in done_before:
+    for name in done:
         assert (out / f"{name}.step").exists() and (out / f"{name}.igs").exists()
 
     resumed = run(folder, out, formats=("step", "iges"))
-    assert {o.name for o in resumed.outcomes if o.status == "skipped"} == done_before
+    assert {o.name for o in resumed.outcomes if o.status == "skipped"} == done
+    assert {o.name for o in resumed.outcomes if o.status == "ok"} >= held
     assert not resumed.all_ok  # the NaN plate
     clean = run(folder, tmp_path / "clean", formats=("step", "iges"))
     assert comparable(read_summary(out / "summary.csv")) == comparable(
