@@ -64,12 +64,17 @@ __all__ = [
 FORMATS = {"step": ".step", "iges": ".igs"}
 REPORT_SUFFIX = ".json"
 SUMMARY_NAME = "summary.csv"
-#: Columns of ``summary.csv``: one row per input plate, in input order. ``points`` counts the
-#: input points, ``boundary_points`` those labelled boundary or corner, ``rmse`` and
-#: ``max_error`` are the orthogonal point-to-surface distances (mm), ``seconds`` the wall time
-#: of the plate in this run (0 for a skipped plate), ``input`` the point file.
+#: Columns of ``summary.csv``: one row per input plate, in input order. ``status`` is ``ok``,
+#: ``review`` (written, but a self-check says the face may be wrong), ``skipped`` (done by an
+#: earlier run) or ``failed`` (nothing written; ``error`` says why); ``reason`` names the
+#: checks that put a plate to review, with their figures (also for a skipped plate that was
+#: put to review when it was converted); ``points`` counts the input points,
+#: ``boundary_points`` those labelled boundary or corner, ``rmse`` and ``max_error`` are the
+#: orthogonal point-to-surface distances (mm), ``seconds`` the wall time of the plate in this
+#: run (0 for a skipped plate), ``input`` the point file.
 SUMMARY_COLUMNS = (
-    "name", "status", "error", "points", "boundary_points", "rmse", "max_error", "seconds", "input",
+    "name", "status", "error", "reason", "points", "boundary_points", "rmse", "max_error",
+    "seconds", "input",
 )  # fmt: skip
 #: Suffixes of a text file that lists point files, one path a line.
 LIST_SUFFIXES = (".lst", ".list", ".txt")
@@ -141,9 +146,12 @@ class PlateOutcome:
 
     Attributes:
         name: output name (file stem).
-        status: ``"ok"`` (converted now), ``"skipped"`` (done by an earlier run) or
+        status: ``"ok"`` (converted now), ``"review"`` (converted now, but a self-check
+            says the face may be wrong), ``"skipped"`` (done by an earlier run) or
             ``"failed"``.
         error: one-line reason of a failure, else ``""``.
+        reason: the failed self-checks of a plate put to review (now or when it was
+            converted), else ``""``.
         points: input points; None when the plate failed.
         boundary_points: points labelled boundary or corner.
         rmse: RMS orthogonal distance of the points to the surface (mm).
@@ -156,6 +164,7 @@ class PlateOutcome:
     name: str
     status: str
     error: str = ""
+    reason: str = ""
     points: int | None = None
     boundary_points: int | None = None
     rmse: float | None = None
@@ -167,7 +176,12 @@ class PlateOutcome:
     @property
     def converted(self) -> bool:
         """True when the plate's outputs exist (converted now or earlier)."""
-        return self.status in ("ok", "skipped")
+        return self.status in ("ok", "review", "skipped")
+
+    @property
+    def needs_review(self) -> bool:
+        """Converted (now or earlier) with a self-check doubting the face."""
+        return self.status == "review" or (self.status == "skipped" and bool(self.reason))
 
     def row(self) -> dict[str, str]:
         """The ``summary.csv`` row, every value a string."""
@@ -179,6 +193,7 @@ class PlateOutcome:
             "name": self.name,
             "status": self.status,
             "error": self.error,
+            "reason": self.reason,
             "points": fmt(self.points),
             "boundary_points": fmt(self.boundary_points),
             "rmse": fmt(self.rmse),
@@ -206,6 +221,11 @@ class BatchSummary:
     def failed(self) -> list[PlateOutcome]:
         return [o for o in self.outcomes if o.status == "failed"]
 
+    @property
+    def to_review(self) -> list[PlateOutcome]:
+        """Plates written whose self-checks doubt the face (now or in an earlier run)."""
+        return [o for o in self.outcomes if o.needs_review]
+
     def count(self, status: str) -> int:
         return sum(o.status == status for o in self.outcomes)
 
@@ -215,12 +235,14 @@ class BatchSummary:
 
     def describe(self) -> str:
         """One line: counts, time and throughput."""
-        done = self.count("ok")
+        done = self.count("ok") + self.count("review")
         rate = f", {done / self.seconds:.2f} plates/s" if done and self.seconds > 0 else ""
+        review = len(self.to_review)
         return (
             f"{done} converted, {self.count('skipped')} already done, {self.count('failed')} failed "
             f"of {len(self.outcomes)} plates in {self.seconds:.1f} s with {self.workers} "
             f"worker{'s' if self.workers != 1 else ''}{rate}"
+            + (f"; {review} to review ({self.count('ok')} ok)" if review else "")
         )
 
 
@@ -340,9 +362,11 @@ def _plan(paths: Sequence[Path]) -> tuple[list[PlateTask], dict[int, PlateOutcom
 def _report_outcome(task: PlateTask, report: dict, status: str, seconds: float) -> PlateOutcome:
     surface = report.get("surface") or {}
     labels = report.get("labels") or []
+    review = report.get("status") == "review"
     return PlateOutcome(
         name=task.name,
-        status=status,
+        status="review" if review and status == "ok" else status,
+        reason=_one_line(report.get("reason", "")) if review else "",
         points=int(report["points"]) if "points" in report else None,
         boundary_points=sum(1 for lab in labels if lab != "interior"),
         rmse=surface.get("rmse"),
@@ -552,12 +576,14 @@ class _Progress:
         self.done += 1
         if outcome.status == "ok":
             what = f"ok {outcome.seconds:.2f} s, rmse {outcome.rmse} mm"
+        elif outcome.status == "review":
+            what = f"review {outcome.seconds:.2f} s, rmse {outcome.rmse} mm: {outcome.reason}"
         else:
             what = f"{outcome.status} {outcome.error}".rstrip()
         if not self.bar:
             print(f"[{self.done}/{self.total}] {outcome.name}: {what}", file=self.stream, flush=True)
             return
-        if outcome.status == "failed":
+        if outcome.status in ("failed", "review"):
             print(f"\r\033[K{outcome.name}: {what}", file=self.stream)
         width = 30
         filled = int(width * self.done / max(self.total, 1))

@@ -14,8 +14,20 @@ from pathlib import Path
 from .config import DEFAULT_METHOD
 
 EXIT_OK = 0
-EXIT_ERROR = 1  # a plate failed (bad input, fit failure); the message says why
+EXIT_ERROR = 1  # a plate failed (bad input, fit failure, not one plate); the message says why
 EXIT_USAGE = 2  # argparse's own exit code for bad arguments
+EXIT_REVIEW = 3  # written, but a self-check says a face may be wrong (docs/statuses.md)
+
+
+def _columns(text: str) -> tuple[int, int, int]:
+    """``--columns``: 0-based (x, y, z); a bad value is a usage error (exit status 2)."""
+    from .errors import InputError
+    from .io import parse_columns
+
+    try:
+        return parse_columns(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -29,6 +41,9 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--corner-rule", default="lowest-index", choices=["lowest-index", "turning"],
                    help="corners: four lowest index (paper), or largest turn (concave corners too)")
     p.add_argument("--seed", type=int, default=0, help="seed of the boundary tour")
+    p.add_argument("--columns", default=None, metavar="X,Y,Z", type=_columns,
+                   help="which columns of a text point file are x, y, z (from 1): 2,3,4 or "
+                        "x=2,y=3,z=4 (default: from the header, or the file's layout)")
 
 
 def _add_fit(p: argparse.ArgumentParser) -> None:
@@ -45,6 +60,12 @@ def _add_fit(p: argparse.ArgumentParser) -> None:
                    help="the paper's fit: boundary curves fixed, no final joint round")
     p.add_argument("--fairing", type=float, default=None, metavar="W",
                    help="fairing weight (default: chosen automatically)")
+    p.add_argument("--strict", action="store_true",
+                   help="a plate the self-checks put to review fails instead: nothing is written")
+    p.add_argument("--check-rms", type=float, default=None, metavar="MM",
+                   help="RMS error the self-checks allow a face (default: 2 mm)")
+    p.add_argument("--check-max", type=float, default=None, metavar="MM",
+                   help="largest single error the self-checks allow (default: 10 mm)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -78,7 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Convert every plate of INPUT into OUT_DIR/<name>.step (.igs), "
                                    "<name>.json (the report, written last: it marks the plate done) "
                                    "and OUT_DIR/summary.csv. Plates already done are skipped unless "
-                                   "--force. Exit status 0 only when every plate is converted.")
+                                   "--force. Exit status 0 when every plate is converted ok, 3 when "
+                                   "all are converted but some are to review, 1 when any failed.")
     p.add_argument("input", help="folder of point files, a glob pattern (quote it), or a text file "
                                  "listing point files one a line")
     p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
@@ -152,9 +174,14 @@ def _config(args: argparse.Namespace):
     changes = {"seed": args.seed, "delta_mm": args.delta}
     if getattr(args, "fixed_boundary", False):
         changes["joint_boundary"] = False
+    if getattr(args, "strict", False):
+        changes["strict"] = True
+    if getattr(args, "columns", None) is not None:
+        changes["columns"] = args.columns
     for attr, name in (("tau", "tau_mm"), ("control_points", "n_ctrl"),
                        ("fit_tolerance", "fit_tolerance_mm"), ("fairing", "fairing_weight"),
-                       ("max_rmse", "max_rmse_mm")):
+                       ("max_rmse", "max_rmse_mm"), ("check_rms", "check_rms_mm"),
+                       ("check_max", "check_max_mm")):
         value = getattr(args, attr, None)
         if value is not None:
             changes[name] = value
@@ -181,7 +208,11 @@ def _cmd_reconstruct(args: argparse.Namespace) -> int:
     print(f"{args.input}: {report['points']} points, "
           f"{sum(1 for lab in report['labels'] if lab != 'interior')} on the boundary; "
           f"surface {s['control_points'][0]}x{s['control_points'][1]} control points, "
-          f"RMS {s['rmse']:.3f} mm, max {s['max_error']:.3f} mm -> {', '.join(outputs)}")
+          f"RMS {s['rmse']:.3f} mm, max {s['max_error']:.3f} mm; status {result.status} "
+          f"-> {', '.join(outputs)}")
+    if result.status == "review":
+        print(f"plate-recon: review: {args.input}: {result.reason}", file=sys.stderr)
+        return EXIT_REVIEW
     return EXIT_OK
 
 
@@ -219,6 +250,8 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     print(f"{summary.describe()} -> {summary.summary_path}")
     for outcome in summary.failed:
         print(f"failed: {outcome.name}: {outcome.error}", file=sys.stderr)
+    for outcome in summary.to_review:
+        print(f"review: {outcome.name}: {outcome.reason}", file=sys.stderr)
     if args.html:
         from .html_report import write_html_report
         from .plotting import plot_batch
@@ -226,7 +259,9 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         for name, error in plot_batch(args.output, force=args.force).items():
             print(f"no picture: {name}: {error}", file=sys.stderr)
         print(f"report -> {write_html_report(args.output)}")
-    return EXIT_OK if summary.all_ok else EXIT_ERROR
+    if not summary.all_ok:
+        return EXIT_ERROR
+    return EXIT_REVIEW if summary.to_review else EXIT_OK
 
 
 def _cmd_view(args: argparse.Namespace) -> int:

@@ -41,6 +41,16 @@ class ReconConfig:
             and interior points together, so that the interior points near an edge inform
             its height and slope (the boundary points keep their parameters on their edge).
             False = the paper's fixed-boundary fit. See docs/accuracy.md.
+        columns: which columns of a text (or .npy) point file are x, y, z, 0-based
+            ``(x, y, z)`` (``plate_recon.io.parse_columns`` reads ``"2,3,4"``); None = from
+            the header or the file's layout (``plate_recon.io.read_points``).
+        self_checks: run the self-checks and give every plate a status (``ok``,
+            ``review``, ``failed``; docs/statuses.md). False: no checks, status ``ok``.
+        strict: a plate whose status is ``review`` fails instead (nothing is written).
+        check_rms_mm: the RMS error (mm) the self-checks allow the face, between points
+            and against its points (noise apart): above it the plate is ``review``.
+        check_max_mm: the largest single error (mm) they allow (an edge straying from its
+            points, a point the face misses).
     """
 
     delta_mm: float | None = None
@@ -57,6 +67,11 @@ class ReconConfig:
     fit_min_gain: float = 0.01
     joint_boundary: bool = True
     max_rmse_mm: float | None = None
+    columns: tuple[int, int, int] | None = None
+    self_checks: bool = True
+    strict: bool = False
+    check_rms_mm: float = 2.0
+    check_max_mm: float = 10.0
 
     def with_(self, **changes) -> ReconConfig:
         """A copy with some fields changed."""

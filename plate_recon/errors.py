@@ -42,3 +42,19 @@ class FitError(PlateReconError):
 
 class ExportError(PlateReconError):
     """A STEP or IGES file could not be written or read back."""
+
+
+class CheckError(PlateReconError):
+    """The self-checks refuse the plate: the points are not one plate, or (``strict``) a
+    check says the face may be wrong. Nothing is written.
+
+    Attributes:
+        checks: the checks (:class:`plate_recon.checks.Check`), the failed ones among them.
+        path: the point file, or None.
+    """
+
+    def __init__(self, problem: str, *, path: str | Path | None = None, checks: tuple = ()):
+        self.problem = problem
+        self.path = None if path is None else str(path)
+        self.checks = tuple(checks)
+        super().__init__(f"{self.path}: {problem}" if self.path else problem)

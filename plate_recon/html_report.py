@@ -23,8 +23,10 @@ from .io import write_text_atomic
 
 __all__ = ["PlateRow", "collect_rows", "write_html_report"]
 
-#: Sort rank of a status: failures first, then anything unexpected, skipped, ok.
-STATUS_RANK = {"failed": 0, "skipped": 2, "ok": 3}
+#: Sort rank of a status: plates to review first (a face is written that may be wrong), then
+#: failures, anything unexpected, skipped, ok.
+STATUS_RANK = {"review": 0, "failed": 1, "skipped": 3, "ok": 4}
+_UNKNOWN_RANK = 2
 
 # PlateRow field -> summary.csv column (batch.SUMMARY_COLUMNS), where the two names differ.
 _COLUMN = {"boundary": "boundary_points"}
@@ -37,6 +39,7 @@ class PlateRow:
     name: str
     status: str
     error: str = ""
+    reason: str = ""
     points: int | None = None
     boundary: int | None = None
     rmse: float | None = None
@@ -46,7 +49,7 @@ class PlateRow:
 
     @property
     def sort_key(self) -> tuple[int, str]:
-        return STATUS_RANK.get(self.status, 1), self.name
+        return STATUS_RANK.get(self.status, _UNKNOWN_RANK), self.name
 
 
 def _number(text: Any, kind: type) -> Any:
@@ -65,7 +68,8 @@ def _read_summary(path: Path) -> dict[str, dict[str, str]]:
     """summary.csv (as :func:`plate_recon.batch.read_summary` reads it) -> {name: {field: text}}."""
     from .batch import read_summary
 
-    fields = ("name", "status", "error", "points", "boundary", "rmse", "max_error", "seconds")
+    fields = ("name", "status", "error", "reason", "points", "boundary", "rmse", "max_error",
+              "seconds")
     try:
         lines = read_summary(path)
     except (OSError, csv.Error, UnicodeDecodeError) as exc:
@@ -103,6 +107,8 @@ def _from_report(path: Path) -> dict[str, Any]:
         out["status"] = "ok"
     if report.get("error"):
         out["error"] = report["error"]
+    if report.get("reason"):
+        out["reason"] = report["reason"]
     return out
 
 
@@ -125,14 +131,19 @@ def collect_rows(out_dir: str | os.PathLike) -> list[PlateRow]:
         fields: dict[str, Any] = _from_report(reports[name]) if name in reports else {}
         # The summary is this run's word on status and error; the report fills in numbers
         # the summary leaves empty (e.g. a plate skipped because it was already done).
+        report_status = fields.get("status")
         for key, text in summary.get(name, {}).items():
             if key != "name" and text != "":
                 fields[key] = text
+        # A plate done (and put to review) by an earlier run is still to review.
+        if fields.get("status") == "skipped" and (report_status == "review" or fields.get("reason")):
+            fields["status"] = "review"
         picture = out / f"{name}.png"
         rows.append(PlateRow(
             name=name,
             status=str(fields.get("status", "unknown")).strip().lower(),
             error=str(fields.get("error", "")),
+            reason=str(fields.get("reason", "")),
             points=_number(fields.get("points"), int),
             boundary=_number(fields.get("boundary"), int),
             rmse=_number(fields.get("rmse"), float),
@@ -151,8 +162,9 @@ th { background: #f3f3f3; cursor: pointer; user-select: none; position: sticky; 
 th:hover { background: #e4e4e4; }
 th.asc::after { content: " \\25B2"; } th.desc::after { content: " \\25BC"; }
 td.name, td.error { text-align: left; } td.error { max-width: 32em; color: #a00; }
-tr.failed { background: #fdecea; } tr.skipped { color: #666; }
+tr.failed { background: #fdecea; } tr.skipped { color: #666; } tr.review { background: #fff4d6; }
 td.status { font-weight: bold; } tr.ok td.status { color: #1a7f37; } tr.failed td.status { color: #c00; }
+tr.review td.status { color: #9a6700; } td.reason { text-align: left; max-width: 32em; color: #7a5200; }
 img { height: 90px; display: block; }
 """
 
@@ -179,7 +191,7 @@ document.querySelectorAll("th").forEach(function (th, col) {
 """
 
 _COLUMNS = ("plate", "status", "points", "boundary", "RMS (mm)", "max (mm)", "time (s)",
-            "picture", "error")
+            "picture", "error", "reason")
 
 
 def _cell(value: Any, text: str, cls: str = "") -> str:
@@ -207,7 +219,7 @@ def _row_html(row: PlateRow, out: Path, embed: bool) -> str:
     name = html.escape(row.name)
     cells = [
         _cell(row.name, name, "name"),
-        _cell(STATUS_RANK.get(row.status, 1), html.escape(row.status), "status"),
+        _cell(STATUS_RANK.get(row.status, _UNKNOWN_RANK), html.escape(row.status), "status"),
         _cell(row.points, _fmt(row.points, "d")),
         _cell(row.boundary, _fmt(row.boundary, "d")),
         _cell(row.rmse, _fmt(row.rmse, ".3f")),
@@ -215,6 +227,7 @@ def _row_html(row: PlateRow, out: Path, embed: bool) -> str:
         _cell(row.seconds, _fmt(row.seconds, ".2f")),
         _cell(1 if row.picture else 0, _thumbnail(row, out, embed)),
         _cell(row.error, html.escape(row.error), "error"),
+        _cell(row.reason, html.escape(row.reason), "reason"),
     ]
     return f'<tr class="{html.escape(row.status)}" id="plate-{name}">' + "".join(cells) + "</tr>"
 
@@ -242,7 +255,7 @@ def write_html_report(out_dir: str | os.PathLike, *, path: str | os.PathLike | N
     for row in rows:
         counts[row.status] = counts.get(row.status, 0) + 1
     tally = ", ".join(f"{n} {s}" for s, n in sorted(counts.items(),
-                                                      key=lambda kv: STATUS_RANK.get(kv[0], 1)))
+                                                      key=lambda kv: STATUS_RANK.get(kv[0], _UNKNOWN_RANK)))
     heading = html.escape(title if title is not None else f"plate-recon batch: {out.resolve().name}")
     header = "".join(f"<th>{html.escape(c)}</th>" for c in _COLUMNS)
     body = "\n".join(_row_html(r, target.parent, embed) for r in rows)

@@ -49,7 +49,7 @@ class PointCloud:
         points: ``(n, 3) float`` coordinates in mm (already scaled from ``units``).
         path: the file read, or None for an array.
         units: the unit the file was written in (``"mm"``, ``"m"``, ...).
-        labels: ``(n,) int`` label codes (0 interior, 1 boundary, 2 corner) when the file has a
+        labels: ``(n,) int`` label codes (0 interior, 1 boundary, 2 corner, 3 hole) when the file has a
             ``label`` column, else None.
         kind: plate kind from a ``# kind=...`` comment line, else None.
         meta: every ``# key=value`` comment line of a text file (e.g. name, kind, corners,
@@ -420,9 +420,9 @@ def _read_text(path: Path, columns: tuple[int, int, int] | None = None
         rows.append(tuple(xyz))  # type: ignore[arg-type]
         if label_col is not None:
             value = dialect.number(toks[label_col])
-            if value is None or value not in (0.0, 1.0, 2.0):
+            if value is None or value not in (0.0, 1.0, 2.0, 3.0):
                 raise InputError(
-                    f"label {toks[label_col][:20]!r} is not 0, 1 or 2", path=path, line=lineno
+                    f"label {toks[label_col][:20]!r} is not 0, 1, 2 or 3", path=path, line=lineno
                 )
             labels.append(int(value))
     points = np.asarray(rows, dtype=float).reshape(-1, 3)

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .config import DEFAULT_CONFIG, DEFAULT_METHOD, ReconConfig
-from .dedup import Dedup, remove_duplicates
+from .dedup import Dedup, point_spacing, remove_duplicates
 from .errors import FitError, InputError
 from .geometry.frames import plate_frame
 from .io import PointCloud, as_point_array, read_points
@@ -21,6 +21,7 @@ from .labels import BOUNDARY, CORNER, INTERIOR, label_names
 from .ordering import BoundaryChains, boundary_chains
 
 if TYPE_CHECKING:
+    from .checks import Check
     from .fitting import SurfaceFit
 
 #: Fewest distinct points a plate can be fitted with: four corners, at least one more point on
@@ -68,6 +69,7 @@ class Classification:
         units: unit of the input file.
         source: input file path, or None.
         timings_s: seconds per step.
+        checks: the self-checks passed so far (the cloud is one plate; docs/statuses.md).
     """
 
     points: np.ndarray
@@ -83,6 +85,7 @@ class Classification:
     source: str | None = None
     config: ReconConfig = DEFAULT_CONFIG
     timings_s: dict[str, float] = field(default_factory=dict)
+    checks: tuple[Check, ...] = ()
 
     @property
     def is_boundary(self) -> np.ndarray:
@@ -106,6 +109,7 @@ class Classification:
             "index": [round(float(v), 6) for v in self.index],
             "corners": [int(c) for c in self.corners],
             "boundary": [[int(i) for i in chain] for chain in self.chains],
+            "checks": [c.report() for c in self.checks],
             "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
         }
 
@@ -119,10 +123,24 @@ class ReconstructionResult(Classification):
             :meth:`occ_face` / :meth:`to_build123d` for the face at ship coordinates.
         distances: ``(n,) float`` signed orthogonal distance of every input point to the
             surface, mm.
+        status: ``"ok"`` or ``"review"`` (the face is written, but a check says it may be
+            wrong: see ``checks`` and :attr:`reason`); a ``"failed"`` plate raises
+            :class:`~plate_recon.errors.CheckError` instead (docs/statuses.md).
+        repairs: what the self-checks fixed before judging (e.g. boundary points that
+            were labelled interior, relabelled and refitted).
     """
 
     surface: SurfaceFit | None = None
     distances: np.ndarray | None = None
+    status: str = "ok"
+    repairs: tuple[str, ...] = ()
+
+    @property
+    def reason(self) -> str:
+        """The failed checks with their figures, ``""`` when the status is ``ok``."""
+        from .checks import reasons
+
+        return reasons(self.checks)
 
     @property
     def rmse(self) -> float:
@@ -197,17 +215,22 @@ class ReconstructionResult(Classification):
             "iterations": int(s.iterations),
             "fairing_weight": float(s.fairing_weight),
         }
+        out["status"] = self.status
+        out["reason"] = self.reason
+        out["repairs"] = list(self.repairs)
         out["outputs"] = list(outputs or [])
         timings = out.pop("timings_s")
         out["timings_s"] = timings
         return out
 
 
-def _load(points: np.ndarray | PointCloud | str | os.PathLike, units: str) -> PointCloud:
+def _load(points: np.ndarray | PointCloud | str | os.PathLike, units: str,
+          columns: tuple[int, int, int] | None = None) -> PointCloud:
     if isinstance(points, PointCloud):
         return points
     if isinstance(points, (str, os.PathLike)):
-        return read_points(points, units=units)
+        return read_points(points, units=units,
+                           columns=None if columns is None else tuple(c + 1 for c in columns))
     from .io import unit_scale
 
     return PointCloud(points=as_point_array(points) * unit_scale(units), units=units)
@@ -313,11 +336,14 @@ def classify(
 
     timer = _Timer()
     with timer.step("read"):
-        cloud = _load(points, units)
+        cloud = _load(points, units, config.columns)
     source = None if cloud.path is None else str(cloud.path)
     with timer.step("dedup"):
         dedup = remove_duplicates(cloud.points, delta_mm=config.delta_mm, delta_rel=config.delta_rel)
         _check_plate(dedup.points, source, n_input=len(cloud.points))
+    with timer.step("checks"):
+        cloud_checks = _cloud_checks(dedup.points, source, config)
+    with timer.step("dedup"):
         centroid, _ = plate_frame(dedup.points)
         origin = np.round(centroid, 0)  # local frame: far-from-zero ship coordinates keep their precision
         local = dedup.points - origin
@@ -329,8 +355,7 @@ def classify(
         chains_u = boundary_chains(
             local, index_u, boundary_u, seed=config.seed, corner_rule=corner_rule
         )
-    labels_u = np.where(boundary_u, BOUNDARY, INTERIOR).astype(np.int8)
-    labels_u[chains_u.corners] = CORNER
+    labels_u = _labels_u(boundary_u, chains_u)
     kept = dedup.kept
     return Classification(
         points=cloud.points,
@@ -346,7 +371,67 @@ def classify(
         source=source,
         config=config,
         timings_s=timer.seconds,
+        checks=cloud_checks,
     )
+
+
+def _labels_u(boundary_u: np.ndarray, chains_u: BoundaryChains) -> np.ndarray:
+    labels_u = np.where(boundary_u, BOUNDARY, INTERIOR).astype(np.int8)
+    labels_u[chains_u.corners] = CORNER
+    return labels_u
+
+
+def _cloud_checks(points: np.ndarray, source: str | None, config: ReconConfig) -> tuple:
+    """The self-checks of the cloud (one plate at all?); raises CheckError when it is not."""
+    if not config.self_checks:
+        return ()
+    from .checks import cloud_checks, raise_if_failed
+
+    checks = cloud_checks(points)
+    raise_if_failed(checks, source=source)
+    return checks
+
+
+def _with_boundary(cls: Classification, boundary_u: np.ndarray, corner_rule: str) -> Classification:
+    """``cls`` re-ordered with another boundary (distinct-point mask ``boundary_u``)."""
+    from dataclasses import replace
+
+    local = cls.dedup.points - cls.origin
+    index_u = cls.index[cls.dedup.kept]
+    chains_u = boundary_chains(local, index_u, boundary_u, seed=cls.config.seed,
+                               corner_rule=corner_rule)
+    kept = cls.dedup.kept
+    return replace(cls, labels=_labels_u(boundary_u, chains_u)[cls.dedup.inverse],
+                   corners=kept[chains_u.corners], chains=tuple(kept[c] for c in chains_u.chains),
+                   ordering=chains_u)
+
+
+def _fit_face(cls: Classification, config: ReconConfig) -> tuple[SurfaceFit, np.ndarray]:
+    """Step 6 on a classification: the face and every distinct point's distance to it."""
+    from .fitting import fit_coons_surface
+
+    local = cls.dedup.points - cls.origin
+    chains_xyz = [local[c] for c in cls.ordering.chains]
+    interior_u = np.flatnonzero(
+        ~np.isin(np.arange(len(local)), np.concatenate(cls.ordering.chains))
+    )
+    fit = fit_coons_surface(chains_xyz, local[interior_u], config=config)
+    # The fit already has every point's orthogonal distance, in its own order: the chains
+    # without their last (shared) point, then the interior points.
+    fitted_order = np.concatenate([c[:-1] for c in cls.ordering.chains] + [interior_u])
+    distances_u = np.empty(len(local))
+    distances_u[fitted_order] = fit.distances
+    return fit, distances_u
+
+
+def _evidence(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray):
+    from .checks import FaceEvidence
+
+    local = cls.dedup.points - cls.origin
+    return FaceEvidence(points=local, labels=cls.labels[cls.dedup.kept],
+                        loop=cls.ordering.loop, corners=cls.ordering.corners,
+                        chains=tuple(cls.ordering.chains), fit=fit, distances=distances_u,
+                        input_index=cls.dedup.kept, spacing=point_spacing(local))
 
 
 def reconstruct(
@@ -373,23 +458,11 @@ def reconstruct(
     Raises:
         InputError, ClassificationError, OrderingError, FitError.
     """
-    from .fitting import fit_coons_surface
-
     start = time.perf_counter()
     cls = classify(points, method=method, config=config, units=units, corner_rule=corner_rule)
     timings = dict(cls.timings_s)
     t0 = time.perf_counter()
-    local = cls.dedup.points - cls.origin
-    chains_xyz = [local[c] for c in cls.ordering.chains]
-    interior_u = np.flatnonzero(
-        ~np.isin(np.arange(len(local)), np.concatenate(cls.ordering.chains))
-    )
-    fit = fit_coons_surface(chains_xyz, local[interior_u], config=config)
-    # The fit already has every point's orthogonal distance, in its own order: the chains
-    # without their last (shared) point, then the interior points.
-    fitted_order = np.concatenate([c[:-1] for c in cls.ordering.chains] + [interior_u])
-    distances_u = np.empty(len(local))
-    distances_u[fitted_order] = fit.distances
+    fit, distances_u = _fit_face(cls, config)
     rmse = float(np.sqrt(np.mean(distances_u**2)))
     if config.max_rmse_mm is not None and not rmse <= config.max_rmse_mm:
         where = f"{cls.source}: " if cls.source else ""
@@ -398,11 +471,40 @@ def reconstruct(
             f"{config.max_rmse_mm:g} mm (wrong boundary, or not one plate?)"
         )
     timings["fit"] = time.perf_counter() - t0
+    status, checks, repairs = "ok", cls.checks, ()
+    if config.self_checks:
+        t0 = time.perf_counter()
+        cls, fit, distances_u, status, checks, repairs = _self_check(cls, fit, distances_u,
+                                                                     config, corner_rule)
+        timings["checks"] = timings.get("checks", 0.0) + time.perf_counter() - t0
     timings["total"] = time.perf_counter() - start
-    fields = {f: getattr(cls, f) for f in cls.__dataclass_fields__ if f != "timings_s"}
+    fields = {f: getattr(cls, f) for f in cls.__dataclass_fields__
+              if f not in ("timings_s", "checks")}
     return ReconstructionResult(
         **fields,
         timings_s=timings,
+        checks=checks,
         surface=fit,
         distances=distances_u[cls.dedup.inverse],
+        status=status,
+        repairs=repairs,
     )
+
+
+def _self_check(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray,
+                config: ReconConfig, corner_rule: str):
+    """The face checks (plate_recon.checks), with relabel-and-refit repairs; raises
+    CheckError for a failed plate (or a review one when ``config.strict``)."""
+    from .checks import check_face, raise_if_failed
+
+    def refit(boundary_u: np.ndarray):
+        new_cls = _with_boundary(cls, boundary_u, corner_rule)
+        new_fit, new_dist = _fit_face(new_cls, config)
+        return (new_cls, new_fit, new_dist), _evidence(new_cls, new_fit, new_dist)
+
+    verdict = check_face((cls, fit, distances_u), _evidence(cls, fit, distances_u),
+                         config=config, refit=refit)
+    cls, fit, distances_u = verdict.state
+    checks = (*cls.checks, *verdict.checks)
+    raise_if_failed(checks, source=cls.source, strict=config.strict)
+    return cls, fit, distances_u, verdict.status, checks, verdict.repairs

@@ -89,6 +89,44 @@ class _PenalisedLstsq:
             self._at = self.a @ self.t
         return float(np.sum((self._at @ self.coefficients(relative) - self.r) ** 2))
 
+    def residuals(self, relative: float) -> np.ndarray:
+        """``(n, 3)`` residuals ``A x - r`` of the solution at a relative weight, mm."""
+        if self._at is None:
+            self._at = self.a @ self.t
+        return self._at @ self.coefficients(relative) - self.r
+
+    def leverage(self, relative: float) -> np.ndarray:
+        """``(n,)`` diagonal of the hat matrix ``H = A (A^T A + lam G)^-1 A^T``: each data
+        row's leverage, so that ``residual_k / (1 - H_kk)`` is its exact leave-one-out
+        residual (the fit without row ``k``, evaluated at row ``k``)."""
+        if self._at is None:
+            self._at = self.a @ self.t
+        return np.sum(self._at ** 2 / self._denominator(relative), axis=1)
+
+
+def hat_diagonal(a: np.ndarray, g: np.ndarray, relative: float) -> np.ndarray:
+    """``(n,)`` leverages ``diag(A (A^T A + lam G)^-1 A^T)`` of one penalised least squares
+    at a relative weight (``lam = relative * trace(A^T A) / trace(G)``, as
+    :class:`_PenalisedLstsq`), by one Cholesky factorisation: the cheap route when the
+    weight is known.
+
+    Args:
+        a: ``(n, p)`` design matrix.
+        g: ``(p, p)`` symmetric positive semi-definite fairing matrix.
+        relative: relative weight ``>= 0``.
+    """
+    ata = a.T @ a
+    tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
+    lam = relative * tr_a / tr_g if tr_a > 0 and tr_g > 0 else 0.0
+    k_mat = ata + lam * g
+    k_mat[np.diag_indices_from(k_mat)] += 1e-12 * (tr_a / max(a.shape[1], 1) if tr_a > 0 else 1.0)
+    try:
+        low = scipy.linalg.cholesky(k_mat, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return np.einsum("ij,ji->i", a, np.linalg.pinv(k_mat) @ a.T)
+    z = scipy.linalg.solve_triangular(low, a.T, lower=True, check_finite=False)
+    return np.einsum("ij,ij->j", z, z)
+
 
 def _gcv_relative(problems: Sequence[_PenalisedLstsq]) -> float:
     """The relative fairing weight that minimises the pooled generalised cross-validation

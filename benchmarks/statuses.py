@@ -1,0 +1,314 @@
+"""Plate statuses against the truth: is any wrong face reported ``ok``? (issue 11)
+
+One command (a few minutes a set on this 2-core machine)::
+
+    OPENBLAS_NUM_THREADS=1 python benchmarks/statuses.py \\
+        --folders /work/data/independent/dev --own 6 --hulls ../shared/hulls \\
+        --markdown docs/statuses.md
+
+Runs the whole pipeline (``plate_recon.reconstruct``, default options) on labelled plates
+and measures each face against the TRUE plate:
+
+* folders of ``<name>.csv`` + ``<name>.truth.npz`` (the independent generator,
+  ``plate_recon.lab.fieldplates``: ``surface_points`` dense true surface inside the outline,
+  ``outline``, ``hole_*`` rims): every true surface sample's distance to the face
+  (:func:`plate_recon.fitting.surface_distances`; a sample beyond the face's edge counts
+  its distance to the edge), the face's edge to the true outline (a face larger than the
+  plate), and each true hole the face spans (a face without the hole: its radius);
+* ``--own N``: N plates per realistic kind of the training generator
+  (:mod:`plate_recon.lab.synthetic`) and ``--hull-plates`` cut from ``--hulls``
+  (:mod:`plate_recon.lab.hulls`), measured with :func:`plate_recon.lab.truth.true_deviation`
+  (true surface and true edge).
+
+*wrong*: more than 2 mm RMS or more than 10 mm anywhere from the true plate. Prints, and
+with ``--markdown`` writes, the confusion of status against wrong per set and kind, the
+checks that fired, and the time the checks take.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from collections import Counter, defaultdict  # noqa: E402
+from concurrent.futures import ProcessPoolExecutor  # noqa: E402
+from dataclasses import dataclass, field  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from plate_recon.errors import CheckError, PlateReconError  # noqa: E402
+from plate_recon.fitting import surface_distances  # noqa: E402
+from plate_recon.pipeline import reconstruct  # noqa: E402
+
+WRONG_RMS_MM = 2.0
+WRONG_MAX_MM = 10.0
+TRUTH_SUFFIX = ".truth.npz"
+
+
+@dataclass
+class Row:
+    """One plate: where it comes from, its status, and how far its face is from the truth."""
+
+    set: str
+    kind: str
+    name: str
+    points: int
+    status: str
+    fired: tuple[str, ...] = ()
+    true_rms: float = float("nan")
+    true_max: float = float("nan")
+    error: str = ""
+    checks_s: float = 0.0
+    total_s: float = 0.0
+    detail: dict = field(default_factory=dict)
+
+    @property
+    def wrong(self) -> bool | None:
+        """None for a failed plate (no face to be wrong)."""
+        if self.status == "failed":
+            return None
+        return bool(self.true_rms > WRONG_RMS_MM or self.true_max > WRONG_MAX_MM)
+
+
+def _edge_samples(fit, m: int = 400) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, m)
+    z, o = np.zeros_like(s), np.ones_like(s)
+    return np.vstack([fit.evaluate(np.column_stack(c)) for c in ((s, z), (o, s), (s, o), (z, s))])
+
+
+def _polyline_distance(points: np.ndarray, ring: np.ndarray) -> np.ndarray:
+    """Distance of each point ``(m, 3)`` to the closed polyline ``ring`` ``(q, 3)``."""
+    a = ring
+    b = np.roll(ring, -1, axis=0)
+    ab = b - a
+    ab2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
+    out = np.empty(len(points))
+    for i in range(0, len(points), 256):
+        p = points[i:i + 256, None, :]
+        t = np.clip(np.sum((p - a) * ab, axis=2) / ab2, 0.0, 1.0)
+        out[i:i + 256] = np.linalg.norm(a + t[..., None] * ab - p, axis=2).min(axis=1)
+    return out
+
+
+def truth_file_deviation(fit, truth_path: Path) -> tuple[float, float, dict]:
+    """RMS and max (mm) of a face (ship coordinates) against a ``.truth.npz``."""
+    with np.load(truth_path) as t:
+        samples, outline = t["surface_points"], t["outline"]
+        holes = [t[k] for k in sorted(t.files) if k.startswith("hole_")]
+    d = np.abs(surface_distances(fit, samples)[0])
+    beyond = float(_polyline_distance(_edge_samples(fit), outline).max())
+    spanned = 0.0
+    for rim in holes:
+        centre = rim.mean(axis=0)
+        _, uv = surface_distances(fit, centre[None])
+        if np.all((uv > 1e-9) & (uv < 1 - 1e-9)):       # the face covers the hole's centre
+            spanned = max(spanned, float(np.linalg.norm(rim - centre, axis=1).min()))
+    rms = float(np.sqrt(np.mean(d ** 2)))
+    return rms, max(float(d.max()), beyond, spanned), {
+        "surface_max": float(d.max()), "edge_beyond": beyond, "hole_spanned": spanned}
+
+
+def _status_of(result) -> tuple[str, tuple[str, ...]]:
+    return result.status, tuple(c.name for c in result.checks if not c.passed)
+
+
+def run_file(args: tuple[str, str, str]) -> Row:
+    set_name, kind, path = args
+    p = Path(path)
+    start = time.perf_counter()
+    try:
+        result = reconstruct(p)
+    except CheckError as exc:
+        return Row(set_name, kind, p.stem, 0, "failed", tuple(c.name for c in exc.checks
+                                                              if not c.passed), error=str(exc))
+    except PlateReconError as exc:
+        return Row(set_name, kind, p.stem, 0, "failed", ("error",), error=str(exc))
+    total = time.perf_counter() - start
+    status, fired = _status_of(result)
+    rms, mx, detail = truth_file_deviation(result.world_surface(), p.with_name(p.stem + TRUTH_SUFFIX))
+    return Row(set_name, kind, p.stem, len(result.points), status, fired, rms, mx,
+               checks_s=result.timings_s.get("checks", 0.0), total_s=total, detail=detail)
+
+
+_HULL_PLATES: dict[tuple[str, int], list] = {}
+#: Seeds of the own-generator plates (not the training seeds, not the held-out seed).
+OWN_SEED = 7301
+
+
+def run_generated(args: tuple[str, str, int, str | None, int]) -> Row:
+    """A plate of the project's own generators, measured with lab.truth."""
+    from plate_recon.lab.truth import true_deviation
+
+    set_name, kind, seed, hull_dir, n_hull = args
+    if set_name == "own-hull":
+        from plate_recon.lab.hulls import hull_dataset
+
+        key = (hull_dir, n_hull)
+        if key not in _HULL_PLATES:      # once per worker process
+            _HULL_PLATES[key] = hull_dataset(hull_dir, n_plates=n_hull, seed=OWN_SEED)
+        plate = _HULL_PLATES[key][seed]
+    else:
+        from plate_recon.lab.synthetic import realistic_plate
+
+        plate = realistic_plate(OWN_SEED + 37 * seed + sum(map(ord, kind)), kind=kind)
+    start = time.perf_counter()
+    try:
+        result = reconstruct(plate.points)
+    except CheckError as exc:
+        return Row(set_name, kind, plate.name, plate.n, "failed",
+                   tuple(c.name for c in exc.checks if not c.passed), error=str(exc))
+    except PlateReconError as exc:
+        return Row(set_name, kind, plate.name, plate.n, "failed", ("error",), error=str(exc))
+    total = time.perf_counter() - start
+    status, fired = _status_of(result)
+    dev = true_deviation(result.world_surface(), plate, grid=41)
+    return Row(set_name, kind, f"{plate.name}-{seed}", plate.n, status, fired, dev.true_rms,
+               max(dev.true_max, dev.edge_max), checks_s=result.timings_s.get("checks", 0.0),
+               total_s=total)
+
+
+def _kind_of(path: Path) -> str:
+    stem = path.stem
+    head, _, tail = stem.rpartition("-")
+    return head if tail.isdigit() else stem
+
+
+def tasks_for(folder: Path, label: str) -> list[tuple[str, str, str]]:
+    out = []
+    for csv in sorted(folder.rglob("*.csv")):
+        if csv.with_name(csv.stem + TRUTH_SUFFIX).exists():
+            sub = csv.parent.name if csv.parent != folder else label
+            out.append((f"{label}/{sub}", _kind_of(csv), str(csv)))
+    return out
+
+
+# --------------------------------------------------------------------------------- tables
+
+
+def confusion(rows: list[Row], key) -> list[str]:
+    groups: dict[str, list[Row]] = defaultdict(list)
+    for r in rows:
+        groups[key(r)].append(r)
+    lines = ["| group | plates | ok | review | failed | wrong | wrong and ok | ok (%) |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for name in sorted(groups) + ["all"]:
+        sel = rows if name == "all" else groups[name]
+        c = Counter(r.status for r in sel)
+        wrong = sum(bool(r.wrong) for r in sel)
+        wrong_ok = sum(bool(r.wrong) and r.status == "ok" for r in sel)
+        lines.append(f"| {'**all**' if name == 'all' else name} | {len(sel)} | {c['ok']} | "
+                     f"{c['review']} | {c['failed']} | {wrong} | {wrong_ok} | "
+                     f"{100.0 * c['ok'] / max(len(sel), 1):.1f} |")
+    return lines
+
+
+def status_vs_truth(rows: list[Row]) -> list[str]:
+    faces = [r for r in rows if r.status != "failed"]
+    cells = Counter((r.status, bool(r.wrong)) for r in faces)
+    return ["| status | right face | wrong face |", "|---|---:|---:|",
+            f"| ok | {cells[('ok', False)]} | {cells[('ok', True)]} |",
+            f"| review | {cells[('review', False)]} | {cells[('review', True)]} |",
+            f"| failed (no face) | {sum(r.status == 'failed' for r in rows)} | |"]
+
+
+def fired_table(rows: list[Row]) -> list[str]:
+    count: dict[str, list[int]] = defaultdict(lambda: [0, 0, 0])
+    for r in rows:
+        for name in r.fired:
+            count[name][0 if r.wrong is None else 1 + int(bool(r.wrong))] += 1
+    lines = ["| check | on failed plates | on right faces | on wrong faces |",
+             "|---|---:|---:|---:|"]
+    for name in sorted(count):
+        f, right, wrong = count[name]
+        lines.append(f"| {name} | {f} | {right} | {wrong} |")
+    return lines
+
+
+def wrong_ok_list(rows: list[Row]) -> list[str]:
+    bad = [r for r in rows if r.wrong and r.status == "ok"]
+    if not bad:
+        return ["No wrong face is reported ok."]
+    lines = ["| plate | points | true RMS | true max | detail |", "|---|---:|---:|---:|---|"]
+    for r in bad:
+        detail = ", ".join(f"{k} {v:.1f}" for k, v in r.detail.items())
+        lines.append(f"| {r.name} | {r.points} | {r.true_rms:.2f} | {r.true_max:.1f} | {detail} |")
+    return lines
+
+
+def timing(rows: list[Row]) -> str:
+    t = np.array([r.checks_s for r in rows if r.status != "failed"])
+    if not t.size:
+        return ""
+    return (f"Self-checks: median {1e3 * np.median(t):.0f} ms, 95th percentile "
+            f"{1e3 * np.percentile(t, 95):.0f} ms a plate (in process, on a shared, busy 2-core "
+            "machine: noisy).")
+
+
+def report(rows: list[Row], title: str) -> list[str]:
+    return [f"### {title}", "", *status_vs_truth(rows), "", "By set:", "",
+            *confusion(rows, lambda r: r.set), "", "By kind:", "",
+            *confusion(rows, lambda r: f"{r.set.split('/')[-1]} / {r.kind}"), "",
+            "Checks that fired (a plate counts once per check):", "", *fired_table(rows), "",
+            "Wrong faces reported ok:", "", *wrong_ok_list(rows), "", timing(rows), ""]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--folders", nargs="*", default=[], type=Path,
+                    help="folders of <name>.csv + <name>.truth.npz (searched recursively)")
+    ap.add_argument("--label", nargs="*", default=None,
+                    help="a label per folder (default: the folder's name)")
+    ap.add_argument("--own", type=int, default=0,
+                    help="plates per realistic kind of the training generator")
+    ap.add_argument("--hulls", type=Path, default=None, help="hull IGES folder (../shared/hulls)")
+    ap.add_argument("--hull-plates", type=int, default=0, help="plates cut from --hulls")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--markdown", type=Path, default=None)
+    ap.add_argument("--title", default=None, help="heading of the written section")
+    args = ap.parse_args(argv)
+
+    file_tasks = []
+    for i, folder in enumerate(args.folders):
+        label = args.label[i] if args.label else folder.name
+        file_tasks += tasks_for(folder, label)
+    gen_tasks = []
+    if args.own:
+        from plate_recon.lab.synthetic import REALISTIC_KINDS
+
+        gen_tasks += [("own-synthetic", kind, s, None, 0) for kind in REALISTIC_KINDS
+                      for s in range(args.own)]
+    if args.hull_plates and args.hulls:
+        gen_tasks += [("own-hull", "hull", s, str(args.hulls), args.hull_plates)
+                      for s in range(args.hull_plates)]
+    start = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
+        rows = list(pool.map(run_file, file_tasks)) + list(pool.map(run_generated, gen_tasks))
+    elapsed = time.perf_counter() - start
+    groups: dict[str, list[Row]] = defaultdict(list)
+    for r in rows:
+        groups[r.set.split("/")[0] if "/" in r.set else "own generators"].append(r)
+    lines = [f"## {args.title or 'Statuses against the truth'}", "",
+             f"`{' '.join(['python benchmarks/statuses.py', *(argv if argv is not None else sys.argv[1:])])}`"
+             f" ({len(rows)} plates in {elapsed:.0f} s)", ""]
+    for label, sel in groups.items():
+        lines += report(sel, label)
+    text = "\n".join(lines)
+    print(text)
+    if args.markdown is not None:
+        from plate_recon.io import write_text_atomic
+
+        write_text_atomic(args.markdown, text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,251 @@
+"""Checks of a fitted face against its points: each a small function of the
+:class:`FaceEvidence` returning a :class:`~plate_recon.checks.base.Check`; a failure makes
+the plate ``review`` (the face is written, the check and its figure say why to look)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from plate_recon.config import ReconConfig
+
+from .base import Check, check
+from .limits import (
+    BEND_FRACTION,
+    CORNER_MAX_DEG,
+    CORNER_MIN_DEG,
+    FACE_MAX_TURN_DEG,
+    FACE_MIN_JACOBIAN,
+    INSIDE_MIN_SPACING,
+    INSIDE_NOISE_FACTOR,
+    POINTS_MAX_NOISE_FACTOR,
+    RIM_MAX_STEP_SPACINGS,
+)
+from .measures import (
+    LeaveOneOut,
+    bend_between_points,
+    edge_deviation,
+    face_turning,
+    inside_margins,
+    interior_loo,
+    loop_geometry,
+)
+
+
+@dataclass(frozen=True)
+class FaceEvidence:
+    """What the face checks look at (distinct points, local coordinates, mm).
+
+    Attributes:
+        points: ``(u, 3)`` the distinct points, in the face's (local) coordinates.
+        labels: ``(u,)`` int8 label codes of the distinct points.
+        loop: ``(k,)`` int the rim loop (indices into ``points``).
+        corners: ``(c,)`` int the corners, in loop order (any number).
+        chains: ``c`` int arrays, corner to corner, both ends included.
+        fit: the fitted face (``poles``, ``knots_u``, ``knots_v``, ``uv``, ``distances``,
+            ``n_boundary``, ``points``, ``evaluate``).
+        distances: ``(u,)`` signed distance of every distinct point to the face.
+        input_index: ``(u,)`` int the input index of each distinct point (for messages).
+        spacing: median nearest-neighbour distance of the points.
+    """
+
+    points: np.ndarray
+    labels: np.ndarray
+    loop: np.ndarray
+    corners: np.ndarray
+    chains: tuple[np.ndarray, ...]
+    fit: object
+    distances: np.ndarray
+    input_index: np.ndarray
+    spacing: float
+
+    @property
+    def interior(self) -> np.ndarray:
+        """``(m,)`` int indices of the points on no chain (the interior points)."""
+        on_rim = np.zeros(len(self.points), dtype=bool)
+        on_rim[np.concatenate(self.chains)] = True
+        return np.flatnonzero(~on_rim)
+
+    def chains_xyz(self) -> list[np.ndarray]:
+        return [self.points[c] for c in self.chains]
+
+
+def noise_of(loo: LeaveOneOut, ev: FaceEvidence) -> float:
+    """The noise sigma (mm) the checks allow for: what the face's own smoother sees in its
+    residuals, or where it cannot tell (fewer residual degrees of freedom than 3), the
+    points' RMS distance to the face (an upper bound)."""
+    if loo.noise is not None:
+        return float(loo.noise)
+    return float(np.sqrt(np.mean(ev.distances ** 2))) if ev.distances.size else 0.0
+
+
+def _interior_margins(ev: FaceEvidence) -> tuple[np.ndarray, np.ndarray]:
+    """Interior point indices and their margins inside the face (mm)."""
+    inner = ev.interior
+    fit = ev.fit
+    uv = None
+    nb = getattr(fit, "n_boundary", None)
+    if nb is not None and len(fit.uv) - nb == len(inner) and \
+            np.array_equal(fit.points[nb:], ev.points[inner]):
+        uv = fit.uv[nb:]                       # the fit's own foot points
+    return inner, inside_margins(fit, ev.points[inner], uv)
+
+
+def interior_inside(ev: FaceEvidence, noise: float) -> tuple[Check, np.ndarray]:
+    """Every interior point projects inside the face, clear of its edge by at least
+    ``max(INSIDE_MIN_SPACING x spacing, INSIDE_NOISE_FACTOR x noise)``: one on the edge or
+    beyond it is a boundary point labelled interior (the face then misses part of the
+    plate).
+
+    Returns:
+        ``(check, offenders)``: the offending interior points (indices into ``ev.points``),
+        the candidates for relabelling.
+    """
+    need = max(INSIDE_MIN_SPACING * ev.spacing, INSIDE_NOISE_FACTOR * noise)
+    inner, margin = _interior_margins(ev)
+    if not inner.size:
+        return check("interior_inside", np.inf, need, ok=True,
+                     message="no interior points"), inner
+    worst = int(np.argmin(margin))
+    bad = inner[margin < need]
+    where = "beyond" if margin[worst] < 0 else "inside"
+    message = (f"interior point {int(ev.input_index[inner[worst]]) + 1} lies "
+               f"{abs(margin[worst]):.1f} mm {where} the face's edge")
+    if bad.size:
+        message += (f" (at least {need:.1f} mm inside needed; {bad.size} point"
+                    f"{'s' if bad.size > 1 else ''} so): a boundary point labelled interior?")
+    return check("interior_inside", float(margin[worst]), need, ok=not bad.size,
+                 message=message), bad
+
+
+def points_rms(ev: FaceEvidence, noise: float, config: ReconConfig) -> Check:
+    """The face within tolerance of its points: RMS distance at most
+    ``sqrt(check_rms_mm^2 + noise^2)`` (the noise is no fault of the face)."""
+    rms = float(np.sqrt(np.mean(ev.distances ** 2)))
+    limit = float(np.hypot(config.check_rms_mm, noise))
+    ok = rms <= limit
+    message = f"the points are {rms:.2f} mm RMS from the face"
+    if not ok:
+        message += f" (noise {noise:.2f} mm): the face does not follow its points"
+    return check("points_rms", rms, limit, ok=ok, message=message)
+
+
+def points_max(ev: FaceEvidence, noise: float, config: ReconConfig) -> Check:
+    """No point further from the face than ``check_max_mm + POINTS_MAX_NOISE_FACTOR x noise``."""
+    dist = np.abs(ev.distances)
+    worst = int(np.argmax(dist))
+    limit = config.check_max_mm + POINTS_MAX_NOISE_FACTOR * noise
+    ok = dist[worst] <= limit
+    message = f"point {int(ev.input_index[worst]) + 1} is {dist[worst]:.2f} mm from the face"
+    if not ok:
+        message += ": the face misses it (an outlier, or a face that does not fit)"
+    return check("points_max", float(dist[worst]), limit, ok=ok, message=message)
+
+
+def between_points(loo: LeaveOneOut, noise: float, config: ReconConfig) -> Check:
+    """The face's leave-one-out error at its interior points, noise taken out, within
+    ``check_rms_mm``: how far the face would miss a point had it not been measured, i.e. an
+    honest estimate of its error between points."""
+    if not loo.errors.size:
+        return check("between_points", 0.0, config.check_rms_mm, ok=True,
+                     message="no interior points to leave out")
+    value = float(np.sqrt(max(loo.rms() ** 2 - noise ** 2, 0.0)))
+    ok = value <= config.check_rms_mm
+    message = (f"leaving each interior point out, the face misses it by {loo.rms():.2f} mm RMS "
+               f"({value:.2f} mm beyond the noise)")
+    if not ok:
+        message += ": the points do not pin the face between them"
+    return check("between_points", value, config.check_rms_mm, ok=ok, message=message)
+
+
+def sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
+    """The points dense enough for the plate's curvature: the face's error between points is
+    estimated as ``BEND_FRACTION`` of how far it bends between neighbouring points
+    (:func:`~plate_recon.checks.measures.bend_between_points`), within ``check_rms_mm``."""
+    sag, kappa, gap = bend_between_points(ev.fit, ev.points)
+    value = BEND_FRACTION * sag
+    ok = value <= config.check_rms_mm
+    radius = f"{1e-3 / kappa:.2g} m" if kappa > 0 else "flat"
+    message = (f"the face bends {sag:.1f} mm between neighbouring points (gaps up to "
+               f"{gap / 1000:.2g} m, bend radius {radius}): estimated {value:.2f} mm between "
+               "points")
+    if not ok:
+        message += "; too few points for this curvature"
+    return check("sampling", value, config.check_rms_mm, ok=ok, message=message)
+
+
+def edges_between_points(ev: FaceEvidence, config: ReconConfig) -> Check:
+    """Each edge of the face within ``check_max_mm`` of the smoothest curve through its
+    boundary points (:func:`~plate_recon.checks.measures.edge_deviation`): an edge that
+    bulges or cuts in between its points, or that cannot follow a corner it missed."""
+    dev = edge_deviation(ev.fit, ev.chains_xyz())
+    worst = int(np.argmax(dev)) if dev.size else 0
+    value = float(dev[worst]) if dev.size else 0.0
+    ok = value <= config.check_max_mm
+    message = (f"edge {worst + 1} of the face strays {value:.1f} mm from the smoothest curve "
+               "through its points")
+    if not ok:
+        message += " (a wiggle between points, or a corner the outline missed)"
+    return check("edges_between_points", value, config.check_max_mm, ok=ok, message=message)
+
+
+def rim_loop(ev: FaceEvidence) -> tuple[Check, Check]:
+    """One closed rim loop that does not cross itself and takes no step longer than
+    ``RIM_MAX_STEP_SPACINGS`` spacings; corners with plausible interior angles
+    (``CORNER_MIN_DEG`` to ``CORNER_MAX_DEG``)."""
+    step, angles, simple = loop_geometry(ev.points, ev.loop, ev.corners)
+    ratio = step / ev.spacing if ev.spacing > 0 else np.inf
+    ok = simple and ratio <= RIM_MAX_STEP_SPACINGS
+    if not simple:
+        message = "the rim loop crosses itself: the boundary points are out of order"
+    else:
+        message = f"one closed rim loop; its longest step is {ratio:.1f} x the spacing"
+        if not ok:
+            message += ": it jumps over part of the outline (missed boundary points?)"
+    loop_check = check("rim_loop", ratio, RIM_MAX_STEP_SPACINGS, ok=ok, message=message,
+                       unit="")
+    flat, sharp = float(angles.max()), float(angles.min())
+    message = f"corner angles {sharp:.0f} to {flat:.0f} deg"
+    if flat > CORNER_MAX_DEG:
+        value, limit = flat, CORNER_MAX_DEG
+        message += f": a corner of {flat:.0f} deg lies on a straight edge (a wrong corner?)"
+    elif sharp < CORNER_MIN_DEG:
+        value, limit = sharp, CORNER_MIN_DEG
+        message += f": a corner of {sharp:.0f} deg is a spike (a wrong corner?)"
+    else:
+        value, limit = flat, CORNER_MAX_DEG
+    angle_check = check("corner_angles", value, limit, ok=CORNER_MIN_DEG <= sharp and
+                        flat <= CORNER_MAX_DEG, message=message, unit="deg")
+    return loop_check, angle_check
+
+
+def face_shape(ev: FaceEvidence) -> tuple[Check, Check]:
+    """The face neither folds nor pinches (its smallest area element at least
+    ``FACE_MIN_JACOBIAN`` of the median) and turns at most ``FACE_MAX_TURN_DEG`` from its
+    mean normal."""
+    turn, fold = face_turning(ev.fit)
+    ok = fold >= FACE_MIN_JACOBIAN
+    message = f"smallest area element {fold:.2f} x the median"
+    if not ok:
+        message += (": the face folds over itself" if fold < 0 else
+                    ": the face is pinched (a corner of about 180 deg?)")
+    fold_check = check("face_folds", fold, FACE_MIN_JACOBIAN, ok=ok, message=message, unit="")
+    ok = turn <= FACE_MAX_TURN_DEG
+    message = f"the face turns {turn:.0f} deg from its mean normal"
+    if not ok:
+        message += ": it bends back on itself"
+    return fold_check, check("face_turn", turn, FACE_MAX_TURN_DEG, ok=ok, message=message,
+                             unit="deg")
+
+
+def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...], np.ndarray]:
+    """Every check of the face, and the interior points that lie on or beyond its edge
+    (candidates to relabel as boundary)."""
+    loo = interior_loo(ev.fit)
+    noise = noise_of(loo, ev)
+    inside, offenders = interior_inside(ev, noise)
+    checks = (inside, points_rms(ev, noise, config), points_max(ev, noise, config),
+              between_points(loo, noise, config), sampling(ev, config),
+              edges_between_points(ev, config), *rim_loop(ev), *face_shape(ev))
+    return checks, offenders

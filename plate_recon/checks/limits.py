@@ -1,0 +1,59 @@
+"""Every limit of the self-checks, in one place (mm unless named otherwise).
+
+Limits a user should tune to the tolerance of the job are :class:`plate_recon.ReconConfig`
+fields (``check_rms_mm``, ``check_max_mm``, ``strict``, ``self_checks``); the constants here
+are relative to the plate's own point spacing and noise, and were set on the independent
+``dev`` plate set and the project's own generators (docs/statuses.md says how, and what they
+give on the held-out set).
+"""
+
+from __future__ import annotations
+
+# ------------------------------------------------------------------ one plate at all (failed)
+
+#: The longest link of the cloud's minimum spanning tree may be this many times its median
+#: link (the spacing); a longer one with at least CLOUD_MIN_PART points on each side splits
+#: the file into two clouds: two plates in one file. One plate measured even with sparse
+#: rows or a bay stays below 3 (all dev plates below 2.1).
+CLOUD_GAP_RATIO = 6.0
+#: The smaller side of a gap must hold this many points to count as a second cloud (one or
+#: two stray points are not a plate).
+CLOUD_MIN_PART = 4
+#: The 95th percentile angle between the local normals and the plate normal (deg). A plate,
+#: even a bilge plate turning 90 deg, stays below about 45; a sphere, a closed shell or a
+#: random cloud has local normals in every direction (80-90).
+SHEET_NORMAL_SPREAD_DEG = 60.0
+
+# -------------------------------------------------------------------- the face (review)
+
+#: An interior point's foot on the face must lie at least this fraction of the spacing
+#: inside the face's edge (noise allowed for, see INSIDE_NOISE_FACTOR); closer, it is on the
+#: edge or beyond: a boundary point labelled interior.
+INSIDE_MIN_SPACING = 0.02
+#: ... and at least this many noise sigmas inside.
+INSIDE_NOISE_FACTOR = 3.0
+#: Relabel-and-refit rounds at most (interior points on or beyond the face's edge are
+#: relabelled boundary, the plate re-ordered and refitted, and the checks run again).
+MAX_REPAIRS = 2
+
+#: A single point may be this many noise sigmas plus check_max_mm from the face.
+POINTS_MAX_NOISE_FACTOR = 4.0
+
+#: The face's error between points is estimated as this fraction of how far it bends between
+#: neighbouring points (``measures.bend_between_points``: the sagitta over the wider gaps).
+#: On the dev plates the true RMS error of the sparse curved ones was 2-4 % of it (the
+#: fit reproduces every quadric, so only the change of curvature between points is
+#: missed); 4.5 % keeps every one of them that was over 2 mm RMS from passing.
+BEND_FRACTION = 0.045
+
+#: The rim loop's longest step, in spacings: a longer one jumps over part of the outline.
+RIM_MAX_STEP_SPACINGS = 4.5
+#: Interior angle at a corner (deg): flatter than this is no corner (a point of an edge),
+#: sharper a spike.
+CORNER_MAX_DEG = 165.0
+CORNER_MIN_DEG = 20.0
+
+#: The face may turn this much (deg) from its mean normal; further it folds back.
+FACE_MAX_TURN_DEG = 80.0
+#: Smallest area element of the face against its median: below, the face is pinched or folds.
+FACE_MIN_JACOBIAN = 0.05

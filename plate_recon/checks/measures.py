@@ -1,0 +1,393 @@
+"""The figures the self-checks judge: pure functions of the points and the fitted face.
+
+Written against a face's ``poles / knots_u / knots_v`` and the point distances only, so they
+hold for any number of corners; the one test that depends on how the face is bounded (is a
+point inside it?) is :func:`inside_margins`, which dispatches on the fit's type so that a
+trimmed face can register its own. Lengths in mm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import singledispatch
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse
+from scipy.interpolate import CubicSpline
+from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
+from scipy.spatial import cKDTree
+
+from plate_recon.fitting import SurfaceFit, surface_distances
+from plate_recon.fitting.fairing import (
+    FAIRING_FLOOR_REL,
+    hat_diagonal,
+    surface_fairing_matrix,
+)
+from plate_recon.fitting.surface import _interior_design
+from plate_recon.geometry.bspline import surface_derivatives
+from plate_recon.geometry.frames import knn, local_frames, plate_frame
+
+__all__ = [
+    "LeaveOneOut",
+    "bend_between_points",
+    "cloud_gap",
+    "edge_deviation",
+    "face_turning",
+    "inside_margins",
+    "interior_loo",
+    "loop_geometry",
+    "normal_spread_deg",
+]
+
+
+# ------------------------------------------------------------------------------ the cloud
+
+
+def cloud_gap(points: np.ndarray, *, k: int = 8) -> tuple[float, float, int]:
+    """The widest gap that splits the cloud in two, against the spacing of the cloud.
+
+    The minimum spanning tree of the ``k``-nearest-neighbour graph joins every point to the
+    rest by its shortest links; where that graph falls apart, the parts are joined by their
+    closest pair of points. A file holding two plates then has one link as long as the gap
+    between them; one plate, even with a bay or sparse rows, none much longer than its
+    spacing.
+
+    Args:
+        points: ``(n, 3)`` float mm, distinct, ``n >= 3``.
+
+    Returns:
+        ``(gap, ratio, smaller)``: the longest link (mm), its length over the median link
+        (the spacing), and the number of points on the smaller side of it.
+    """
+    n = len(points)
+    dist, idx = knn(points, min(k, n - 1))
+    rows = np.repeat(np.arange(n), idx.shape[1])
+    graph = scipy.sparse.coo_matrix((np.maximum(dist.ravel(), 1e-12), (rows, idx.ravel())),
+                                    shape=(n, n)).tocsr()
+    graph = graph.maximum(graph.T)
+    tree = minimum_spanning_tree(graph).tocoo()
+    links, a, b = list(tree.data), list(tree.row), list(tree.col)
+    n_parts, part = connected_components(tree, directed=False)
+    if n_parts > 1:
+        # Join the parts by their closest pairs (nearest part to the largest, in turn).
+        big = np.bincount(part).argmax()
+        joined = part == big
+        while not joined.all():
+            kd = cKDTree(points[joined])
+            d, j = kd.query(points[~joined])
+            m = int(np.argmin(d))
+            outer = np.flatnonzero(~joined)[m]
+            links.append(float(d[m]))
+            a.append(int(np.flatnonzero(joined)[j[m]]))
+            b.append(int(outer))
+            joined |= part == part[outer]
+    links_arr = np.asarray(links)
+    if links_arr.size == 0:
+        return 0.0, 0.0, 0
+    longest = int(np.argmax(links_arr))
+    gap = float(links_arr[longest])
+    spacing = float(np.median(links_arr))
+    keep = np.arange(links_arr.size) != longest
+    rest = scipy.sparse.coo_matrix((np.ones(int(keep.sum())),
+                                    (np.asarray(a)[keep], np.asarray(b)[keep])), shape=(n, n))
+    _, comp = connected_components(rest, directed=False)
+    sizes = np.bincount(comp)
+    return gap, gap / spacing if spacing > 0 else np.inf, int(sizes.min())
+
+
+def normal_spread_deg(points: np.ndarray, *, k: int = 10) -> float:
+    """The 95th percentile angle (deg) between the local normals and the plate normal.
+
+    Each point's normal is the smallest principal axis of its ``k`` nearest neighbours
+    (unsigned); the plate normal that of the whole cloud. A plate, however bent, can be
+    seen from one side: its normals stay within about 60 deg of the mean even on a bilge
+    plate turning 90 deg; a sphere, a closed shell or a random cloud has normals in every
+    direction, many near 90 deg.
+    """
+    p = np.asarray(points, dtype=float)
+    k = int(min(k, len(p) - 1))
+    _, idx = knn(p, k)
+    frames = local_frames(np.concatenate([p[:, None, :], p[idx]], axis=1))
+    _, frame = plate_frame(p)
+    cos = np.abs(frames[:, 2] @ frame[2])
+    return float(np.degrees(np.arccos(np.clip(np.percentile(cos, 5), 0.0, 1.0))))
+
+
+# ------------------------------------------------------------------------------- the face
+
+
+@singledispatch
+def inside_margins(fit, points: np.ndarray, uv: np.ndarray | None = None) -> np.ndarray:
+    """Signed distance (mm) of each point's foot on the face to the face's edge: positive
+    inside, about 0 on the edge, negative by how far the point lies beyond the edge.
+
+    Dispatches on the type of ``fit``: a four-sided :class:`~plate_recon.fitting.SurfaceFit`
+    is bounded by its parameter square; a trimmed face registers its own rule
+    (``inside_margins.register``).
+
+    Args:
+        fit: the fitted face (local coordinates, as the points).
+        points: ``(n, 3)`` float mm.
+        uv: ``(n, 2)`` foot-point parameters when known (else projected).
+
+    Returns:
+        ``(n,)`` float mm.
+    """
+    raise TypeError(f"no inside test for a face of type {type(fit).__name__}")
+
+
+@inside_margins.register
+def _(fit: SurfaceFit, points: np.ndarray, uv: np.ndarray | None = None) -> np.ndarray:
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if uv is None:
+        _, uv = surface_distances(fit, pts)
+    uv = np.asarray(uv, dtype=float)
+    d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
+    lu = np.linalg.norm(d["Su"], axis=1)
+    lv = np.linalg.norm(d["Sv"], axis=1)
+    # Inside: the parameter distance to the nearest edge times the speed across it (first
+    # order: exact where it matters, close to the edge).
+    inside = np.minimum.reduce([uv[:, 0] * lu, (1 - uv[:, 0]) * lu, uv[:, 1] * lv,
+                                (1 - uv[:, 1]) * lv])
+    # Beyond: a foot clamped to an edge, the point offset outward within the tangent plane.
+    r = pts - d["S"]
+    n = np.cross(d["Su"], d["Sv"])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    t = r - np.einsum("ij,ij->i", r, n)[:, None] * n
+    eu = d["Su"] / np.maximum(lu, 1e-300)[:, None]
+    ev = d["Sv"] / np.maximum(lv, 1e-300)[:, None]
+    tu, tv = np.einsum("ij,ij->i", t, eu), np.einsum("ij,ij->i", t, ev)
+    eps = 1e-9
+    out = np.zeros(len(pts))
+    out = np.maximum(out, np.where(uv[:, 0] <= eps, -tu, 0.0))
+    out = np.maximum(out, np.where(uv[:, 0] >= 1 - eps, tu, 0.0))
+    out = np.maximum(out, np.where(uv[:, 1] <= eps, -tv, 0.0))
+    out = np.maximum(out, np.where(uv[:, 1] >= 1 - eps, tv, 0.0))
+    return np.where(out > 0, -out, inside)
+
+
+def face_turning(fit, *, grid: int = 15) -> tuple[float, float]:
+    """How the face bends: ``(turn_deg, fold)``.
+
+    ``turn_deg``: the largest angle (deg) between the face normal on a ``grid x grid`` sample
+    and the mean normal. ``fold``: the smallest ``|Su x Sv|`` over the sample against its
+    median, signed by the normal's side (below 0 the face folds over itself; near 0 it is
+    pinched).
+    """
+    g = np.linspace(0.0, 1.0, grid)
+    uv = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
+    n = np.cross(d["Su"], d["Sv"])
+    area = np.linalg.norm(n, axis=1)
+    mean = n.sum(axis=0)
+    mean /= max(np.linalg.norm(mean), 1e-300)
+    cos = (n @ mean) / np.maximum(area, 1e-300)
+    turn = float(np.degrees(np.arccos(np.clip(cos.min(), -1.0, 1.0))))
+    med = float(np.median(area))
+    signed = np.where(cos < 0, -area, area)
+    fold = float(signed.min() / med) if med > 0 else 0.0
+    return turn, fold
+
+
+def loop_geometry(points: np.ndarray, loop: np.ndarray, corners: np.ndarray
+                  ) -> tuple[float, np.ndarray, bool]:
+    """The rim loop in the plate plane: ``(longest_step, corner_angles_deg, simple)``.
+
+    ``longest_step``: the longest step of the loop (mm). ``corner_angles_deg``: at each corner
+    the interior angle between the loop's directions to points about a tenth of the way
+    along each adjacent chain (deg, < 180 convex). ``simple``: the loop does not cross
+    itself.
+    """
+    centroid, frame = plate_frame(points)
+    xy = (points[loop] - centroid) @ frame[:2].T
+    steps = np.linalg.norm(np.roll(xy, -1, axis=0) - xy, axis=1)
+    k = len(loop)
+    pos = {int(p): i for i, p in enumerate(loop)}
+    where = np.array([pos[int(c)] for c in corners])
+    gaps = np.diff(np.append(where, where[0] + k))
+    angles = []
+    for j, i in enumerate(where):
+        reach_f = max(1, int(round(0.2 * gaps[j])))
+        reach_b = max(1, int(round(0.2 * gaps[j - 1])))
+        a = xy[(i + reach_f) % k] - xy[i]
+        b = xy[(i - reach_b) % k] - xy[i]
+        cross = a[0] * b[1] - a[1] * b[0]          # loop is counter-clockwise
+        ang = np.degrees(np.arctan2(cross, a @ b))
+        angles.append(ang % 360.0)
+    return float(steps.max()), np.array(angles), _is_simple(xy)
+
+
+def _is_simple(xy: np.ndarray) -> bool:
+    """True when the closed polygon ``(k, 2)`` has no two non-adjacent edges crossing."""
+    k = len(xy)
+    if k < 4:
+        return True
+    a, b = xy, np.roll(xy, -1, axis=0)
+    i, j = np.triu_indices(k, 2)
+    keep = ~((i == 0) & (j == k - 1))
+    i, j = i[keep], j[keep]
+
+    def orient(p, q, r):
+        return np.sign((q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+                       - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0]))
+
+    o1 = orient(a[i], b[i], a[j])
+    o2 = orient(a[i], b[i], b[j])
+    o3 = orient(a[j], b[j], a[i])
+    o4 = orient(a[j], b[j], b[i])
+    return not bool(np.any((o1 * o2 < 0) & (o3 * o4 < 0)))
+
+
+# ------------------------------------------------------------------ error between points
+
+
+#: Leverage is capped here only to keep ``1 / (1 - h)`` finite: with any fairing the
+#: leverage of a point is below 1, and ``r / (1 - h)`` of a point the fit nearly
+#: interpolates is still its exact leave-one-out error (both factors are accurate).
+LOO_MAX_LEVERAGE = 1.0 - 1e-9
+
+
+@dataclass(frozen=True)
+class LeaveOneOut:
+    """Closed-form leave-one-out errors of a face's points (mm).
+
+    Attributes:
+        errors: ``(n,)`` how far the face, fitted without point ``k``, would pass from it.
+        leverage: ``(n,)`` the points' hat-matrix diagonal.
+        noise: the noise (standard deviation, mm, per coordinate) the same smoother sees in
+            its residuals, ``sqrt(RSS / (n - trace H))``; None when the smoother has fewer
+            than 3 residual degrees of freedom (it cannot tell noise from shape).
+    """
+
+    errors: np.ndarray
+    leverage: np.ndarray
+    noise: float | None
+
+    def rms(self) -> float:
+        return float(np.sqrt(np.mean(self.errors ** 2))) if self.errors.size else 0.0
+
+    def max(self) -> float:
+        return float(np.max(np.abs(self.errors))) if self.errors.size else 0.0
+
+
+def _loo(residuals: np.ndarray, leverage: np.ndarray, dims: int) -> LeaveOneOut:
+    h = np.minimum(leverage, LOO_MAX_LEVERAGE)
+    norm = np.linalg.norm(residuals.reshape(len(h), -1), axis=1)
+    slack = len(h) - float(np.sum(leverage))
+    noise = float(np.sqrt(np.sum(norm ** 2) / (dims * slack))) if slack >= 3 else None
+    return LeaveOneOut(errors=norm / (1.0 - h), leverage=h, noise=noise)
+
+
+def _mid_lengths(fit) -> tuple[float, float]:
+    """Lengths (mm) of the face's iso-lines ``v = 0.5`` and ``u = 0.5``."""
+    t = np.linspace(0.0, 1.0, 17)
+    half = np.full_like(t, 0.5)
+    along_u = fit.evaluate(np.column_stack([t, half]))
+    along_v = fit.evaluate(np.column_stack([half, t]))
+    return (float(np.linalg.norm(np.diff(along_u, axis=0), axis=1).sum()),
+            float(np.linalg.norm(np.diff(along_v, axis=0), axis=1).sum()))
+
+
+def interior_loo(fit) -> LeaveOneOut:
+    """Leave-one-out errors of the interior points along the face normal.
+
+    The face is, about its converged state, the penalised least squares of its interior
+    points with the boundary rows held (the paper's eq. 10-15 and this fit's own jerk
+    fairing at its relative weight ``fit.fairing_weight``): with the points' parameters
+    ``fit.uv`` the hat matrix ``H`` of that smoother gives the exact leave-one-out error
+    ``d_k / (1 - H_kk)`` of each interior point from its distance ``d_k``.
+    """
+    nb = fit.n_boundary
+    uv, d = fit.uv[nb:], fit.distances[nb:]
+    if len(d) == 0:
+        return LeaveOneOut(np.zeros(0), np.zeros(0), None)
+    nu, nv = fit.poles.shape[:2]
+    full, inner, _ = _interior_design(uv, fit.knots_u, fit.knots_v, nu, nv)
+    g = surface_fairing_matrix(nu, nv, lengths=_mid_lengths(fit))
+    g_in = g[inner][:, inner].toarray()
+    rel = fit.fairing_weight if fit.fairing_weight > 0 else FAIRING_FLOOR_REL
+    return _loo(d, hat_diagonal(full[:, inner], g_in, rel), 1)
+
+
+# ------------------------------------------------------------------ references between points
+
+
+@singledispatch
+def edge_deviation(fit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 12) -> np.ndarray:
+    """How far each edge of the face strays from the smoothest curve through its points.
+
+    The reference for edge ``i`` is the C2 cubic spline interpolating its chain of boundary
+    points (chord-length parameters, not-a-knot ends): between two measured points it is
+    the least-bending continuation, so a face edge that bulges or cuts in between its points
+    (an overfitted edge on unevenly spaced points) is seen even though it passes through
+    every point. Both curves are sampled densely; the figure is the larger of the two
+    one-sided distances (face edge to reference, reference to face edge).
+
+    Dispatches on the type of ``fit`` (a trimmed face registers how its edges map to the
+    chains); a four-sided :class:`~plate_recon.fitting.SurfaceFit` has edge ``i`` on chain
+    ``i`` (``v=0, u=1, v=1, u=0``; chains 2 and 3 run against their edges).
+
+    Returns:
+        ``(k,)`` float mm, one per chain.
+    """
+    raise TypeError(f"no edge test for a face of type {type(fit).__name__}")
+
+
+@edge_deviation.register
+def _(fit: SurfaceFit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 12) -> np.ndarray:
+    out = []
+    for i, chain in enumerate(chains_xyz):
+        pts = np.asarray(chain if i < 2 else chain[::-1], dtype=float)
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if len(pts) < 3 or not np.all(seg > 0):
+            out.append(0.0)
+            continue
+        t = np.concatenate([[0.0], np.cumsum(seg)]) / seg.sum()
+        ref = CubicSpline(t, pts, bc_type="not-a-knot" if len(pts) > 3 else "natural")
+        m = per_segment * (len(pts) - 1) + 1
+        ref_xyz = ref(np.linspace(0.0, 1.0, 4 * m))
+        s = np.linspace(0.0, 1.0, 4 * m)
+        uv = np.column_stack([s, np.zeros_like(s)]) if i == 0 else \
+            np.column_stack([np.ones_like(s), s]) if i == 1 else \
+            np.column_stack([s, np.ones_like(s)]) if i == 2 else np.column_stack([np.zeros_like(s), s])
+        face_xyz = fit.evaluate(uv)
+        a = cKDTree(ref_xyz).query(face_xyz[::4])[0].max()
+        b = cKDTree(face_xyz).query(ref_xyz[::4])[0].max()
+        out.append(float(max(a, b)))
+    return np.asarray(out)
+
+
+
+
+def bend_between_points(fit, points: np.ndarray, *, grid: int = 15) -> tuple[float, float, float]:
+    """How much the face bends between neighbouring points: ``(sagitta, kappa, gap)``.
+
+    ``kappa``: the 90th percentile of the face's largest principal curvature (1/mm) on a
+    ``grid x grid`` sample; ``gap``: the 90th percentile over the points of the mean distance
+    to their 4 nearest neighbours (mm, the wider gaps between points); ``sagitta``:
+    ``kappa gap^2 / 8``, how far the face curves away from a chord between two such
+    neighbours (mm). The points fix the face at themselves; between them its shape is the
+    fit's continuation, and the more it bends there, the less the points pin it (a sparse
+    bilge plate bends tens of mm between its points, a flat or densely measured plate
+    almost nothing).
+    """
+    g = np.linspace(0.0, 1.0, grid)
+    uv = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
+    n = np.cross(d["Su"], d["Sv"])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    e, f, gg = (np.einsum("ij,ij->i", a, b) for a, b in ((d["Su"], d["Su"]), (d["Su"], d["Sv"]),
+                                                        (d["Sv"], d["Sv"])))
+    l_, m_, n_ = (np.einsum("ij,ij->i", d[k], n) for k in ("Suu", "Suv", "Svv"))
+    det = np.maximum(e * gg - f * f, 1e-300)
+    mean = (e * n_ - 2 * f * m_ + gg * l_) / (2 * det)
+    gauss = (l_ * n_ - m_ * m_) / det
+    k1 = np.abs(mean) + np.sqrt(np.maximum(mean * mean - gauss, 0.0))
+    kappa = float(np.percentile(k1, 90))
+    pts = np.asarray(points, dtype=float)
+    k = int(min(4, len(pts) - 1))
+    dist = cKDTree(pts).query(pts, k=k + 1)[0][:, 1:]
+    gap = float(np.percentile(dist.mean(axis=1), 90))
+    return kappa * gap * gap / 8.0, kappa, gap

@@ -1,0 +1,278 @@
+"""Self-checks and plate statuses (plate_recon.checks, issue 11): ok / review / failed."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import warped_grid_plate
+
+from plate_recon import classifiers
+from plate_recon.batch import read_summary, run_batch
+from plate_recon.checks import FAILED, OK, REVIEW, check_face, cloud_checks, status_of
+from plate_recon.checks.base import Check
+from plate_recon.checks.face import edges_between_points, face_shape, sampling
+from plate_recon.checks.measures import cloud_gap, inside_margins, normal_spread_deg
+from plate_recon.cli import EXIT_ERROR, EXIT_OK, EXIT_REVIEW, main
+from plate_recon.config import ReconConfig
+from plate_recon.errors import CheckError
+from plate_recon.fitting import surface_distances
+from plate_recon.io import read_points
+from plate_recon.pipeline import _evidence, reconstruct
+
+SAMPLE = Path(__file__).resolve().parent / "data" / "kcs_bilge_plate.csv"
+
+
+def kcs() -> np.ndarray:
+    return read_points(SAMPLE).points
+
+
+def sphere(n: int = 300, radius: float = 1500.0) -> np.ndarray:
+    v = np.random.default_rng(0).normal(size=(n, 3))
+    return radius * v / np.linalg.norm(v, axis=1, keepdims=True) + [50000.0, 2000.0, -8000.0]
+
+
+def xyz_file(path: Path, points: np.ndarray) -> Path:
+    path.write_text("".join(f"{x:.4f} {y:.4f} {z:.4f}\n" for x, y, z in points))
+    return path
+
+
+# ------------------------------------------------------------------------------- statuses
+
+
+def test_status_of_composes_the_checks():
+    ok = Check("a", 1.0, 2.0, True, "fine")
+    review = Check("b", 3.0, 2.0, False, "doubt")
+    failed = Check("c", 9.0, 6.0, False, "not one plate", on_fail=FAILED)
+    assert status_of([ok]) == OK and status_of([ok, review]) == REVIEW
+    assert status_of([review, failed]) == FAILED
+    assert review.report() == {"name": "b", "value": 3.0, "limit": 2.0, "unit": "mm",
+                               "passed": False, "message": "doubt"}
+
+
+def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
+    result = reconstruct(kcs())
+    assert result.status == OK and result.reason == "" and result.repairs == ()
+    names = [c.name for c in result.checks]
+    assert names == ["single_cloud", "one_sided", "interior_inside", "points_rms", "points_max",
+                     "between_points", "sampling", "edges_between_points", "rim_loop",
+                     "corner_angles", "face_folds", "face_turn"]
+    assert all(c.passed for c in result.checks)
+    report = result.report()
+    assert report["status"] == "ok" and report["reason"] == ""
+    assert [c["name"] for c in report["checks"]] == names
+    assert all({"value", "limit", "unit", "passed", "message"} <= set(c) for c in report["checks"])
+    json.dumps(report)  # JSON-ready (no NaN or numpy scalars)
+    assert "checks" in result.timings_s
+
+
+def test_self_checks_off_gives_no_checks():
+    result = reconstruct(kcs(), config=ReconConfig(self_checks=False))
+    assert result.status == OK and result.checks == ()
+
+
+# ------------------------------------------------------------------ not one plate: failed
+
+
+@pytest.mark.parametrize(("cloud", "check", "words"), [
+    ("two plates", "single_cloud", "two plates in one file"),
+    ("sphere", "one_sided", "do not lie on one plate seen from one side"),
+    ("random cloud", "one_sided", "do not lie on one plate seen from one side"),
+])
+def test_a_cloud_that_is_not_one_plate_fails_by_name(tmp_path, cloud, check, words):
+    rng = np.random.default_rng(4)
+    points = {"two plates": np.vstack([kcs(), kcs() + [0.0, 60000.0, 0.0]]),
+              "sphere": sphere(),
+              "random cloud": rng.uniform(0, 3000, (200, 3)) + [50000.0, 2000.0, -8000.0]}[cloud]
+    f = xyz_file(tmp_path / "cloud.xyz", points)
+    with pytest.raises(CheckError) as err:
+        reconstruct(f)
+    assert str(f) in str(err.value) and words in str(err.value)
+    assert [c.name for c in err.value.checks if not c.passed] == [check]
+    # The command line writes nothing and exits 1, naming the file and the reason.
+    out = tmp_path / "o.step"
+    assert main(["reconstruct", str(f), "-o", str(out), "--report", str(tmp_path / "r.json")]) \
+        == EXIT_ERROR
+    assert not out.exists() and not (tmp_path / "r.json").exists()
+    assert main(["classify", str(f)]) == EXIT_ERROR
+
+
+def test_cloud_measures():
+    two = np.vstack([kcs(), kcs() + [0.0, 60000.0, 0.0]])
+    gap, ratio, smaller = cloud_gap(two - two.mean(axis=0))
+    assert smaller == len(kcs()) and gap > 50000 and ratio > 50
+    assert cloud_gap(kcs() - kcs().mean(axis=0))[1] < 3
+    assert normal_spread_deg(sphere()) > 80 and normal_spread_deg(kcs()) < 30
+    assert all(c.passed for c in cloud_checks(kcs() - kcs().mean(axis=0)))
+
+
+# ---------------------------------------------------------------- a face that may be wrong
+
+
+def _missing_boundary_point(monkeypatch, which):
+    """Make the classifier miss boundary points: ``which(points, is_boundary)`` -> indices."""
+    original = classifiers.classify_boundary
+
+    def leaky(points, index, **kw):
+        b = np.asarray(original(points, index, **kw)).copy()
+        b[which(points, b)] = False
+        return b
+
+    monkeypatch.setattr(classifiers, "classify_boundary", leaky)
+
+
+def test_boundary_point_labelled_interior_is_relabelled_and_refitted(monkeypatch):
+    points, labels, _ = warped_grid_plate()
+    # An edge point in the middle of a straight edge: it lies on the face's edge.
+    edge = np.flatnonzero(labels == 1)
+    target = edge[np.argmin(np.abs(points[edge, 0] - points[:, 0].min()) +
+                            np.abs(points[edge, 1] - np.median(points[:, 1])))]
+
+    def nearest_to_target(local, b):
+        d = np.linalg.norm(local - (points[target] - points.mean(axis=0)), axis=1)
+        return [int(np.argmin(d))]
+
+    _missing_boundary_point(monkeypatch, nearest_to_target)
+    result = reconstruct(points - points.mean(axis=0))
+    assert result.labels[target] != 0                      # relabelled boundary
+    assert result.repairs and "relabelled boundary" in result.repairs[0]
+    assert result.status == OK
+    # Without the repair the same plate is put to review by interior_inside.
+    cls_result = reconstruct(points - points.mean(axis=0), config=ReconConfig(self_checks=False))
+    assert cls_result.labels[target] == 0
+    ev = _evidence(cls_result, cls_result.surface,
+                   cls_result.distances[cls_result.dedup.kept])
+    verdict = check_face(None, ev, config=ReconConfig())
+    inside = next(c for c in verdict.checks if c.name == "interior_inside")
+    assert not inside.passed and "boundary point labelled interior" in inside.message
+    assert inside.value < inside.limit
+
+
+def test_inside_margins_are_signed():
+    result = reconstruct(kcs() - kcs().mean(axis=0), config=ReconConfig(self_checks=False))
+    fit = result.surface
+    inside = fit.evaluate(np.array([[0.5, 0.5], [0.1, 0.5]]))
+    m = inside_margins(fit, inside)
+    assert m[0] > m[1] > 100
+    # A point 200 mm beyond the v = 0 edge, in the tangent plane.
+    d = fit.evaluate(np.array([[0.5, 0.0]]))[0]
+    tangent = fit.evaluate(np.array([[0.5, 0.001]]))[0] - d
+    beyond = d - 200.0 * tangent / np.linalg.norm(tangent)
+    assert inside_margins(fit, beyond[None])[0] == pytest.approx(-200.0, rel=0.05)
+    with pytest.raises(TypeError, match="no inside test"):
+        inside_margins(object(), inside)
+
+
+def _with_poles(result, poles):
+    """The evidence of ``result`` with its face's control net replaced (distances redone)."""
+    fit = replace(result.surface, poles=poles)
+    local = result.dedup.points - result.origin
+    d, uv = surface_distances(fit, fit.points)
+    fit = replace(fit, distances=d, uv=uv)
+    dist = surface_distances(fit, local)[0]
+    return _evidence(result, fit, dist)
+
+
+def test_an_edge_bulging_between_its_points_is_seen():
+    result = reconstruct(kcs(), config=ReconConfig(self_checks=False))
+    poles = result.surface.poles.copy()
+    mid = poles.shape[0] // 2
+    # Push the v = 0 edge's middle control point 60 mm outward within the plate.
+    outward = poles[mid, 0] - poles[mid, 1]
+    poles[mid, 0] += 60.0 * outward / np.linalg.norm(outward)
+    bulged = edges_between_points(_with_poles(result, poles), ReconConfig())
+    assert not bulged.passed and bulged.value > 10.0 and "edge 1" in bulged.message
+    assert edges_between_points(_with_poles(result, result.surface.poles), ReconConfig()).passed
+
+
+def test_a_folded_face_is_seen():
+    result = reconstruct(kcs(), config=ReconConfig(self_checks=False))
+    poles = result.surface.poles.copy()
+    poles[:, -2:] = poles[:, -2:][:, ::-1]          # the last two rows swapped: a fold
+    fold, _ = face_shape(_with_poles(result, poles))
+    assert not fold.passed and fold.value < 0 and "folds" in fold.message
+
+
+def test_a_sparse_bilge_plate_is_put_to_review():
+    # A quarter cylinder of 2.5 m radius, 6 m long, measured on a 4 x 4 grid: every point
+    # lies on the face, but between them it bends by ~100 mm.
+    u, v = np.meshgrid(np.linspace(0, np.pi / 2, 4), np.linspace(0, 6000, 4))
+    u, v = u.ravel(), v.ravel()
+    points = np.column_stack([2500 * np.cos(u), v, 2500 * np.sin(u)])
+    result = reconstruct(points)
+    assert result.status == REVIEW
+    check = next(c for c in result.checks if c.name == "sampling")
+    assert not check.passed and check.value > check.limit
+    assert "sampling" in result.reason and "too few points for this curvature" in result.reason
+    # The same plate measured densely is ok.
+    u, v = np.meshgrid(np.linspace(0, np.pi / 2, 12), np.linspace(0, 6000, 14))
+    u, v = u.ravel(), v.ravel()
+    dense = np.column_stack([2500 * np.cos(u), v, 2500 * np.sin(u)])
+    assert reconstruct(dense).status == OK
+    assert sampling(_evidence(result, result.surface, result.distances[result.dedup.kept]),
+                    ReconConfig(check_rms_mm=1e3)).passed
+
+
+def test_an_outlier_point_puts_the_plate_to_review():
+    points = kcs().copy()
+    inner = np.flatnonzero(read_points(SAMPLE).labels == 0)[5]
+    points[inner, 2] += 80.0
+    result = reconstruct(points)
+    assert result.status == REVIEW
+    assert "points_max" in result.reason and f"point {inner + 1} is" in result.reason
+
+
+def test_strict_turns_review_into_failure(tmp_path):
+    points = kcs().copy()
+    points[np.flatnonzero(read_points(SAMPLE).labels == 0)[5], 2] += 80.0
+    with pytest.raises(CheckError, match="strict: nothing written"):
+        reconstruct(points, config=ReconConfig(strict=True))
+    f = xyz_file(tmp_path / "outlier.xyz", points)
+    out = tmp_path / "p.step"
+    assert main(["reconstruct", str(f), "-o", str(out), "--report", str(tmp_path / "r.json")]) \
+        == EXIT_REVIEW
+    report = json.loads((tmp_path / "r.json").read_text())
+    assert out.exists() and report["status"] == "review" and "points_max" in report["reason"]
+    out.unlink()
+    assert main(["reconstruct", str(f), "-o", str(out), "--strict"]) == EXIT_ERROR
+    assert not out.exists()
+    good = xyz_file(tmp_path / "good.xyz", kcs())
+    assert main(["reconstruct", str(good), "-o", str(out), "--strict"]) == EXIT_OK
+
+
+def test_tighter_limits_put_a_noisy_plate_to_review():
+    points = kcs() + np.random.default_rng(2).normal(0, 1.0, kcs().shape)
+    assert reconstruct(points).status == OK
+    tight = reconstruct(points, config=ReconConfig(check_rms_mm=0.05))
+    assert tight.status == REVIEW and "between_points" in tight.reason
+
+
+def test_batch_writes_review_plates_and_counts_them_apart(tmp_path, capsys):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    xyz_file(folder / "a_good.xyz", kcs())
+    points = kcs().copy()
+    points[np.flatnonzero(read_points(SAMPLE).labels == 0)[5], 2] += 80.0
+    xyz_file(folder / "b_outlier.xyz", points)
+    xyz_file(folder / "c_sphere.xyz", sphere())
+    out = tmp_path / "out"
+    summary = run_batch(folder, out, workers=1, progress=False)
+    status = {o.name: o.status for o in summary.outcomes}
+    assert status == {"a_good": "ok", "b_outlier": "review", "c_sphere": "failed"}
+    assert (out / "b_outlier.step").exists() and not (out / "c_sphere.step").exists()
+    rows = {r["name"]: r for r in read_summary(out / "summary.csv")}
+    assert "points_max" in rows["b_outlier"]["reason"] and rows["a_good"]["reason"] == ""
+    assert "one_sided" in rows["c_sphere"]["error"]
+    assert "; 1 to review (1 ok)" in summary.describe()
+    # Exit status: 1 while a plate fails; 3 once only the review remains (skipped, still review).
+    assert main(["batch", str(folder), "-o", str(out)]) == EXIT_ERROR
+    (folder / "c_sphere.xyz").unlink()
+    assert main(["batch", str(folder), "-o", str(out)]) == EXIT_REVIEW
+    rows = {r["name"]: r for r in read_summary(out / "summary.csv")}
+    assert rows["b_outlier"]["status"] == "skipped" and "points_max" in rows["b_outlier"]["reason"]
+    assert "review: b_outlier: points_max" in capsys.readouterr().err
+    assert main(["batch", str(folder), "-o", str(out), "--strict", "--force"]) == EXIT_ERROR
+    assert not (out / "b_outlier.step").exists()
