@@ -15,7 +15,7 @@ from functools import singledispatch
 import numpy as np
 import scipy.linalg
 import scipy.sparse
-from scipy.interpolate import CubicSpline
+from scipy.interpolate import make_interp_spline
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from scipy.spatial import cKDTree
 
@@ -305,13 +305,28 @@ def interior_loo(fit) -> LeaveOneOut:
         return LeaveOneOut(np.zeros(0), np.zeros(0), None)
     nu, nv = fit.poles.shape[:2]
     full, inner, _ = _interior_design(uv, fit.knots_u, fit.knots_v, nu, nv)
-    g = surface_fairing_matrix(nu, nv, lengths=_mid_lengths(fit))
-    g_in = g[inner][:, inner].toarray()
+    g = surface_fairing_matrix(nu, nv, lengths=_mid_lengths(fit), dense=True)
+    g_in = g[np.ix_(inner, inner)]
     rel = fit.fairing_weight if fit.fairing_weight > 0 else FAIRING_FLOOR_REL
     return _loo(d, hat_diagonal(full[:, inner], g_in, rel), 1)
 
 
 # ------------------------------------------------------------------ references between points
+
+
+def _near_polyline_distance(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Distance (mm) of each point ``(m, 3)`` to a densely sampled polyline ``(q, 3)``: exact
+    on the two segments at the nearest vertex (enough where the points lie within a few
+    sample steps of the line, as here)."""
+    _, j = cKDTree(line).query(points)
+    best = np.full(len(points), np.inf)
+    for lo in (j - 1, j):
+        lo = np.clip(lo, 0, len(line) - 2)
+        a, ab = line[lo], line[lo + 1] - line[lo]
+        t = np.clip(np.einsum("ij,ij->i", points - a, ab) /
+                    np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(a + t[:, None] * ab - points, axis=1))
+    return best
 
 
 @singledispatch
@@ -336,8 +351,11 @@ def edge_deviation(fit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 
 
 
 @edge_deviation.register
-def _(fit: SurfaceFit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 12) -> np.ndarray:
+def _(fit: SurfaceFit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 6) -> np.ndarray:
     out = []
+    s = np.linspace(0.0, 1.0, 101)
+    z, o = np.zeros_like(s), np.ones_like(s)
+    edges = ((s, z), (o, s), (s, o), (z, s))
     for i, chain in enumerate(chains_xyz):
         pts = np.asarray(chain if i < 2 else chain[::-1], dtype=float)
         seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
@@ -345,20 +363,14 @@ def _(fit: SurfaceFit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 1
             out.append(0.0)
             continue
         t = np.concatenate([[0.0], np.cumsum(seg)]) / seg.sum()
-        ref = CubicSpline(t, pts, bc_type="not-a-knot" if len(pts) > 3 else "natural")
-        m = per_segment * (len(pts) - 1) + 1
-        ref_xyz = ref(np.linspace(0.0, 1.0, 4 * m))
-        s = np.linspace(0.0, 1.0, 4 * m)
-        uv = np.column_stack([s, np.zeros_like(s)]) if i == 0 else \
-            np.column_stack([np.ones_like(s), s]) if i == 1 else \
-            np.column_stack([s, np.ones_like(s)]) if i == 2 else np.column_stack([np.zeros_like(s), s])
-        face_xyz = fit.evaluate(uv)
-        a = cKDTree(ref_xyz).query(face_xyz[::4])[0].max()
-        b = cKDTree(face_xyz).query(ref_xyz[::4])[0].max()
+        # The C2 interpolating cubic (not-a-knot ends; a parabola through three points).
+        ref = make_interp_spline(t, pts, k=min(3, len(pts) - 1))
+        ref_xyz = ref(np.linspace(0.0, 1.0, per_segment * (len(pts) - 1) + 1))
+        face_xyz = fit.evaluate(np.column_stack(edges[i]))
+        a = _near_polyline_distance(face_xyz, ref_xyz).max()
+        b = _near_polyline_distance(ref_xyz, face_xyz).max()
         out.append(float(max(a, b)))
     return np.asarray(out)
-
-
 
 
 def bend_between_points(fit, points: np.ndarray, *, grid: int = 15) -> tuple[float, float, float]:

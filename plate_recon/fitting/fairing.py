@@ -198,9 +198,20 @@ def curve_fairing_matrix(n_ctrl: int) -> np.ndarray:
     return derivative_gram(clamped_uniform_knots(n_ctrl), 3)
 
 
-def surface_fairing_matrix(nu: int, nv: int, *, lengths: tuple[float, float] = (1.0, 1.0)
-                           ) -> scipy.sparse.csr_matrix:
-    """Exact jerk energy of a clamped uniform bicubic as a sparse ``(nu*nv, nu*nv)`` matrix.
+def _surface_fairing_terms(nu: int, nv: int, lengths: tuple[float, float]) -> list:
+    """``(G_u, G_v, weight)`` of the jerk energy's four terms (:func:`surface_fairing_matrix`)."""
+    ku, kv = clamped_uniform_knots(nu), clamped_uniform_knots(nv)
+    gu = [derivative_gram(ku, k) for k in range(4)]
+    gv = [derivative_gram(kv, k) for k in range(4)]
+    r = float(lengths[0]) / float(lengths[1])
+    return [(gu[3], gv[0], 1.0), (gu[2], gv[1], 3.0 * r**2), (gu[1], gv[2], 3.0 * r**4),
+            (gu[0], gv[3], r**6)]
+
+
+def surface_fairing_matrix(nu: int, nv: int, *, lengths: tuple[float, float] = (1.0, 1.0),
+                           dense: bool = False) -> scipy.sparse.csr_matrix | np.ndarray:
+    """Exact jerk energy of a clamped uniform bicubic as a sparse ``(nu*nv, nu*nv)`` matrix
+    (``dense=True``: a dense array, faster to build for small nets).
 
     ``E = integral (f_xxx^2 + 3 f_xxy^2 + 3 f_xyy^2 + f_yyy^2) dx dy`` for each coordinate,
     with ``x = L_u u``, ``y = L_v v`` (``lengths`` = the plate's size along u and v, mm) so
@@ -211,13 +222,10 @@ def surface_fairing_matrix(nu: int, nv: int, *, lengths: tuple[float, float] = (
     thin-plate energy, ``f_xx^2 + 2 f_xy^2 + f_yy^2``, biases every bilge and hull plate
     toward a plane), while between sparse points it gives the smoothest continuation.
     """
-    ku, kv = clamped_uniform_knots(nu), clamped_uniform_knots(nv)
-    gu = [derivative_gram(ku, k) for k in range(4)]
-    gv = [derivative_gram(kv, k) for k in range(4)]
-    r = float(lengths[0]) / float(lengths[1])
+    terms = _surface_fairing_terms(nu, nv, lengths)
+    if dense:
+        return sum(c * np.kron(a, b) for a, b, c in terms)
     sp = scipy.sparse
-    terms = [(gu[3], gv[0], 1.0), (gu[2], gv[1], 3.0 * r**2), (gu[1], gv[2], 3.0 * r**4),
-             (gu[0], gv[3], r**6)]
     return sum(c * sp.kron(sp.csr_matrix(a), sp.csr_matrix(b)) for a, b, c in terms).tocsr()
 
 
