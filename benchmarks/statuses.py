@@ -198,16 +198,19 @@ def confusion(rows: list[Row], key) -> list[str]:
     groups: dict[str, list[Row]] = defaultdict(list)
     for r in rows:
         groups[key(r)].append(r)
-    lines = ["| group | plates | ok | review | failed | wrong | wrong and ok | ok (%) |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| group | plates | ok | review | failed | wrong | wrong and ok | ok (%) | right faces ok (%) |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for name in sorted(groups) + ["all"]:
         sel = rows if name == "all" else groups[name]
         c = Counter(r.status for r in sel)
         wrong = sum(bool(r.wrong) for r in sel)
         wrong_ok = sum(bool(r.wrong) and r.status == "ok" for r in sel)
+        right = [r for r in sel if r.wrong is False]
+        right_ok = sum(r.status == "ok" for r in right)
         lines.append(f"| {'**all**' if name == 'all' else name} | {len(sel)} | {c['ok']} | "
                      f"{c['review']} | {c['failed']} | {wrong} | {wrong_ok} | "
-                     f"{100.0 * c['ok'] / max(len(sel), 1):.1f} |")
+                     f"{100.0 * c['ok'] / max(len(sel), 1):.1f} | "
+                     f"{100.0 * right_ok / max(len(right), 1):.1f} |")
     return lines
 
 
@@ -261,6 +264,97 @@ def report(rows: list[Row], title: str) -> list[str]:
             "Wrong faces reported ok:", "", *wrong_ok_list(rows), "", timing(rows), ""]
 
 
+def intro() -> list[str]:
+    """The statuses, the checks and their limits (from plate_recon.checks.limits)."""
+    from plate_recon.checks import limits as lim
+    from plate_recon.config import ReconConfig
+
+    c = ReconConfig()
+    return [
+        "# Plate statuses and self-checks",
+        "",
+        "Every plate `plate_recon.reconstruct` (and `plate-recon reconstruct` / `batch`) converts "
+        "gets a status (issue 11; code in `plate_recon/checks/`, limits in "
+        "`plate_recon/checks/limits.py`, the tolerances a user sets in `ReconConfig`):",
+        "",
+        "| status | files | exit status | meaning |", "|---|---|---|---|",
+        "| `ok` | written | 0 | no check doubts the face |",
+        "| `review` | written | 3 | a check says the face may be wrong: `reason` (report, "
+        "summary.csv) names it with its figure; report.html lists these plates first; "
+        "`--strict` (`ReconConfig(strict=True)`) makes it `failed` |",
+        "| `failed` | none | 1 | not one plate (or unusable input); the message names the file "
+        "and the reason (`CheckError` in Python) |",
+        "",
+        "`batch` exits 1 when any plate failed, else 3 when any plate is to review (also one "
+        "done by an earlier run: its report keeps its status), else 0; 2 is a usage error.",
+        "",
+        "## The checks",
+        "",
+        "Each is a small function returning a `Check(name, value, limit, passed, message)`; "
+        "all of them are in the JSON report under `checks`. Lengths in mm.",
+        "",
+        "| check | figure | passes when | a failure means | status |", "|---|---|---|---|---|",
+        f"| `single_cloud` | longest link of the points' minimum spanning tree / its median link | "
+        f"<= {lim.CLOUD_GAP_RATIO:g} (or fewer than {lim.CLOUD_MIN_PART} points beyond it) | two "
+        "plates in one file | failed |",
+        f"| `one_sided` | 95th percentile angle of the local normals to the plate normal (deg) | "
+        f"<= {lim.SHEET_NORMAL_SPREAD_DEG:g} | a sphere, a closed shape, a random cloud | failed |",
+        f"| `interior_inside` | smallest margin of an interior point's foot inside the face's edge | "
+        f">= max({lim.INSIDE_MIN_SPACING:g} x spacing, {lim.INSIDE_NOISE_FACTOR:g} x noise) | a "
+        "boundary point labelled interior: relabelled boundary, re-ordered, refitted and checked "
+        f"again (at most {lim.MAX_REPAIRS} rounds, kept only when fewer checks fail) | review |",
+        f"| `points_rms` | RMS distance of the points to the face | <= sqrt(check_rms_mm^2 + "
+        f"noise^2) = sqrt({c.check_rms_mm:g}^2 + noise^2) | the face does not follow its points "
+        "(underfit, wrong outline) | review |",
+        f"| `points_max` | largest point distance | <= check_max_mm + "
+        f"{lim.POINTS_MAX_NOISE_FACTOR:g} x noise ({c.check_max_mm:g} + ...) | an outlier, or a "
+        "face that misses part of the plate | review |",
+        f"| `between_points` | closed-form leave-one-out error of the interior points along the "
+        f"normal (hat matrix of the face's own fairing least squares), RMS, noise taken out | "
+        f"<= check_rms_mm ({c.check_rms_mm:g}) | the points do not pin the face between them | "
+        "review |",
+        f"| `sampling` | {lim.BEND_FRACTION:g} x how far the face bends between neighbouring "
+        "points (sagitta of its 90th-percentile curvature over the 90th-percentile gap) | <= "
+        f"check_rms_mm ({c.check_rms_mm:g}) | too few points for the plate's curvature | review |",
+        f"| `edges_between_points` | largest distance between each face edge and the C2 spline "
+        f"through its boundary points | <= check_max_mm ({c.check_max_mm:g}) | an edge that "
+        "wiggles between its points, or a corner the outline missed | review |",
+        f"| `rim_loop` | longest step of the rim loop / spacing (and the loop must not cross "
+        f"itself) | <= {lim.RIM_MAX_STEP_SPACINGS:g} | the loop jumps over part of the outline | "
+        "review |",
+        f"| `corner_angles` | interior angles at the corners (deg) | {lim.CORNER_MIN_DEG:g} to "
+        f"{lim.CORNER_MAX_DEG:g} | a corner on a straight edge, or a spike | review |",
+        f"| `face_folds` | smallest area element of the face / its median | >= "
+        f"{lim.FACE_MIN_JACOBIAN:g} | a fold, or a pinched (180 deg) corner | review |",
+        f"| `face_turn` | largest angle of the face normal to its mean (deg) | <= "
+        f"{lim.FACE_MAX_TURN_DEG:g} | the face bends back on itself | review |",
+        "",
+        "*noise*: the noise sigma the face's own smoother sees in its residuals "
+        "(RSS / (n - trace H)), or where it has fewer than 3 residual degrees of freedom the "
+        "points' RMS distance. *spacing*: median nearest-neighbour distance. The two checks that "
+        "depend on how the face is bounded (`inside_margins`, `edge_deviation` in "
+        "`plate_recon/checks/measures.py`) dispatch on the fit's type, so a trimmed or "
+        "n-sided face can register its own; the others read only `poles`, `knots_u`, `knots_v`, "
+        "`uv` and the point distances, and take any number of corners and chains.",
+        "",
+        "## How the limits were set, and what they cannot see",
+        "",
+        "Tuned on the independent generator's `dev` split (and the project's own synthetic and "
+        "hull-cut plates); the `heldout` split below was run once, with the limits fixed, and "
+        "never tuned on. *wrong*: more than 2 mm RMS or more than 10 mm anywhere from the true "
+        "plate (true surface samples to the face; the face's edge to the true outline; a true "
+        "hole the face spans).",
+        "",
+        "Not seen by any check: a hole in the plate, or a notch about one point spacing wide, "
+        "whose rim the classifier labels interior: the points then look like an evenly measured "
+        "plate with a point or two missing, and the face spans the hole or the notch (these are "
+        "the `outline-holes` and `outline-notched` wrong faces reported ok below). They need the "
+        "classifier to label hole rims (label 3) and n corners, and a trimmed face; the checks "
+        "then judge that face through the same dispatching functions.",
+        "",
+    ]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--folders", nargs="*", default=[], type=Path,
@@ -301,7 +395,7 @@ def main(argv: list[str] | None = None) -> int:
              f" ({len(rows)} plates in {elapsed:.0f} s)", ""]
     for label, sel in groups.items():
         lines += report(sel, label)
-    text = "\n".join(lines)
+    text = "\n".join(intro() + lines)
     print(text)
     if args.markdown is not None:
         from plate_recon.io import write_text_atomic

@@ -34,3 +34,34 @@ def test_accuracy_benchmark_writes_edge_split_and_floor(tmp_path, capsys):
     assert inplane >= floor
     assert interior < 1.0 and normal < 1.5
     assert "analytic plates only" in capsys.readouterr().err
+
+
+def test_statuses_benchmark_measures_faces_against_truth_files(tmp_path):
+    """A plate whose truth file matches its points is a right face; the same points with a
+    truth 30 mm away are a wrong face reported ok, and the table says so."""
+    import numpy as np
+    from conftest import warped_grid_plate
+
+    statuses = _load("statuses")
+    points, _, surface = warped_grid_plate()
+    g = np.linspace(0.0, 1.0, 41)
+    uu, vv = np.meshgrid(g, g, indexing="ij")
+    dense = surface(uu.ravel(), vv.ravel())
+    t = np.linspace(0.0, 1.0, 200, endpoint=False)
+    ring = np.vstack([surface(t, 0 * t), surface(1 + 0 * t, t), surface(1 - t, 1 + 0 * t),
+                      surface(0 * t, 1 - t)])
+    folder = tmp_path / "plates" / "analytic"
+    folder.mkdir(parents=True)
+    for name, shift in (("good-000", 0.0), ("moved-001", 30.0)):
+        (folder / f"{name}.csv").write_text(
+            "".join(f"{x:.6f} {y:.6f} {z:.6f}\n" for x, y, z in points))
+        np.savez(folder / f"{name}.truth.npz", surface_points=dense + [0, 0, shift],
+                 outline=ring + [0, 0, shift])
+    out = tmp_path / "statuses.md"
+    assert statuses.main(["--folders", str(tmp_path / "plates"), "--markdown", str(out)]) == 0
+    text = out.read_text()
+    assert "| ok | 1 | 1 |" in text                        # one right face, one wrong face ok
+    wrong_ok = next(line for line in text.splitlines() if line.startswith("| moved-001 |"))
+    assert 29.0 < float(wrong_ok.split("|")[3]) < 30.5  # true RMS of the moved truth (mm)
+    row = next(line for line in text.splitlines() if line.startswith("| plates/analytic |"))
+    assert row.split("|")[2:8] == [" 2 ", " 2 ", " 0 ", " 0 ", " 1 ", " 1 "]
