@@ -12,12 +12,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .config import DEFAULT_CONFIG, DEFAULT_METHOD, ReconConfig
+from .config import DEFAULT_CONFIG, DEFAULT_CORNER_RULE, DEFAULT_METHOD, ReconConfig
 from .dedup import Dedup, point_spacing, remove_duplicates
 from .errors import FitError, InputError
 from .geometry.frames import plate_frame
 from .io import PointCloud, as_point_array, read_points
-from .labels import BOUNDARY, CORNER, INTERIOR, label_names
+from .labels import BOUNDARY, CORNER, HOLE, INTERIOR, label_names
 from .ordering import BoundaryChains, boundary_chains
 
 if TYPE_CHECKING:
@@ -56,12 +56,14 @@ class Classification:
 
     Attributes:
         points: ``(n, 3) float`` input points, mm.
-        labels: ``(n,) int8`` 0 interior, 1 boundary, 2 corner, for every input point
-            (a removed duplicate has the label of the point it duplicates).
+        labels: ``(n,) int8`` 0 interior, 1 boundary, 2 corner, 3 hole (on a hole's rim), for
+            every input point (a removed duplicate has the label of the point it duplicates).
         index: ``(n,) float`` topological index of every input point.
-        corners: ``(4,) int`` input indices of the corners in loop order.
-        chains: four ``(k_i,) int`` arrays of input indices, corner to corner, each starting
+        corners: ``(c,) int`` input indices of the corners in loop order (four on a four-sided
+            plate).
+        chains: ``c`` arrays ``(k_i,) int`` of input indices, corner to corner, each starting
             where the previous ended.
+        holes: one ``(h,) int`` array of input indices per hole, its rim in order.
         dedup: the duplicate removal (``dedup.kept`` maps unique -> input indices).
         ordering: the boundary in unique-point indices.
         origin: ``(3,) float`` local origin subtracted before computing (mm).
@@ -81,6 +83,7 @@ class Classification:
     ordering: BoundaryChains
     origin: np.ndarray
     method: str
+    holes: tuple[np.ndarray, ...] = ()
     units: str = "mm"
     source: str | None = None
     config: ReconConfig = DEFAULT_CONFIG
@@ -89,7 +92,7 @@ class Classification:
 
     @property
     def is_boundary(self) -> np.ndarray:
-        """``(n,) bool``: boundary or corner."""
+        """``(n,) bool``: boundary, corner or hole rim."""
         return self.labels != INTERIOR
 
     @property
@@ -109,6 +112,7 @@ class Classification:
             "index": [round(float(v), 6) for v in self.index],
             "corners": [int(c) for c in self.corners],
             "boundary": [[int(i) for i in chain] for chain in self.chains],
+            "holes": [[int(i) for i in hole] for hole in self.holes],
             "checks": [c.report() for c in self.checks],
             "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
         }
@@ -317,7 +321,7 @@ def classify(
     method: str = DEFAULT_METHOD,
     config: ReconConfig = DEFAULT_CONFIG,
     units: str = "mm",
-    corner_rule: str = "lowest-index",
+    corner_rule: str = DEFAULT_CORNER_RULE,
 ) -> Classification:
     """Steps 1-5: duplicates, index, boundary classification, corners and chains.
 
@@ -326,12 +330,15 @@ def classify(
         method: boundary classifier (``plate_recon.classifiers.available_methods()``).
         config: tolerances and options.
         units: unit of ``points`` (scaled to mm).
-        corner_rule: ``"lowest-index"`` (paper) or ``"turning"`` (also concave corners).
+        corner_rule: ``"shape"`` (default: where the outline turns, any number of
+            corners), ``"lowest-index"`` (the paper's four) or ``"turning"``
+            (:data:`plate_recon.config.CORNER_RULES`).
 
     Raises:
         InputError, ClassificationError, OrderingError.
     """
     from .classifiers import classify_boundary
+    from .geometry.triangulation import plate_mesh
     from .index import topological_index
 
     timer = _Timer()
@@ -348,14 +355,19 @@ def classify(
         origin = np.round(centroid, 0)  # local frame: far-from-zero ship coordinates keep their precision
         local = dedup.points - origin
     with timer.step("index"):
-        index_u = topological_index(local, config=config)
+        # one triangulation of the plate for the index, the classifier and the ordering
+        mesh = plate_mesh(local)
+        index_u = topological_index(local, config=config, mesh=mesh)
     with timer.step("classify"):
-        boundary_u = np.asarray(classify_boundary(local, index_u, method=method, config=config))
+        boundary_u = np.asarray(
+            classify_boundary(local, index_u, method=method, config=config, mesh=mesh)
+        )
     with timer.step("order"):
         chains_u = boundary_chains(
-            local, index_u, boundary_u, seed=config.seed, corner_rule=corner_rule
+            local, index_u, boundary_u, seed=config.seed, corner_rule=corner_rule, mesh=mesh,
+            n_corners=config.n_corners,
         )
-    labels_u = _labels_u(boundary_u, chains_u)
+    labels_u = _labels_u(len(local), chains_u)
     kept = dedup.kept
     return Classification(
         points=cloud.points,
@@ -363,6 +375,7 @@ def classify(
         index=index_u[dedup.inverse],
         corners=kept[chains_u.corners],
         chains=tuple(kept[c] for c in chains_u.chains),
+        holes=tuple(kept[h] for h in chains_u.holes),
         dedup=dedup,
         ordering=chains_u,
         origin=origin,
@@ -375,8 +388,12 @@ def classify(
     )
 
 
-def _labels_u(boundary_u: np.ndarray, chains_u: BoundaryChains) -> np.ndarray:
-    labels_u = np.where(boundary_u, BOUNDARY, INTERIOR).astype(np.int8)
+def _labels_u(n: int, chains_u: BoundaryChains) -> np.ndarray:
+    """``(n,) int8`` labels of the distinct points from their ordered boundary."""
+    labels_u = np.full(n, INTERIOR, dtype=np.int8)
+    labels_u[chains_u.loop] = BOUNDARY
+    for hole in chains_u.holes:
+        labels_u[hole] = HOLE
     labels_u[chains_u.corners] = CORNER
     return labels_u
 
@@ -396,14 +413,28 @@ def _with_boundary(cls: Classification, boundary_u: np.ndarray, corner_rule: str
     """``cls`` re-ordered with another boundary (distinct-point mask ``boundary_u``)."""
     from dataclasses import replace
 
+    from .geometry.triangulation import plate_mesh
+
     local = cls.dedup.points - cls.origin
     index_u = cls.index[cls.dedup.kept]
     chains_u = boundary_chains(local, index_u, boundary_u, seed=cls.config.seed,
-                               corner_rule=corner_rule)
+                               corner_rule=corner_rule, mesh=plate_mesh(local),
+                               n_corners=cls.config.n_corners)
     kept = cls.dedup.kept
-    return replace(cls, labels=_labels_u(boundary_u, chains_u)[cls.dedup.inverse],
+    return replace(cls, labels=_labels_u(len(local), chains_u)[cls.dedup.inverse],
                    corners=kept[chains_u.corners], chains=tuple(kept[c] for c in chains_u.chains),
-                   ordering=chains_u)
+                   holes=tuple(kept[h] for h in chains_u.holes), ordering=chains_u)
+
+
+def _require_four_sided(cls: Classification, config: ReconConfig) -> None:
+    """Raise FitError unless the Coons path can fit the plate (four corners, no hole)."""
+    four_sided = len(cls.corners) == 4 and not cls.holes
+    if not four_sided or config.outline == "trimmed":
+        where = f"{cls.source}: " if cls.source else ""
+        raise FitError(
+            f"{where}the plate has {len(cls.corners)} corners and {len(cls.holes)} hole(s): "
+            "only four-sided plates without holes can be fitted by this build (Coons path)"
+        )
 
 
 def _fit_face(cls: Classification, config: ReconConfig) -> tuple[SurfaceFit, np.ndarray]:
@@ -440,7 +471,7 @@ def reconstruct(
     method: str = DEFAULT_METHOD,
     config: ReconConfig = DEFAULT_CONFIG,
     units: str = "mm",
-    corner_rule: str = "lowest-index",
+    corner_rule: str = DEFAULT_CORNER_RULE,
 ) -> ReconstructionResult:
     """The whole method: points -> classified boundary -> Coons-based B-spline surface.
 
@@ -460,6 +491,7 @@ def reconstruct(
     """
     start = time.perf_counter()
     cls = classify(points, method=method, config=config, units=units, corner_rule=corner_rule)
+    _require_four_sided(cls, config)
     timings = dict(cls.timings_s)
     t0 = time.perf_counter()
     fit, distances_u = _fit_face(cls, config)
@@ -499,6 +531,7 @@ def _self_check(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray,
 
     def refit(boundary_u: np.ndarray):
         new_cls = _with_boundary(cls, boundary_u, corner_rule)
+        _require_four_sided(new_cls, config)
         new_fit, new_dist = _fit_face(new_cls, config)
         return (new_cls, new_fit, new_dist), _evidence(new_cls, new_fit, new_dist)
 

@@ -62,10 +62,8 @@ class FaceEvidence:
 
     @property
     def interior(self) -> np.ndarray:
-        """``(m,)`` int indices of the points on no chain (the interior points)."""
-        on_rim = np.zeros(len(self.points), dtype=bool)
-        on_rim[np.concatenate(self.chains)] = True
-        return np.flatnonzero(~on_rim)
+        """``(m,)`` int indices of the interior points (label 0: on no outline or hole rim)."""
+        return np.flatnonzero(self.labels == 0)
 
     def chains_xyz(self) -> list[np.ndarray]:
         return [self.points[c] for c in self.chains]
