@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import struct
 from pathlib import Path
@@ -277,3 +278,24 @@ def test_plain_files_keep_their_meaning(tmp_path):
     g = tmp_path / "q.xyz"
     g.write_text("100 5 7 3\n200 9 1 4\n300 2 8 5\n")
     np.testing.assert_array_equal(read_points(g).points, [[100, 5, 7], [200, 9, 1], [300, 2, 8]])
+
+
+def test_columns_on_the_command_line(tmp_path, capsys):
+    from plate_recon.cli import EXIT_USAGE, main
+
+    # Whole-mm coordinates after an unsorted point number: only --columns can tell.
+    pts = np.round(_kcs())
+    ids = np.random.default_rng(5).permutation(len(pts)) + 1
+    f = tmp_path / "mm.txt"
+    f.write_text("".join(f"{j} {x:.0f} {y:.0f} {z:.0f}\n" for j, (x, y, z) in zip(ids, pts)))
+    report = tmp_path / "c.json"
+    assert main(["classify", str(f), "--columns", "x=2,y=3,z=4", "--report", str(report)]) == 0
+    assert json.loads(report.read_text())["points"] == len(pts)
+    out = tmp_path / "p.step"
+    assert main(["reconstruct", str(f), "--columns", "2,3,4", "-o", str(out),
+                 "--report", str(report)]) in (0, 3)
+    assert out.exists() and json.loads(report.read_text())["surface"]["rmse"] < 1.0
+    with pytest.raises(SystemExit) as exit_:
+        main(["classify", str(f), "--columns", "2,3"])
+    assert exit_.value.code == EXIT_USAGE
+    assert "three column numbers" in capsys.readouterr().err
