@@ -314,11 +314,16 @@ def intro() -> list[str]:
         f"<= check_rms_mm ({c.check_rms_mm:g}) | the points do not pin the face between them | "
         "review |",
         f"| `sampling` | {lim.BEND_FRACTION:g} x how far the face bends between neighbouring "
-        "points (sagitta of its 90th-percentile curvature over the 90th-percentile gap) | <= "
-        f"check_rms_mm ({c.check_rms_mm:g}) | too few points for the plate's curvature | review |",
+        "points (sagitta of its 90th-percentile curvature over the 90th-percentile gap: the "
+        "mean distance to 4 neighbours, or the empty circles between rows of points, whichever "
+        f"is wider) | <= check_rms_mm ({c.check_rms_mm:g}) | too few points for the plate's "
+        "curvature | review |",
         f"| `edges_between_points` | largest distance between each face edge and the C2 spline "
         f"through its boundary points | <= check_max_mm ({c.check_max_mm:g}) | an edge that "
         "wiggles between its points, or a corner the outline missed | review |",
+        f"| `edge_sampling` | {lim.EDGE_BOW_FRACTION:g} x the largest bow of that spline from the "
+        f"chord between two neighbouring boundary points | <= check_max_mm ({c.check_max_mm:g}) "
+        "| too few points on an edge: a blunt corner missed, or a curve unpinned | review |",
         f"| `rim_loop` | longest step of the rim loop / spacing (and the loop must not cross "
         f"itself) | <= {lim.RIM_MAX_STEP_SPACINGS:g} | the loop jumps over part of the outline | "
         "review |",

@@ -58,7 +58,7 @@ def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
     assert result.status == OK and result.reason == "" and result.repairs == ()
     names = [c.name for c in result.checks]
     assert names == ["single_cloud", "one_sided", "interior_inside", "points_rms", "points_max",
-                     "between_points", "sampling", "edges_between_points", "rim_loop",
+                     "between_points", "sampling", "edges_between_points", "edge_sampling", "rim_loop",
                      "corner_angles", "face_folds", "face_turn"]
     assert all(c.passed for c in result.checks)
     report = result.report()
@@ -276,3 +276,19 @@ def test_batch_writes_review_plates_and_counts_them_apart(tmp_path, capsys):
     assert "review: b_outlier: points_max" in capsys.readouterr().err
     assert main(["batch", str(folder), "-o", str(out), "--strict", "--force"]) == EXIT_ERROR
     assert not (out / "b_outlier.step").exists()
+
+
+def test_edge_sagitta_sees_a_sparse_edge_that_could_hide_a_corner():
+    from plate_recon.checks.measures import edge_sagitta
+
+    # Three points 1.5 m apart with a 30 deg turn at the middle one: straight with a corner,
+    # or a smooth bow? The two differ by ~100 mm between the points.
+    turn = np.radians(30.0)
+    sparse = np.array([[0.0, 0, 0], [1500.0, 0, 0],
+                       [1500.0 + 1500 * np.cos(turn), 1500 * np.sin(turn), 0]])
+    bow, chain = edge_sagitta([np.array([[0.0, -9e3, 0], [0.0, 0, 0]]), sparse])
+    assert chain == 1 and 60.0 < bow < 150.0
+    # The same smooth bend measured every 150 mm bows a millimetre or two between points.
+    t = np.linspace(0.0, 1.0, 21)
+    arc = np.column_stack([3000 * t, 400 * t ** 2, 0 * t])
+    assert edge_sagitta([arc])[0] < 2.0

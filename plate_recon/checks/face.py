@@ -15,6 +15,7 @@ from .limits import (
     BEND_FRACTION,
     CORNER_MAX_DEG,
     CORNER_MIN_DEG,
+    EDGE_BOW_FRACTION,
     FACE_MAX_TURN_DEG,
     FACE_MIN_JACOBIAN,
     INSIDE_MIN_SPACING,
@@ -26,6 +27,7 @@ from .measures import (
     LeaveOneOut,
     bend_between_points,
     edge_deviation,
+    edge_sagitta,
     face_turning,
     inside_margins,
     interior_loo,
@@ -161,7 +163,7 @@ def sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
     """The points dense enough for the plate's curvature: the face's error between points is
     estimated as ``BEND_FRACTION`` of how far it bends between neighbouring points
     (:func:`~plate_recon.checks.measures.bend_between_points`), within ``check_rms_mm``."""
-    sag, kappa, gap = bend_between_points(ev.fit, ev.points)
+    sag, kappa, gap = bend_between_points(ev.fit, ev.points, ev.loop)
     value = BEND_FRACTION * sag
     ok = value <= config.check_rms_mm
     radius = f"{1e-3 / kappa:.2g} m" if kappa > 0 else "flat"
@@ -186,6 +188,22 @@ def edges_between_points(ev: FaceEvidence, config: ReconConfig) -> Check:
     if not ok:
         message += " (a wiggle between points, or a corner the outline missed)"
     return check("edges_between_points", value, config.check_max_mm, ok=ok, message=message)
+
+
+def edge_sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
+    """The boundary points dense enough to pin each edge: between two neighbouring points an
+    edge may run straight or curved (:func:`~plate_recon.checks.measures.edge_sagitta`, how
+    far the smoothest curve through the points bows from the chord); the edge's error is
+    estimated as ``EDGE_BOW_FRACTION`` of the largest bow, within ``check_max_mm``. A blunt
+    corner missed on a sparse edge, or a curved edge measured with too few points."""
+    bow, chain = edge_sagitta(ev.chains_xyz())
+    value = EDGE_BOW_FRACTION * bow
+    ok = value <= config.check_max_mm
+    message = (f"edge {chain + 1} bows {bow:.1f} mm between two neighbouring points: estimated "
+               f"{value:.1f} mm along the edge")
+    if not ok:
+        message += " (too few points on it: a corner missed, or a curve unpinned?)"
+    return check("edge_sampling", value, config.check_max_mm, ok=ok, message=message)
 
 
 def rim_loop(ev: FaceEvidence) -> tuple[Check, Check]:
@@ -245,5 +263,6 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
     inside, offenders = interior_inside(ev, noise)
     checks = (inside, points_rms(ev, noise, config), points_max(ev, noise, config),
               between_points(loo, noise, config), sampling(ev, config),
-              edges_between_points(ev, config), *rim_loop(ev), *face_shape(ev))
+              edges_between_points(ev, config), edge_sampling(ev, config), *rim_loop(ev),
+              *face_shape(ev))
     return checks, offenders

@@ -40,11 +40,17 @@ MAX_REPAIRS = 2
 POINTS_MAX_NOISE_FACTOR = 4.0
 
 #: The face's error between points is estimated as this fraction of how far it bends between
-#: neighbouring points (``measures.bend_between_points``: the sagitta over the wider gaps).
-#: On the dev plates the true RMS error of the sparse curved ones was 2-4 % of it (the
-#: fit reproduces every quadric, so only the change of curvature between points is
-#: missed); 4.5 % keeps every one of them that was over 2 mm RMS from passing.
-BEND_FRACTION = 0.045
+#: neighbouring points (``measures.bend_between_points``: the sagitta over the wider gaps,
+#: the gaps between rows included). On the dev plates the true RMS error of the sparse
+#: curved plates was 2-4 % of it (the fit reproduces every quadric, so only the change of
+#: curvature between points is missed), of a plate measured in three rows 36 %; 5 % keeps
+#: every dev plate over 2 mm RMS from passing.
+BEND_FRACTION = 0.05
+#: An edge's error between its points is estimated as this fraction of how far the smoothest
+#: curve through them bows from the chord between two neighbours (``measures.edge_sagitta``):
+#: right dev faces bowed up to 67 mm, faces that rounded off a missed blunt corner 89 mm and
+#: more; 0.13 x 77 mm = check_max_mm.
+EDGE_BOW_FRACTION = 0.13
 
 #: The rim loop's longest step, in spacings: a longer one jumps over part of the outline.
 RIM_MAX_STEP_SPACINGS = 4.5

@@ -17,7 +17,7 @@ import scipy.linalg
 import scipy.sparse
 from scipy.interpolate import make_interp_spline
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
-from scipy.spatial import cKDTree
+from scipy.spatial import Delaunay, cKDTree
 
 from plate_recon.fitting import SurfaceFit, surface_distances
 from plate_recon.fitting.fairing import (
@@ -34,11 +34,13 @@ __all__ = [
     "bend_between_points",
     "cloud_gap",
     "edge_deviation",
+    "edge_sagitta",
     "face_turning",
     "inside_margins",
     "interior_loo",
     "loop_geometry",
     "normal_spread_deg",
+    "widest_gaps",
 ]
 
 
@@ -373,12 +375,15 @@ def _(fit: SurfaceFit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 6
     return np.asarray(out)
 
 
-def bend_between_points(fit, points: np.ndarray, *, grid: int = 15) -> tuple[float, float, float]:
+def bend_between_points(fit, points: np.ndarray, loop: np.ndarray | None = None, *,
+                        grid: int = 15) -> tuple[float, float, float]:
     """How much the face bends between neighbouring points: ``(sagitta, kappa, gap)``.
 
     ``kappa``: the 90th percentile of the face's largest principal curvature (1/mm) on a
     ``grid x grid`` sample; ``gap``: the 90th percentile over the points of the mean distance
-    to their 4 nearest neighbours (mm, the wider gaps between points); ``sagitta``:
+    to their 4 nearest neighbours, or (given the rim ``loop``) of the widest empty circles
+    between the points (:func:`widest_gaps`: the gaps between rows), whichever is larger
+    (mm, the wider gaps between points); ``sagitta``:
     ``kappa gap^2 / 8``, how far the face curves away from a chord between two such
     neighbours (mm). The points fix the face at themselves; between them its shape is the
     fit's continuation, and the more it bends there, the less the points pin it (a sparse
@@ -402,4 +407,67 @@ def bend_between_points(fit, points: np.ndarray, *, grid: int = 15) -> tuple[flo
     k = int(min(4, len(pts) - 1))
     dist = cKDTree(pts).query(pts, k=k + 1)[0][:, 1:]
     gap = float(np.percentile(dist.mean(axis=1), 90))
+    if loop is not None:
+        gap = max(gap, widest_gaps(pts, loop))
     return kappa * gap * gap / 8.0, kappa, gap
+
+
+def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> tuple[float, int]:
+    """How far the smoothest curve through an edge's points bows away from the straight line
+    between two neighbouring points: ``(sagitta_mm, chain)`` of the worst segment.
+
+    Between two measured points an edge may run straight (a corner at each point) or
+    smoothly curved (the C2 spline through its points); where the two differ by more than
+    the tolerance the points cannot tell the face's edge: a blunt corner missed in a sparse
+    edge, or a curved edge measured too sparsely. Densely measured edges bow little between
+    neighbours however curved they are.
+    """
+    worst, where = 0.0, -1
+    for i, chain in enumerate(chains_xyz):
+        pts = np.asarray(chain, dtype=float)
+        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if len(pts) < 3 or not np.all(seg > 0):
+            continue
+        t = np.concatenate([[0.0], np.cumsum(seg)])
+        spline = make_interp_spline(t, pts, k=min(3, len(pts) - 1))
+        f = np.linspace(0.0, 1.0, per_segment + 1)[1:-1]
+        s = (t[:-1, None] + f[None, :] * seg[:, None]).ravel()
+        chord = (pts[:-1, None, :] + f[None, :, None] * (pts[1:] - pts[:-1])[:, None, :]).reshape(-1, 3)
+        bow = float(np.linalg.norm(spline(s) - chord, axis=1).max())
+        if bow > worst:
+            worst, where = bow, i
+    return worst, where
+
+
+def widest_gaps(points: np.ndarray, loop: np.ndarray) -> float:
+    """The 90th percentile diameter (mm) of the empty circles between the points inside the
+    rim: circumcircles of the Delaunay triangles (plate plane) whose centroids lie inside
+    the rim loop, a sliver's capped by its longest edge. Rows of points measured along
+    frames leave gaps between the rows that the distance to the nearest neighbours (all in
+    the same row) does not see."""
+    centroid, frame = plate_frame(points)
+    xy = (points - centroid) @ frame[:2].T
+    try:
+        tri = Delaunay(xy)
+    except Exception:  # noqa: BLE001 - degenerate projection
+        return 0.0
+    a, b, c = (xy[tri.simplices[:, j]] for j in range(3))
+    inside = _inside_polygon((a + b + c) / 3.0, xy[loop])
+    if not inside.any():
+        return 0.0
+    a, b, c = a[inside], b[inside], c[inside]
+    la, lb, lc = (np.linalg.norm(p - q, axis=1) for p, q in ((b, c), (c, a), (a, b)))
+    area2 = np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+    radius = np.minimum(la * lb * lc / np.maximum(2.0 * area2, 1e-300),
+                        0.5 * np.maximum.reduce([la, lb, lc]))
+    return float(2.0 * np.percentile(radius, 90))
+
+
+def _inside_polygon(xy: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Even-odd rule: ``(m,) bool``, points ``(m, 2)`` inside the closed polygon ``(k, 2)``."""
+    a, b = poly, np.roll(poly, -1, axis=0)
+    x, y = xy[:, 0:1], xy[:, 1:2]
+    crosses = (a[:, 1] > y) != (b[:, 1] > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xs = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
+    return (np.sum(crosses & (x < xs), axis=1) % 2) == 1
