@@ -48,9 +48,10 @@ POINTS_MAX_NOISE_FACTOR = 4.0
 BEND_FRACTION = 0.05
 #: An edge's error between its points is estimated as this fraction of how far the smoothest
 #: curve through them bows from the chord between two neighbours (``measures.edge_sagitta``):
-#: right dev faces bowed up to 67 mm, faces that rounded off a missed blunt corner 89 mm and
-#: more; 0.13 x 77 mm = check_max_mm.
-EDGE_BOW_FRACTION = 0.13
+#: on the dev plates right faces that passed every other check bowed up to 45 mm, faces
+#: that rounded off a missed blunt corner or ran 20 mm past the true outline 47 mm and more;
+#: 0.22 x 45.5 mm = check_max_mm (a thin margin: see docs/statuses.md).
+EDGE_BOW_FRACTION = 0.22
 
 #: The rim loop's longest step, in spacings: a longer one jumps over part of the outline.
 RIM_MAX_STEP_SPACINGS = 4.5
