@@ -319,7 +319,8 @@ def intro() -> list[str]:
         f"is wider) | <= check_rms_mm ({c.check_rms_mm:g}) | too few points for the plate's "
         "curvature | review |",
         f"| `edges_between_points` | largest distance between each face edge and the C2 spline "
-        f"through its boundary points | <= check_max_mm ({c.check_max_mm:g}) | an edge that "
+        f"through its boundary points | <= check_max_mm + {lim.EDGE_NOISE_FACTOR:g} x noise "
+        f"({c.check_max_mm:g} + ...) | an edge that "
         "wiggles between its points, or a corner the outline missed | review |",
         f"| `edge_sampling` | {lim.EDGE_BOW_FRACTION:g} x the largest bow of that spline from the "
         f"chord between two neighbouring boundary points | <= check_max_mm ({c.check_max_mm:g}) "

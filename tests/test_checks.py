@@ -183,9 +183,9 @@ def test_an_edge_bulging_between_its_points_is_seen():
     # Push the v = 0 edge's middle control point 60 mm outward within the plate.
     outward = poles[mid, 0] - poles[mid, 1]
     poles[mid, 0] += 60.0 * outward / np.linalg.norm(outward)
-    bulged = edges_between_points(_with_poles(result, poles), ReconConfig())
+    bulged = edges_between_points(_with_poles(result, poles), 0.0, ReconConfig())
     assert not bulged.passed and bulged.value > 10.0 and "edge 1" in bulged.message
-    assert edges_between_points(_with_poles(result, result.surface.poles), ReconConfig()).passed
+    assert edges_between_points(_with_poles(result, result.surface.poles), 0.0, ReconConfig()).passed
 
 
 def test_a_folded_face_is_seen():

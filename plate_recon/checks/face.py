@@ -16,6 +16,7 @@ from .limits import (
     CORNER_MAX_DEG,
     CORNER_MIN_DEG,
     EDGE_BOW_FRACTION,
+    EDGE_NOISE_FACTOR,
     FACE_MAX_TURN_DEG,
     FACE_MIN_JACOBIAN,
     INSIDE_MIN_SPACING,
@@ -175,19 +176,22 @@ def sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
     return check("sampling", value, config.check_rms_mm, ok=ok, message=message)
 
 
-def edges_between_points(ev: FaceEvidence, config: ReconConfig) -> Check:
-    """Each edge of the face within ``check_max_mm`` of the smoothest curve through its
-    boundary points (:func:`~plate_recon.checks.measures.edge_deviation`): an edge that
-    bulges or cuts in between its points, or that cannot follow a corner it missed."""
+def edges_between_points(ev: FaceEvidence, noise: float, config: ReconConfig) -> Check:
+    """Each edge of the face within ``check_max_mm + EDGE_NOISE_FACTOR x noise`` of the
+    smoothest curve through its boundary points
+    (:func:`~plate_recon.checks.measures.edge_deviation`; that curve interpolates, and so
+    follows, the points' noise): an edge that bulges or cuts in between its points, or that
+    cannot follow a corner it missed."""
     dev = edge_deviation(ev.fit, ev.chains_xyz())
     worst = int(np.argmax(dev)) if dev.size else 0
     value = float(dev[worst]) if dev.size else 0.0
-    ok = value <= config.check_max_mm
+    limit = config.check_max_mm + EDGE_NOISE_FACTOR * noise
+    ok = value <= limit
     message = (f"edge {worst + 1} of the face strays {value:.1f} mm from the smoothest curve "
                "through its points")
     if not ok:
         message += " (a wiggle between points, or a corner the outline missed)"
-    return check("edges_between_points", value, config.check_max_mm, ok=ok, message=message)
+    return check("edges_between_points", value, limit, ok=ok, message=message)
 
 
 def edge_sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
@@ -263,6 +267,6 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
     inside, offenders = interior_inside(ev, noise)
     checks = (inside, points_rms(ev, noise, config), points_max(ev, noise, config),
               between_points(loo, noise, config), sampling(ev, config),
-              edges_between_points(ev, config), edge_sampling(ev, config), *rim_loop(ev),
+              edges_between_points(ev, noise, config), edge_sampling(ev, config), *rim_loop(ev),
               *face_shape(ev))
     return checks, offenders

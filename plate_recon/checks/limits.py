@@ -46,6 +46,10 @@ POINTS_MAX_NOISE_FACTOR = 4.0
 #: curvature between points is missed), of a plate measured in three rows 36 %; 5 % keeps
 #: every dev plate over 2 mm RMS from passing.
 BEND_FRACTION = 0.05
+#: The smoothest curve through an edge's points interpolates their noise and swings with it
+#: between them: the edge test allows this many noise sigmas on top of check_max_mm.
+EDGE_NOISE_FACTOR = 4.0
+
 #: An edge's error between its points is estimated as this fraction of how far the smoothest
 #: curve through them bows from the chord between two neighbours (``measures.edge_sagitta``):
 #: on the dev plates right faces that passed every other check bowed up to 45 mm, faces
