@@ -47,6 +47,7 @@ sys.path.insert(0, str(ROOT))
 
 from plate_recon.errors import CheckError, PlateReconError  # noqa: E402
 from plate_recon.fitting import surface_distances  # noqa: E402
+from plate_recon.geometry.polyline import polyline_offsets  # noqa: E402
 from plate_recon.pipeline import reconstruct  # noqa: E402
 
 WRONG_RMS_MM = 2.0
@@ -85,27 +86,14 @@ def _edge_samples(fit, m: int = 400) -> np.ndarray:
     return np.vstack([fit.evaluate(np.column_stack(c)) for c in ((s, z), (o, s), (s, o), (z, s))])
 
 
-def _polyline_distance(points: np.ndarray, ring: np.ndarray) -> np.ndarray:
-    """Distance of each point ``(m, 3)`` to the closed polyline ``ring`` ``(q, 3)``."""
-    a = ring
-    b = np.roll(ring, -1, axis=0)
-    ab = b - a
-    ab2 = np.maximum(np.sum(ab * ab, axis=1), 1e-300)
-    out = np.empty(len(points))
-    for i in range(0, len(points), 256):
-        p = points[i:i + 256, None, :]
-        t = np.clip(np.sum((p - a) * ab, axis=2) / ab2, 0.0, 1.0)
-        out[i:i + 256] = np.linalg.norm(a + t[..., None] * ab - p, axis=2).min(axis=1)
-    return out
-
-
 def truth_file_deviation(fit, truth_path: Path) -> tuple[float, float, dict]:
     """RMS and max (mm) of a face (ship coordinates) against a ``.truth.npz``."""
     with np.load(truth_path) as t:
         samples, outline = t["surface_points"], t["outline"]
         holes = [t[k] for k in sorted(t.files) if k.startswith("hole_")]
     d = np.abs(surface_distances(fit, samples)[0])
-    beyond = float(_polyline_distance(_edge_samples(fit), outline).max())
+    ring = np.vstack([outline, outline[:1]])
+    beyond = float(np.linalg.norm(polyline_offsets(_edge_samples(fit), ring), axis=1).max())
     spanned = 0.0
     for rim in holes:
         centre = rim.mean(axis=0)

@@ -95,32 +95,24 @@ def test_one_row_per_plate_failures_first(batch_dir):
 
 def test_review_plates_first_with_their_reason(batch_dir):
     """A plate put to review this run (summary) and one put to review by an earlier run
-    (report; skipped now) come before the failures, each with the checks' reason."""
-    review = dict(_report(90, 0.3, 1.1, 0.7), status="review",
-                  reason="sampling: the face bends 60 mm between neighbouring points")
+    (its report; skipped now) come before the failures, each with the checks' reason."""
+    review = dict(_report(90, 0.3, 1.1, 0.7), status="review", reason="face_folds: folds")
     (batch_dir / "D04.json").write_text(json.dumps(review))
-    (batch_dir / "E05.json").write_text(json.dumps(dict(review, reason="face_folds: folds")))
-    with (batch_dir / "summary.csv").open("a") as f:
-        f.write("D04,review,,,90,10,0.3,1.1,0.7\n")
-    summary = (batch_dir / "summary.csv").read_text().splitlines()
-    header = summary[0].split(",")
-    header.insert(3, "reason")
-    rows = [header] + [line.split(",", 2)[:2] + [""] + line.split(",", 2)[2:] for line in summary[1:]]
-    text = "\n".join(",".join(r) for r in rows)
-    text = text.replace("D04,review,,,", "D04,review,,sampling: bends 60 mm,")
-    text += "\nE05,skipped,,,,,,,,\n"
-    (batch_dir / "summary.csv").write_text(text)
+    (batch_dir / "E05.json").write_text(json.dumps(review))
+    (batch_dir / "summary.csv").write_text(
+        "name,status,error,reason,points,boundary_points,rmse,max_error,seconds\n"
+        "A01,ok,,,120,10,0.21,0.9,1.5\n"
+        "D04,review,,sampling: bends 60 mm,90,10,0.3,1.1,0.7\n"
+        "E05,skipped,,,,,,,\n"
+        "Z_empty,failed,empty file,,,,,,0.01\n"
+    )
     table = _parse(write_html_report(batch_dir))
     names = [r["cells"][0]["text"] for r in table.rows]
-    assert names[:2] == ["D04", "E05"] and names[2:4] == ["M_line", "Z_empty"]
-    assert [r["class"] for r in table.rows[:2]] == ["review", "review"]
+    assert names == ["D04", "E05", "Z_empty", "A01", "B07", "C02"]
+    assert [r["class"] for r in table.rows[:3]] == ["review", "review", "failed"]
     assert table.rows[0]["cells"][-1]["text"] == "sampling: bends 60 mm"
     assert table.rows[1]["cells"][-1]["text"] == "face_folds: folds"
-    assert "2 review" in table_text(batch_dir)
-
-
-def table_text(batch_dir) -> str:
-    return (batch_dir / "report.html").read_text(encoding="utf-8")
+    assert "2 review, 1 failed" in (batch_dir / "report.html").read_text(encoding="utf-8")
 
 
 def test_numbers_from_summary_and_reports(batch_dir):
