@@ -172,7 +172,9 @@ def test_cli_exits_with_a_message_not_a_traceback(cli_dir, capsys, text):
     path.write_text(text, encoding="utf-8")
     code = main(["reconstruct", str(path), "-o", str(cli_dir / "out.step")])
     err = capsys.readouterr().err
-    if code != 0:
+    if code == 3:  # written, but a self-check puts the plate to review
+        assert err.startswith("plate-recon: review: ") and (cli_dir / "out.step").exists()
+    elif code != 0:
         assert code == 1
         assert err.startswith("plate-recon: error: ") and "Traceback" not in err
         assert "internal error" not in err
@@ -189,9 +191,11 @@ def test_cli_on_plates_and_truncated_plates(cli_dir, capsys, points, cut):
     out = cli_dir / "plate.step"
     code = main(["reconstruct", str(path), "-o", str(out)])
     err = capsys.readouterr().err
-    assert code in (0, 1)
+    assert code in (0, 1, 3)  # 3: written, but a self-check puts the plate to review
     if code == 0:
         assert out.stat().st_size > 0
+    elif code == 3:
+        assert out.stat().st_size > 0 and err.startswith("plate-recon: review: ")
     else:
         assert err.startswith("plate-recon: error: ") and "internal error" not in err
         assert not out.exists()

@@ -235,7 +235,8 @@ def _circle_residuals(
     xtx = np.einsum("cm,cmi,cmj->cij", w, reg, reg)
     xtx[n_fit < 3, 0, 0] = 1.0  # the curvature column is unused: keep the system regular
     xty = np.einsum("cm,cmi,cm->ci", w, reg, y)
-    inv = np.linalg.inv(xtx)
+    # pinv: a chain of coincident or collinear points leaves the system singular (fuzz test)
+    inv = np.linalg.pinv(xtx)
     coef = np.einsum("cij,cj->ci", inv, xty)
     pred = np.einsum("cmi,ci->cm", reg, coef)
     grad = np.hypot(coef[:, 0, None] * x + coef[:, 1, None], coef[:, 0, None] * y - 1.0)

@@ -118,6 +118,8 @@ def lscm_uv(points: np.ndarray, tris: np.ndarray, *, start: np.ndarray) -> np.nd
     e2 = np.concatenate([np.linalg.norm(uv[tris[:, 1]] - uv[tris[:, 0]], axis=1),
                          np.linalg.norm(uv[tris[:, 2]] - uv[tris[:, 1]], axis=1),
                          np.linalg.norm(uv[tris[:, 2]] - uv[tris[:, 0]], axis=1)])
+    if not np.all(np.isfinite(uv[used])):
+        return uv  # a singular solve (degenerate triangles): callers keep their projection
     centre = uv[used].mean(axis=0)
     _, _, axes = np.linalg.svd(uv[used] - centre, full_matrices=False)
     if np.linalg.det(axes) < 0:
