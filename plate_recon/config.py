@@ -52,6 +52,16 @@ class ReconConfig:
             plate's centre must point towards; None = away from the ship's centre plane
             y = 0 (down for plates within 10 deg of horizontal). The rule in full:
             :mod:`plate_recon.fitting.orientation`.
+        columns: which columns of a text (or .npy) point file are x, y, z, 0-based
+            ``(x, y, z)`` (``plate_recon.io.parse_columns`` reads ``"2,3,4"``); None = from
+            the header or the file's layout (``plate_recon.io.read_points``).
+        self_checks: run the self-checks and give every plate a status (``ok``,
+            ``review``, ``failed``; docs/statuses.md). False: no checks, status ``ok``.
+        strict: a plate whose status is ``review`` fails instead (nothing is written).
+        check_rms_mm: the RMS error (mm) the self-checks allow the face, between points
+            and against its points (noise apart): above it the plate is ``review``.
+        check_max_mm: the largest single error (mm) they allow (an edge straying from its
+            points, a point the face misses).
     """
 
     delta_mm: float | None = None
@@ -71,6 +81,12 @@ class ReconConfig:
     n_corners: int | None = None
     outline: str = "auto"
     normal_towards: tuple[float, float, float] | None = None
+
+    columns: tuple[int, int, int] | None = None
+    self_checks: bool = True
+    strict: bool = False
+    check_rms_mm: float = 2.0
+    check_max_mm: float = 10.0
 
     def __post_init__(self) -> None:
         if self.outline not in OUTLINES:

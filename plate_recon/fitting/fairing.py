@@ -89,6 +89,44 @@ class _PenalisedLstsq:
             self._at = self.a @ self.t
         return float(np.sum((self._at @ self.coefficients(relative) - self.r) ** 2))
 
+    def residuals(self, relative: float) -> np.ndarray:
+        """``(n, 3)`` residuals ``A x - r`` of the solution at a relative weight, mm."""
+        if self._at is None:
+            self._at = self.a @ self.t
+        return self._at @ self.coefficients(relative) - self.r
+
+    def leverage(self, relative: float) -> np.ndarray:
+        """``(n,)`` diagonal of the hat matrix ``H = A (A^T A + lam G)^-1 A^T``: each data
+        row's leverage, so that ``residual_k / (1 - H_kk)`` is its exact leave-one-out
+        residual (the fit without row ``k``, evaluated at row ``k``)."""
+        if self._at is None:
+            self._at = self.a @ self.t
+        return np.sum(self._at ** 2 / self._denominator(relative), axis=1)
+
+
+def hat_diagonal(a: np.ndarray, g: np.ndarray, relative: float) -> np.ndarray:
+    """``(n,)`` leverages ``diag(A (A^T A + lam G)^-1 A^T)`` of one penalised least squares
+    at a relative weight (``lam = relative * trace(A^T A) / trace(G)``, as
+    :class:`_PenalisedLstsq`), by one Cholesky factorisation: the cheap route when the
+    weight is known.
+
+    Args:
+        a: ``(n, p)`` design matrix.
+        g: ``(p, p)`` symmetric positive semi-definite fairing matrix.
+        relative: relative weight ``>= 0``.
+    """
+    ata = a.T @ a
+    tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
+    lam = relative * tr_a / tr_g if tr_a > 0 and tr_g > 0 else 0.0
+    k_mat = ata + lam * g
+    k_mat[np.diag_indices_from(k_mat)] += 1e-12 * (tr_a / max(a.shape[1], 1) if tr_a > 0 else 1.0)
+    try:
+        low = scipy.linalg.cholesky(k_mat, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return np.einsum("ij,ji->i", a, np.linalg.pinv(k_mat) @ a.T)
+    z = scipy.linalg.solve_triangular(low, a.T, lower=True, check_finite=False)
+    return np.einsum("ij,ij->j", z, z)
+
 
 def _gcv_relative(problems: Sequence[_PenalisedLstsq]) -> float:
     """The relative fairing weight that minimises the pooled generalised cross-validation
@@ -160,9 +198,20 @@ def curve_fairing_matrix(n_ctrl: int) -> np.ndarray:
     return derivative_gram(clamped_uniform_knots(n_ctrl), 3)
 
 
-def surface_fairing_matrix(nu: int, nv: int, *, lengths: tuple[float, float] = (1.0, 1.0)
-                           ) -> scipy.sparse.csr_matrix:
-    """Exact jerk energy of a clamped uniform bicubic as a sparse ``(nu*nv, nu*nv)`` matrix.
+def _surface_fairing_terms(nu: int, nv: int, lengths: tuple[float, float]) -> list:
+    """``(G_u, G_v, weight)`` of the jerk energy's four terms (:func:`surface_fairing_matrix`)."""
+    ku, kv = clamped_uniform_knots(nu), clamped_uniform_knots(nv)
+    gu = [derivative_gram(ku, k) for k in range(4)]
+    gv = [derivative_gram(kv, k) for k in range(4)]
+    r = float(lengths[0]) / float(lengths[1])
+    return [(gu[3], gv[0], 1.0), (gu[2], gv[1], 3.0 * r**2), (gu[1], gv[2], 3.0 * r**4),
+            (gu[0], gv[3], r**6)]
+
+
+def surface_fairing_matrix(nu: int, nv: int, *, lengths: tuple[float, float] = (1.0, 1.0),
+                           dense: bool = False) -> scipy.sparse.csr_matrix | np.ndarray:
+    """Exact jerk energy of a clamped uniform bicubic as a sparse ``(nu*nv, nu*nv)`` matrix
+    (``dense=True``: a dense array, faster to build for small nets).
 
     ``E = integral (f_xxx^2 + 3 f_xxy^2 + 3 f_xyy^2 + f_yyy^2) dx dy`` for each coordinate,
     with ``x = L_u u``, ``y = L_v v`` (``lengths`` = the plate's size along u and v, mm) so
@@ -173,13 +222,10 @@ def surface_fairing_matrix(nu: int, nv: int, *, lengths: tuple[float, float] = (
     thin-plate energy, ``f_xx^2 + 2 f_xy^2 + f_yy^2``, biases every bilge and hull plate
     toward a plane), while between sparse points it gives the smoothest continuation.
     """
-    ku, kv = clamped_uniform_knots(nu), clamped_uniform_knots(nv)
-    gu = [derivative_gram(ku, k) for k in range(4)]
-    gv = [derivative_gram(kv, k) for k in range(4)]
-    r = float(lengths[0]) / float(lengths[1])
+    terms = _surface_fairing_terms(nu, nv, lengths)
+    if dense:
+        return sum(c * np.kron(a, b) for a, b, c in terms)
     sp = scipy.sparse
-    terms = [(gu[3], gv[0], 1.0), (gu[2], gv[1], 3.0 * r**2), (gu[1], gv[2], 3.0 * r**4),
-             (gu[0], gv[3], r**6)]
     return sum(c * sp.kron(sp.csr_matrix(a), sp.csr_matrix(b)) for a, b, c in terms).tocsr()
 
 
