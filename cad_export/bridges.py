@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from plate_recon.errors import PlateReconError
 
-from .writers import _topods_cast, as_shape
+from .writers import as_shape, topods_cast
 
 __all__ = ["to_build123d", "to_cadquery"]
 
@@ -20,7 +20,7 @@ def _face(face):
     shape = as_shape(face)
     if shape.ShapeType() != TopAbs_FACE:
         raise PlateReconError(f"expected a single face, got a shape of type {shape.ShapeType()}")
-    return _topods_cast(shape, "Face")
+    return topods_cast(shape, "Face")
 
 
 def to_build123d(face):

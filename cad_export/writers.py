@@ -2,7 +2,7 @@
 
 Only OCP is imported (never build123d or cadquery), so the package works in an environment
 that has cadquery's OCP 7.9 as well as in the default one with build123d's OCP 8.0; the few
-OCP names that differ between the two are looked up by :func:`_topods_cast`.
+OCP names that differ between the two are looked up by :func:`topods_cast`.
 
 Unit handling: OCCT converts lengths between the file unit and its session unit
 ("xstep.cascade.unit"). Writers here set the file unit to MM ("write.step.unit",
@@ -31,7 +31,7 @@ SCHEMAS = {"AP203": "AP203", "AP214": "AP214IS", "AP242": "AP242DIS"}
 # ------------------------------------------------------------------------ OCP helpers
 
 
-def _topods_cast(shape, kind: str):
+def topods_cast(shape, kind: str):
     """``TopoDS.Face(shape)`` on OCP 8.0, ``TopoDS.Face_s(shape)`` on OCP 7.9."""
     from OCP.TopoDS import TopoDS
 
@@ -275,7 +275,7 @@ def read_faces(path: str | os.PathLike) -> list:
     faces = []
     explorer = TopExp_Explorer(shape, TopAbs_FACE)
     while explorer.More():
-        faces.append(_topods_cast(explorer.Current(), "Face"))
+        faces.append(topods_cast(explorer.Current(), "Face"))
         explorer.Next()
     if not faces:
         raise ExportError(f"{src}: the file holds no face")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -28,6 +29,17 @@ def _columns(text: str) -> tuple[int, int, int]:
         return parse_columns(text)
     except InputError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _point(text: str) -> tuple[float, float, float]:
+    """``--normal-towards``: ``X,Y,Z`` in mm; a bad value is a usage error (exit status 2)."""
+    try:
+        values = tuple(float(v) for v in text.replace(";", ",").split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(map(math.isfinite, values)):
+        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z (mm), got {text!r}")
+    return values  # type: ignore[return-value]
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -68,6 +80,9 @@ def _add_fit(p: argparse.ArgumentParser) -> None:
                    help="face: coons (four-sided, the paper's), trimmed (one surface trimmed by the "
                         "outline and holes), auto (coons for four corners and no hole, else trimmed) "
                         "(default: %(default)s)")
+    p.add_argument("--normal-towards", type=_point, default=None, metavar="X,Y,Z",
+                   help="the face normal points towards this point (ship coordinates, mm; "
+                        "default: away from the centre plane y = 0, down on flat bottoms)")
     p.add_argument("--strict", action="store_true",
                    help="a plate the self-checks put to review fails instead: nothing is written")
     p.add_argument("--check-rms", type=float, default=None, metavar="MM",
@@ -235,7 +250,7 @@ def _config(args: argparse.Namespace):
                        ("fit_tolerance", "fit_tolerance_mm"), ("fairing", "fairing_weight"),
                        ("max_rmse", "max_rmse_mm"), ("corners", "n_corners"),
                        ("outline", "outline"), ("check_rms", "check_rms_mm"),
-                       ("check_max", "check_max_mm")):
+                       ("check_max", "check_max_mm"), ("normal_towards", "normal_towards")):
         value = getattr(args, attr, None)
         if value is not None:
             changes[name] = value

@@ -19,6 +19,7 @@ from .geometry.frames import plate_frame
 from .io import PointCloud, as_point_array, read_points
 from .labels import BOUNDARY, CORNER, HOLE, INTERIOR, label_names
 from .ordering import BoundaryChains, boundary_chains
+from .threads import single_blas_thread
 
 if TYPE_CHECKING:
     from .checks import Check
@@ -147,6 +148,22 @@ class ReconstructionResult(Classification):
         return reasons(self.checks)
 
     @property
+    def trimmed(self) -> bool:
+        """Whether the face is a trimmed face (any outline, holes) rather than a Coons patch."""
+        from .fitting import TrimmedSurfaceFit
+
+        return isinstance(self.surface, TrimmedSurfaceFit)
+
+    @property
+    def area(self) -> float:
+        """Area of the face, mm^2 (a trimmed face: inside its outline, holes left out)."""
+        if self.trimmed:
+            return float(self.surface.area)
+        from .fitting.surface import patch_area
+
+        return patch_area(self.surface)
+
+    @property
     def rmse(self) -> float:
         """Root mean square orthogonal distance of the input points (mm)."""
         return float(np.sqrt(np.mean(self.distances**2)))
@@ -175,6 +192,8 @@ class ReconstructionResult(Classification):
         from OCP.gp import gp_Trsf, gp_Vec
         from OCP.TopLoc import TopLoc_Location
 
+        from cad_export import topods_cast
+
         from .fitting import occ_face
 
         face = occ_face(self.surface)
@@ -182,7 +201,7 @@ class ReconstructionResult(Classification):
             return face
         trsf = gp_Trsf()
         trsf.SetTranslation(gp_Vec(*(float(c) for c in self.origin)))
-        return face.Moved(TopLoc_Location(trsf))
+        return topods_cast(face.Moved(TopLoc_Location(trsf)), "Face")
 
     def to_build123d(self):
         """The face as a ``build123d.Face``."""
@@ -218,6 +237,8 @@ class ReconstructionResult(Classification):
             "p95_error": round(self.p95_error, 6),
             "iterations": int(s.iterations),
             "fairing_weight": float(s.fairing_weight),
+            "kind": "trimmed" if self.trimmed else "coons",
+            "area_mm2": round(float(self.area), 3),
         }
         out["status"] = self.status
         out["reason"] = self.reason
@@ -315,6 +336,7 @@ def _check_plate(points: np.ndarray, source: str | None, *, n_input: int | None 
         )
 
 
+@single_blas_thread
 def classify(
     points: np.ndarray | PointCloud | str | os.PathLike,
     *,
@@ -426,45 +448,65 @@ def _with_boundary(cls: Classification, boundary_u: np.ndarray, corner_rule: str
                    holes=tuple(kept[h] for h in chains_u.holes), ordering=chains_u)
 
 
-def _require_four_sided(cls: Classification, config: ReconConfig) -> None:
-    """Raise FitError unless the Coons path can fit the plate (four corners, no hole)."""
+def _use_trimmed(cls: Classification, config: ReconConfig) -> bool:
+    """Whether the plate gets a trimmed face (``config.outline``; ``"auto"``: every plate but
+    a four-sided one without holes). Raises FitError for ``"coons"`` on such a plate."""
     four_sided = len(cls.corners) == 4 and not cls.holes
-    if not four_sided or config.outline == "trimmed":
+    if config.outline == "coons" and not four_sided:
         where = f"{cls.source}: " if cls.source else ""
         raise FitError(
             f"{where}the plate has {len(cls.corners)} corners and {len(cls.holes)} hole(s): "
-            "only four-sided plates without holes can be fitted by this build (Coons path)"
+            "the Coons path (--outline coons) needs four corners and no hole; use "
+            "--outline auto or trimmed"
         )
+    return config.outline == "trimmed" or not four_sided
 
 
 def _fit_face(cls: Classification, config: ReconConfig) -> tuple[SurfaceFit, np.ndarray]:
-    """Step 6 on a classification: the face and every distinct point's distance to it."""
-    from .fitting import fit_coons_surface
+    """Step 6 on a classification: the face (Coons or trimmed, its normal on the side
+    ``config.normal_towards`` asks for) and every distinct point's distance to it."""
+    from .fitting import fit_coons_surface, fit_trimmed_surface, orient_fit
 
     local = cls.dedup.points - cls.origin
-    chains_xyz = [local[c] for c in cls.ordering.chains]
-    interior_u = np.flatnonzero(
-        ~np.isin(np.arange(len(local)), np.concatenate(cls.ordering.chains))
-    )
-    fit = fit_coons_surface(chains_xyz, local[interior_u], config=config)
-    # The fit already has every point's orthogonal distance, in its own order: the chains
-    # without their last (shared) point, then the interior points.
-    fitted_order = np.concatenate([c[:-1] for c in cls.ordering.chains] + [interior_u])
+    chains = list(cls.ordering.chains)
+    holes = list(cls.ordering.holes) if _use_trimmed(cls, config) else []
+    rim = np.concatenate(chains + holes)
+    interior_u = np.flatnonzero(~np.isin(np.arange(len(local)), rim))
+    chains_xyz = [local[c] for c in chains]
+    if _use_trimmed(cls, config):
+        fit = fit_trimmed_surface(chains_xyz, [local[h] for h in holes], local[interior_u],
+                                  config=config)
+    else:
+        fit = fit_coons_surface(chains_xyz, local[interior_u], config=config)
+    oriented = orient_fit(fit, towards=config.normal_towards, origin=cls.origin)
+    # The fit has every point's orthogonal distance, in its own order: the chains without
+    # their last (shared) point, the hole rims, then the interior points.
+    fitted_order = np.concatenate([c[:-1] for c in chains] + holes + [interior_u])
     distances_u = np.empty(len(local))
-    distances_u[fitted_order] = fit.distances
-    return fit, distances_u
+    distances_u[fitted_order] = oriented.distances
+    return oriented, distances_u
 
 
 def _evidence(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray):
     from .checks import FaceEvidence
+    from .fitting import TrimmedSurfaceFit
 
     local = cls.dedup.points - cls.origin
+    chains = tuple(cls.ordering.chains)
+    if not isinstance(fit, TrimmedSurfaceFit):
+        start = local[chains[0][0]]
+        corners = fit.evaluate(np.array([[0.0, 0.0], [1.0, 0.0]]))
+        if np.linalg.norm(corners[1] - start) < np.linalg.norm(corners[0] - start):
+            # A four-sided face reversed by the orientation has its edges (v=0, u=1, v=1,
+            # u=0) on chains 0, 3, 2, 1, each run backwards (fitting.orientation).
+            chains = tuple(chains[i][::-1] for i in (0, 3, 2, 1))
     return FaceEvidence(points=local, labels=cls.labels[cls.dedup.kept],
                         loop=cls.ordering.loop, corners=cls.ordering.corners,
-                        chains=tuple(cls.ordering.chains), fit=fit, distances=distances_u,
+                        chains=chains, fit=fit, distances=distances_u,
                         input_index=cls.dedup.kept, spacing=point_spacing(local))
 
 
+@single_blas_thread
 def reconstruct(
     points: np.ndarray | PointCloud | str | os.PathLike,
     *,
@@ -473,7 +515,10 @@ def reconstruct(
     units: str = "mm",
     corner_rule: str = DEFAULT_CORNER_RULE,
 ) -> ReconstructionResult:
-    """The whole method: points -> classified boundary -> Coons-based B-spline surface.
+    """The whole method: points -> classified boundary -> B-spline face: the paper's
+    Coons-based surface for a four-sided plate without holes, else (or with
+    ``config.outline == "trimmed"``) one surface trimmed by the outline and the holes
+    (docs/trimmed.md); its normal on the side ``config.normal_towards`` asks for.
 
     Args:
         points: ``(n, 3) float`` array (mm, or ``units``), a :class:`PointCloud`, or a file path.
@@ -491,7 +536,6 @@ def reconstruct(
     """
     start = time.perf_counter()
     cls = classify(points, method=method, config=config, units=units, corner_rule=corner_rule)
-    _require_four_sided(cls, config)
     timings = dict(cls.timings_s)
     t0 = time.perf_counter()
     fit, distances_u = _fit_face(cls, config)
@@ -531,7 +575,6 @@ def _self_check(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray,
 
     def refit(boundary_u: np.ndarray):
         new_cls = _with_boundary(cls, boundary_u, corner_rule)
-        _require_four_sided(new_cls, config)
         new_fit, new_dist = _fit_face(new_cls, config)
         return (new_cls, new_fit, new_dist), _evidence(new_cls, new_fit, new_dist)
 

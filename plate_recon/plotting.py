@@ -26,7 +26,7 @@ import numpy as np
 
 from .errors import PlateReconError
 from .geometry.frames import plate_frame
-from .labels import BOUNDARY, CORNER, INTERIOR
+from .labels import BOUNDARY, CORNER, HOLE, INTERIOR
 
 __all__ = [
     "CHAIN_COLORS",
@@ -37,6 +37,7 @@ __all__ = [
     "plate_drawing",
     "plot_plate",
     "require_matplotlib",
+    "face_edges",
     "surface_outline",
 ]
 
@@ -45,6 +46,8 @@ __all__ = [
 CHAIN_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd")
 CORNER_COLOR = "#d62728"
 INTERIOR_COLOR = "#8c8c8c"
+#: Colour of hole rims (loops and points).
+HOLE_COLOR = "#17becf"
 #: Surface orientation of each chain (architecture.md, fit_coons_surface).
 CHAIN_EDGES = ("v=0", "u=1", "v=1", "u=0")
 #: Samples per boundary curve of the fitted surface's outline.
@@ -78,9 +81,10 @@ class PlateDrawing:
         name: plate name (title).
         plane: ``(n, 2) float`` every input point in the plate plane, mm from the centroid.
         labels: ``(n,) int`` 0 interior, 1 boundary, 2 corner.
-        corners: ``(4,) int`` point indices of the corners, in loop order.
-        chains: four ``(k_i,) int`` point indices, corner i -> corner i+1.
-        outline: ``(m, 2) float`` closed outline of the fitted surface in the plane, or None.
+        corners: ``(c,) int`` point indices of the corners, in loop order (any number).
+        chains: ``c`` arrays ``(k_i,) int`` of point indices, corner i -> corner i+1.
+        outline: ``(m, 2) float`` the fitted face's edges in the plane (closed loops: the
+            outline, then each hole, separated by NaN rows), or None.
         distances: ``(n,) float`` signed distances to the face, mm, or None.
         method: classifier name.
     """
@@ -93,6 +97,7 @@ class PlateDrawing:
     outline: np.ndarray | None = None
     distances: np.ndarray | None = None
     method: str = ""
+    holes: tuple[np.ndarray, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -142,8 +147,14 @@ def surface_outline(surface: Any, *, samples: int = OUTLINE_SAMPLES) -> np.ndarr
     Returns:
         ``(4 * samples + 1, 3) float`` mm, first point repeated at the end.
     """
+    from .fitting import TrimmedSurfaceFit, trimmed_outline
     from .geometry.bspline import surface_points
 
+    if isinstance(surface, TrimmedSurfaceFit):
+        # The trimmed face's loops, each closed, NaN rows between them (one line each).
+        gap = np.full((1, 3), np.nan)
+        loops = [np.vstack([loop, loop[:1]]) for loop in trimmed_outline(surface)]
+        return np.vstack([part for loop in loops for part in (loop, gap)][:-1])
     ku = np.asarray(surface.knots_u, dtype=float)
     kv = np.asarray(surface.knots_v, dtype=float)
     p = int(getattr(surface, "degree", 3))
@@ -195,6 +206,7 @@ def plate_drawing(result: Any, *, name: str | None = None) -> PlateDrawing:
         outline=outline,
         distances=None if distances is None else np.asarray(distances, dtype=float),
         method=str(getattr(result, "method", "")),
+        holes=tuple(np.asarray(h, dtype=int) for h in getattr(result, "holes", ())),
     )
 
 
@@ -222,14 +234,25 @@ def _plot_loop(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
     for i, chain in enumerate(drawing.chains):
         xy = plane[chain]
         color = CHAIN_COLORS[i % 4]
+        edge = f" ({CHAIN_EDGES[i]})" if len(drawing.chains) == 4 else ""
         ax.plot(xy[:, 0], xy[:, 1], "-", color=color, lw=3.5, alpha=0.9, zorder=2,
-                solid_capstyle="round", label=f"chain {i} ({CHAIN_EDGES[i % 4]})")
+                solid_capstyle="round", label=f"chain {i}{edge}")
         if len(xy) >= 2:
             mid = (len(xy) - 1) // 2
             a, b = xy[mid], xy[mid + 1]
             ax.annotate("", xy=a + 0.6 * (b - a), xytext=a + 0.4 * (b - a), zorder=3,
                         arrowprops={"arrowstyle": "-|>,head_length=0.8,head_width=0.45",
                                     "color": color, "lw": 0, "shrinkA": 0, "shrinkB": 0})
+
+
+def _plot_holes(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
+    """Each hole's rim as a closed loop, numbered H1, H2, ... at its centre."""
+    for j, hole in enumerate(drawing.holes):
+        xy = plane[np.append(hole, hole[:1])]
+        ax.plot(xy[:, 0], xy[:, 1], "-", color=HOLE_COLOR, lw=3.0, alpha=0.9, zorder=2,
+                label="hole rim" if j == 0 else None)
+        ax.annotate(f"H{j + 1}", xy=plane[hole].mean(axis=0), ha="center", va="center",
+                    fontsize=12, fontweight="bold", color=HOLE_COLOR, zorder=8)
 
 
 def _plot_classes(ax, plane: np.ndarray, labels: np.ndarray) -> None:
@@ -239,6 +262,10 @@ def _plot_classes(ax, plane: np.ndarray, labels: np.ndarray) -> None:
                linewidths=0, zorder=4, label=f"interior ({int(inner.sum())})")
     ax.scatter(plane[edge, 0], plane[edge, 1], s=30, facecolors="white", edgecolors="black",
                marker="s", linewidths=1.0, zorder=5, label=f"boundary ({int(edge.sum())})")
+    rim = labels == HOLE
+    if rim.any():
+        ax.scatter(plane[rim, 0], plane[rim, 1], s=36, facecolors="white", edgecolors=HOLE_COLOR,
+                   marker="D", linewidths=1.2, zorder=5, label=f"hole ({int(rim.sum())})")
 
 
 def _plot_corners(ax, plane: np.ndarray, corners: np.ndarray, labels: np.ndarray) -> None:
@@ -276,6 +303,9 @@ def _deviation_panel(fig, ax, plane: np.ndarray, drawing: PlateDrawing) -> tuple
     limit = max_error if max_error > 0 else 1e-3
     loop = np.concatenate([c[:-1] for c in drawing.chains] + [drawing.chains[0][:1]])
     ax.plot(plane[loop, 0], plane[loop, 1], "-", color="#bdbdbd", lw=1.2, zorder=1)
+    for hole in drawing.holes:
+        ring = np.append(hole, hole[:1])
+        ax.plot(plane[ring, 0], plane[ring, 1], "-", color="#bdbdbd", lw=1.2, zorder=1)
     if drawing.outline is not None:
         ax.plot(drawing.outline[:, 0], drawing.outline[:, 1], "--", color="black", lw=0.8,
                 zorder=2)
@@ -310,6 +340,7 @@ def draw_plate(drawing: PlateDrawing, path: str | os.PathLike, *, title: str | N
     ax = axes[0]
     plane, labels = drawing.plane, drawing.labels
     _plot_loop(ax, plane, drawing)
+    _plot_holes(ax, plane, drawing)
     if drawing.outline is not None:
         ax.plot(drawing.outline[:, 0], drawing.outline[:, 1], "--", color="black", lw=1.0,
                 zorder=6, label="fitted surface edge")
@@ -410,6 +441,7 @@ def drawing_from_report(report_path: str | os.PathLike, *,
         labels = np.array([LABEL_NAMES.index(n) for n in report["labels"]], dtype=np.int8)
         corners = np.asarray(report["corners"], dtype=int)
         chains = tuple(np.asarray(c, dtype=int) for c in report["boundary"])
+        holes = tuple(np.asarray(h, dtype=int) for h in report.get("holes", []))
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise PlateReconError(f"{report_path}: not a plate report ({exc})") from exc
     source = points_path if points_path is not None else report.get("input")
@@ -435,11 +467,44 @@ def drawing_from_report(report_path: str | os.PathLike, *,
         if len(found) != 1:
             raise PlateReconError(f"{face_path}: expected one face, found {len(found)}")
         surface = bspline_of_face(found[0])
-        outline = (surface_outline(surface) - centroid) @ to_plane
+        outline = (face_edges(found[0]) - centroid) @ to_plane
         distances, _ = surface_distances(surface, points)
     return PlateDrawing(name=report_path.stem, plane=(points - centroid) @ to_plane,
                         labels=labels, corners=corners, chains=chains, outline=outline,
-                        distances=distances, method=str(report.get("method", "")))
+                        distances=distances, method=str(report.get("method", "")),
+                        holes=holes)
+
+
+def face_edges(face: Any, *, samples: int = 60) -> np.ndarray:
+    """The edges of an OCCT face, wire by wire, as closed polylines ``(m, 3)`` mm with NaN rows
+    between the wires (as :func:`surface_outline` gives them): a trimmed face's outline and
+    holes, a four-sided face's four edges."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.BRepTools import BRepTools_WireExplorer
+    from OCP.TopAbs import TopAbs_REVERSED, TopAbs_WIRE
+    from OCP.TopExp import TopExp_Explorer
+
+    from cad_export import topods_cast
+
+    parts = []
+    explorer = TopExp_Explorer(face, TopAbs_WIRE)
+    while explorer.More():
+        wire = topods_cast(explorer.Current(), "Wire")
+        ring = []
+        edges = BRepTools_WireExplorer(wire)
+        while edges.More():
+            curve = BRepAdaptor_Curve(edges.Current())
+            t = np.linspace(curve.FirstParameter(), curve.LastParameter(), samples)
+            xyz = np.array([[p.X(), p.Y(), p.Z()] for p in map(curve.Value, t)])
+            ring.append(xyz[::-1] if edges.Current().Orientation() == TopAbs_REVERSED else xyz)
+            edges.Next()
+        if ring:
+            parts.append(np.vstack(ring))
+            parts.append(np.full((1, 3), np.nan))
+        explorer.Next()
+    if not parts:
+        raise PlateReconError("the face has no edges")
+    return np.vstack(parts[:-1])
 
 
 def plot_batch(out_dir: str | os.PathLike, *, force: bool = False,

@@ -9,7 +9,7 @@ import pytest
 from conftest import warped_grid_plate
 
 import plate_recon
-from plate_recon import InputError, ReconConfig, classify, reconstruct
+from plate_recon import FitError, InputError, ReconConfig, classify, reconstruct
 from plate_recon.labels import CORNER, INTERIOR
 
 
@@ -178,3 +178,71 @@ def test_classify_can_be_told_the_corner_count():
     points, _ = outline_plate("L")
     assert len(classify(points, config=ReconConfig(n_corners=6)).corners) == 6
     assert len(classify(points, config=ReconConfig(n_corners=4)).corners) == 4
+
+
+def test_reconstruct_an_l_shaped_plate_gives_a_trimmed_face_of_the_plate_area():
+    points, _ = outline_plate("L")
+    result = reconstruct(points)
+    assert result.trimmed and len(result.corners) == 6
+    assert result.status == "ok", result.reason
+    # the true L: 8 x 4 m less a 4 x 2 m quarter, on a surface that rises at most 0.3 m
+    assert abs(result.area / 24.0e6 - 1.0) < 0.01
+    face = result.to_build123d()
+    assert face.is_valid and len(face.inner_wires()) == 0
+    assert len(face.outer_wire().edges()) == 6
+    report = result.report()
+    assert report["surface"]["kind"] == "trimmed" and len(report["boundary"]) == 6
+    assert report["surface"]["area_mm2"] == pytest.approx(result.area, rel=1e-9)
+    assert result.rmse < 0.05                              # the points lie on the surface
+
+
+def test_reconstruct_a_plate_with_a_hole_keeps_the_hole_open():
+    points, labels = outline_plate("hole")
+    result = reconstruct(points)
+    assert result.trimmed and len(result.holes) == 1
+    assert result.status == "ok", result.reason
+    face = result.to_build123d()
+    assert face.is_valid and len(face.inner_wires()) == 1
+    # area: the 8 x 4 m rectangle less the 10-gon hole of radius 600 mm (within 1 %)
+    hole = 0.5 * 10 * 600.0 ** 2 * np.sin(2 * np.pi / 10)
+    assert abs(result.area / (32.0e6 - hole) - 1.0) < 0.01
+    # the hole's centre is not on the face
+    from OCP.BRepClass import BRepClass_FaceClassifier
+    from OCP.gp import gp_Pnt2d
+    from OCP.TopAbs import TopAbs_OUT
+
+    from plate_recon.fitting import surface_distances
+
+    local = points[labels == 3].mean(axis=0) - result.origin
+    _, uv = surface_distances(result.surface, local[None])
+    inside = BRepClass_FaceClassifier(result.occ_face(), gp_Pnt2d(*uv[0]), 1e-6)
+    assert inside.State() == TopAbs_OUT
+
+
+def test_outline_option_picks_the_face_kind():
+    points, _ = outline_plate("L")
+    with pytest.raises(FitError, match="--outline auto or trimmed"):
+        reconstruct(points, config=ReconConfig(outline="coons"))
+    square, _, _ = warped_grid_plate()
+    assert not reconstruct(square).trimmed
+    forced = reconstruct(square, config=ReconConfig(outline="trimmed"))
+    assert forced.trimmed and len(forced.corners) == 4 and forced.rmse < 0.1
+
+
+@pytest.mark.parametrize("towards", [(0.0, 0.0, 1e6), (0.0, 0.0, -1e6)])
+def test_normal_points_towards_the_named_point(towards):
+    from plate_recon.fitting.orientation import plate_centre
+
+    holed, _ = outline_plate("hole")
+    square, _, _ = warped_grid_plate()
+    for points in (holed, square):                       # a trimmed face and a Coons face
+        result = reconstruct(points, config=ReconConfig(normal_towards=towards))
+        assert result.status == "ok", result.reason
+
+        centre, normal = plate_centre(result.surface)
+        assert normal @ (np.asarray(towards) - (centre + result.origin)) > 0
+        # the distances keep their meaning: positive on the side of the normal
+        from plate_recon.fitting import surface_distances
+
+        d, _ = surface_distances(result.surface, result.dedup.points - result.origin)
+        np.testing.assert_allclose(d[result.dedup.inverse], result.distances, atol=1e-6)

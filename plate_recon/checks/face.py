@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from plate_recon.config import ReconConfig
+from plate_recon.fitting import TrimmedSurfaceFit
 
 from .base import Check, check
 from .limits import (
@@ -213,7 +214,9 @@ def edge_sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
 def rim_loop(ev: FaceEvidence) -> tuple[Check, Check]:
     """One closed rim loop that does not cross itself and takes no step longer than
     ``RIM_MAX_STEP_SPACINGS`` spacings; corners with plausible interior angles
-    (``CORNER_MIN_DEG`` to ``CORNER_MAX_DEG``)."""
+    (``CORNER_MIN_DEG`` to ``CORNER_MAX_DEG``; on a trimmed face a concave corner's exterior
+    angle likewise)."""
+    trimmed = isinstance(ev.fit, TrimmedSurfaceFit)
     step, angles, simple = loop_geometry(ev.points, ev.loop, ev.corners)
     ratio = step / ev.spacing if ev.spacing > 0 else np.inf
     ok = simple and ratio <= RIM_MAX_STEP_SPACINGS
@@ -225,6 +228,10 @@ def rim_loop(ev: FaceEvidence) -> tuple[Check, Check]:
             message += ": it jumps over part of the outline (missed boundary points?)"
     loop_check = check("rim_loop", ratio, RIM_MAX_STEP_SPACINGS, ok=ok, message=message,
                        unit="")
+    if trimmed:
+        # A trimmed face keeps concave corners (interior angle above 180 deg): judge them by
+        # their exterior angle, as a convex corner by its interior one.
+        angles = np.where(angles > 180.0, 360.0 - angles, angles)
     flat, sharp = float(angles.max()), float(angles.min())
     message = f"corner angles {sharp:.0f} to {flat:.0f} deg"
     if flat > CORNER_MAX_DEG:
@@ -238,6 +245,25 @@ def rim_loop(ev: FaceEvidence) -> tuple[Check, Check]:
     angle_check = check("corner_angles", value, limit, ok=CORNER_MIN_DEG <= sharp and
                         flat <= CORNER_MAX_DEG, message=message, unit="deg")
     return loop_check, angle_check
+
+
+def hole_rims(ev: FaceEvidence, noise: float, config: ReconConfig) -> Check:
+    """A trimmed face's rim points on their trim curves: each hole-rim and outline point's foot
+    point within ``check_max_mm + EDGE_NOISE_FACTOR x noise`` of its curve
+    (``TrimmedSurfaceFit.rim_offsets``). Far more means the loop is not the one the points
+    draw (a corner missed, so a smooth edge cuts a concave corner; a hole's rim misread)."""
+    fit = ev.fit
+    limit = config.check_max_mm + EDGE_NOISE_FACTOR * noise
+    if not isinstance(fit, TrimmedSurfaceFit) or not fit.rim_offsets.size:
+        return check("rim_curves", 0.0, limit, ok=True, message="no trim curves")
+    value = fit.rim_max_error
+    ok = value <= limit
+    holes = len(fit.holes)
+    message = (f"the rim points lie up to {value:.1f} mm from their trim curves "
+               f"({len(fit.outer)} edges, {holes} hole{'s' if holes != 1 else ''})")
+    if not ok:
+        message += ": the loop is not the one the points draw (a corner missed?)"
+    return check("rim_curves", value, limit, ok=ok, message=message)
 
 
 def face_shape(ev: FaceEvidence) -> tuple[Check, Check]:
@@ -269,4 +295,6 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
               between_points(loo, noise, config), sampling(ev, config),
               edges_between_points(ev, noise, config), edge_sampling(ev, config), *rim_loop(ev),
               *face_shape(ev))
+    if isinstance(ev.fit, TrimmedSurfaceFit):
+        checks = (*checks, hole_rims(ev, noise, config))
     return checks, offenders

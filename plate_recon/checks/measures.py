@@ -19,7 +19,7 @@ from scipy.interpolate import make_interp_spline
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from scipy.spatial import Delaunay, cKDTree
 
-from plate_recon.fitting import SurfaceFit, surface_distances
+from plate_recon.fitting import SurfaceFit, TrimmedSurfaceFit, surface_distances
 from plate_recon.fitting.fairing import (
     FAIRING_FLOOR_REL,
     hat_diagonal,
@@ -28,6 +28,7 @@ from plate_recon.fitting.fairing import (
 from plate_recon.fitting.surface import _interior_design
 from plate_recon.geometry.bspline import surface_derivatives
 from plate_recon.geometry.frames import knn, local_frames, plate_frame
+from plate_recon.geometry.polygons import point_polyline_distances, points_in_polygon
 
 __all__ = [
     "LeaveOneOut",
@@ -170,6 +171,43 @@ def _(fit: SurfaceFit, points: np.ndarray, uv: np.ndarray | None = None) -> np.n
     return np.where(out > 0, -out, inside)
 
 
+def _inside_trim(fit: TrimmedSurfaceFit, uv: np.ndarray) -> np.ndarray:
+    """``(n,) bool``: which parameters lie inside the outline and outside every hole."""
+    loops = fit.loops_uv()
+    inside = points_in_polygon(uv, loops[0])
+    for hole in loops[1:]:
+        inside &= ~points_in_polygon(uv, hole)
+    return inside
+
+
+@inside_margins.register
+def _(fit: TrimmedSurfaceFit, points: np.ndarray, uv: np.ndarray | None = None) -> np.ndarray:
+    # The trim loops in mm-scaled parameters (the domain is a near-isometric flattening of
+    # the plate, fit.lengths mm across): the distance of a foot point to the nearest loop,
+    # positive inside the face, negative outside the outline or inside a hole.
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if uv is None:
+        _, uv = surface_distances(fit, pts)
+    uv = np.asarray(uv, dtype=float)
+    scale = np.asarray(fit.lengths, dtype=float)
+    dist = np.min([point_polyline_distances(uv * scale, loop * scale)
+                   for loop in fit.loops_uv()], axis=0)
+    return np.where(_inside_trim(fit, uv), dist, -dist)
+
+
+def _face_sample(fit, grid: int) -> np.ndarray:
+    """Parameters ``(m, 2)`` spread over the face: a ``grid x grid`` sample of the parameter
+    square, for a trimmed face its part inside the trim loops (sampled finer)."""
+    if isinstance(fit, TrimmedSurfaceFit):
+        g = np.linspace(0.0, 1.0, 2 * grid)
+        uv = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+        inside = uv[_inside_trim(fit, uv)]
+        if len(inside) >= 9:
+            return inside
+    g = np.linspace(0.0, 1.0, grid)
+    return np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+
+
 def face_turning(fit, *, grid: int = 15) -> tuple[float, float]:
     """How the face bends: ``(turn_deg, fold)``.
 
@@ -178,8 +216,7 @@ def face_turning(fit, *, grid: int = 15) -> tuple[float, float]:
     median, signed by the normal's side (below 0 the face folds over itself; near 0 it is
     pinched).
     """
-    g = np.linspace(0.0, 1.0, grid)
-    uv = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    uv = _face_sample(fit, grid)
     d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
     n = np.cross(d["Su"], d["Sv"])
     area = np.linalg.norm(n, axis=1)
@@ -301,6 +338,8 @@ def interior_loo(fit) -> LeaveOneOut:
     ``fit.uv`` the hat matrix ``H`` of that smoother gives the exact leave-one-out error
     ``d_k / (1 - H_kk)`` of each interior point from its distance ``d_k``.
     """
+    if isinstance(fit, TrimmedSurfaceFit):
+        return _trimmed_interior_loo(fit)
     nb = fit.n_boundary
     uv, d = fit.uv[nb:], fit.distances[nb:]
     if len(d) == 0:
@@ -311,6 +350,22 @@ def interior_loo(fit) -> LeaveOneOut:
     g_in = g[np.ix_(inner, inner)]
     rel = fit.fairing_weight if fit.fairing_weight > 0 else FAIRING_FLOOR_REL
     return _loo(d, hat_diagonal(full[:, inner], g_in, rel), 1)
+
+
+def _trimmed_interior_loo(fit: TrimmedSurfaceFit) -> LeaveOneOut:
+    """:func:`interior_loo` of a trimmed face: its net is the penalised least squares of ALL
+    its points (rims and interior, nothing held), so the hat matrix is that of the whole
+    fit; the errors are those of the interior points."""
+    start = fit.n_outline + sum(fit.hole_sizes)
+    if len(fit.distances) <= start:
+        return LeaveOneOut(np.zeros(0), np.zeros(0), None)
+    nu, nv = fit.poles.shape[:2]
+    full = _interior_design(np.asarray(fit.uv, dtype=float), fit.knots_u, fit.knots_v, nu, nv)[0]
+    g = surface_fairing_matrix(nu, nv, lengths=tuple(fit.lengths), dense=True)
+    rel = fit.fairing_weight if fit.fairing_weight > 0 else FAIRING_FLOOR_REL
+    h = hat_diagonal(full, g, rel)
+    loo = _loo(np.asarray(fit.distances, dtype=float), h, 1)
+    return LeaveOneOut(errors=loo.errors[start:], leverage=loo.leverage[start:], noise=loo.noise)
 
 
 # ------------------------------------------------------------------ references between points
@@ -359,19 +414,49 @@ def _(fit: SurfaceFit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 6
     z, o = np.zeros_like(s), np.ones_like(s)
     edges = ((s, z), (o, s), (s, o), (z, s))
     for i, chain in enumerate(chains_xyz):
-        pts = np.asarray(chain if i < 2 else chain[::-1], dtype=float)
-        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        if len(pts) < 3 or not np.all(seg > 0):
+        # The C2 interpolating cubic (not-a-knot ends; a parabola through three points).
+        ref_xyz = _chain_reference(chain if i < 2 else chain[::-1], per_segment)
+        if ref_xyz is None:
             out.append(0.0)
             continue
-        t = np.concatenate([[0.0], np.cumsum(seg)]) / seg.sum()
-        # The C2 interpolating cubic (not-a-knot ends; a parabola through three points).
-        ref = make_interp_spline(t, pts, k=min(3, len(pts) - 1))
-        ref_xyz = ref(np.linspace(0.0, 1.0, per_segment * (len(pts) - 1) + 1))
         face_xyz = fit.evaluate(np.column_stack(edges[i]))
         a = _near_polyline_distance(face_xyz, ref_xyz).max()
         b = _near_polyline_distance(ref_xyz, face_xyz).max()
         out.append(float(max(a, b)))
+    return np.asarray(out)
+
+
+def _chain_reference(chain: np.ndarray, per_segment: int) -> np.ndarray | None:
+    """The C2 interpolating cubic through a chain (chord-length parameters), sampled; None for
+    a chain too short to have one."""
+    pts = np.asarray(chain, dtype=float)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    if len(pts) < 3 or not np.all(seg > 0):
+        return None
+    t = np.concatenate([[0.0], np.cumsum(seg)]) / seg.sum()
+    ref = make_interp_spline(t, pts, k=min(3, len(pts) - 1))
+    return ref(np.linspace(0.0, 1.0, per_segment * (len(pts) - 1) + 1))
+
+
+@edge_deviation.register
+def _(fit: TrimmedSurfaceFit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 6
+      ) -> np.ndarray:
+    # Each chain's edge is the trim curve whose ends lie on the chain's corners (the
+    # orientation may have reversed the curves' order and sense).
+    edges = [fit.evaluate(c.sample(32)) for c in fit.outer]
+    ends = np.array([[e[0], e[-1]] for e in edges])
+    out = []
+    for chain in chains_xyz:
+        ref_xyz = _chain_reference(chain, per_segment)
+        if ref_xyz is None:
+            out.append(0.0)
+            continue
+        a, b = np.asarray(chain[0], float), np.asarray(chain[-1], float)
+        gap = np.minimum(np.linalg.norm(ends[:, 0] - a, axis=1) + np.linalg.norm(ends[:, 1] - b, axis=1),
+                         np.linalg.norm(ends[:, 0] - b, axis=1) + np.linalg.norm(ends[:, 1] - a, axis=1))
+        face_xyz = edges[int(np.argmin(gap))]
+        out.append(float(max(_near_polyline_distance(face_xyz, ref_xyz).max(),
+                             _near_polyline_distance(ref_xyz, face_xyz).max())))
     return np.asarray(out)
 
 
@@ -390,8 +475,7 @@ def bend_between_points(fit, points: np.ndarray, loop: np.ndarray | None = None,
     bilge plate bends tens of mm between its points, a flat or densely measured plate
     almost nothing).
     """
-    g = np.linspace(0.0, 1.0, grid)
-    uv = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    uv = _face_sample(fit, grid)
     d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
     n = np.cross(d["Su"], d["Sv"])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)

@@ -118,3 +118,24 @@ def _interior_design(uv: np.ndarray, ku: np.ndarray, kv: np.ndarray, nu: int,
     inner[1:-1, 1:-1] = True
     inner = inner.reshape(-1)
     return full, inner, ~inner
+
+
+def patch_area(fit: SurfaceFit, *, gauss: int = 6) -> float:
+    """Area of the whole parameter square of a four-sided face, mm^2: ``|Su x Sv|`` integrated
+    by ``gauss``-point Gauss-Legendre quadrature on every knot span (smooth there)."""
+    from plate_recon.geometry.bspline import surface_derivatives
+
+    x, w = np.polynomial.legendre.leggauss(gauss)
+
+    def nodes(knots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        k = np.unique(knots)
+        a, b = k[:-1, None], k[1:, None]
+        t = (a + b) / 2 + (b - a) / 2 * x
+        return t.ravel(), ((b - a) / 2 * w).ravel()
+
+    tu, wu = nodes(fit.knots_u)
+    tv, wv = nodes(fit.knots_v)
+    uv = np.stack(np.meshgrid(tu, tv, indexing="ij"), axis=-1).reshape(-1, 2)
+    d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
+    jac = np.linalg.norm(np.cross(d["Su"], d["Sv"]), axis=1)
+    return float(jac @ np.outer(wu, wv).ravel())
