@@ -143,3 +143,21 @@ def test_pick_corners_given_a_count_and_never_a_dent():
     np.testing.assert_array_equal(pick_corners(uv, loop), truth)
     np.testing.assert_array_equal(pick_corners(uv, loop, n=4), truth)
     assert len(pick_corners(uv, loop, n=5)) == 5
+
+
+def test_pick_corners_takes_neighbouring_corners_of_a_chamfer_and_a_notch():
+    # a chamfer measured only at its two corners, the edges beside it single gaps too: the
+    # middle corner turns 34 deg between two sharper corners (its neighbours)
+    uv = np.array([[4000, 0], [8000, 0], [8000, 3000], [0, 3000], [0, 1200], [800, 0]], float)
+    loop = np.arange(len(uv))
+    turn = np.degrees(np.abs(loop_turning(uv, loop)))
+    assert 30 < turn[4] < 40 and turn[3] > 60 and 30 < turn[5] < 60
+    np.testing.assert_array_equal(pick_corners(uv, loop), [1, 2, 3, 4, 5])
+    # a notch measured only at its four corners: four neighbouring corners
+    notch = np.array([[0, 0], [3000, 0], [3000, 600], [3700, 600], [3700, 0], [8000, 0],
+                      [8000, 3000], [0, 3000]], dtype=float)
+    uv = np.vstack([notch[:1], [[1500, 0]], notch[1:5], [[5800, 0]], notch[5:]])
+    loop = np.arange(len(uv))
+    np.testing.assert_array_equal(pick_corners(uv, loop), [0, 2, 3, 4, 5, 7, 8, 9])
+    # a count given: the corners are kept two steps apart
+    assert len(pick_corners(uv, loop, n=4)) == 4

@@ -39,27 +39,41 @@ def loop_turning(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
     return np.arctan2(cross, np.einsum("ij,ij->i", e_in, e_out))
 
 
-def corner_like(turn: np.ndarray) -> np.ndarray:
+def corner_like(turn: np.ndarray, convex: np.ndarray | None = None) -> np.ndarray:
     """``(k,) bool``: loop points that turn like a corner, from the sizes of their turning
     ``(k,) rad`` (dents already set to 0): a sharp turn (:data:`CORNER_SHARP_DEG`), or a turn of
     :data:`CORNER_TURN_DEG` that stands out from at least one neighbour by
     :data:`CORNER_EXCESS_DEG` (the knee of an S-shaped butt turns its neighbours too; a corner,
-    even one of a short chamfer, has a straight edge on one side)."""
-    beside = np.minimum(np.roll(turn, 1), np.roll(turn, -1))
+    even one of a short chamfer, has a straight edge on one side).
+
+    ``convex`` ``(k,) bool`` (where the loop turns left): a convex point of
+    :data:`CORNER_TURN_DEG` between two corners (by the rules above) is a corner too. That is a chamfer's
+    corner where the chamfer and the edge beyond it are single gaps (no point between the
+    corners): its neighbours turn sharply because they are corners themselves, not because the
+    edge bends there. (A concave point between two corners may be the middle of a concave edge
+    sampled by one point, which turns up to ~35 deg: it is not taken.)"""
     sharp = turn >= np.deg2rad(CORNER_SHARP_DEG)
-    return sharp | ((turn >= np.deg2rad(CORNER_TURN_DEG))
+    beside = np.minimum(np.roll(turn, 1), np.roll(turn, -1))
+    like = sharp | ((turn >= np.deg2rad(CORNER_TURN_DEG))
                     & (turn - beside >= np.deg2rad(CORNER_EXCESS_DEG)))
+    if convex is not None:
+        between = np.roll(like, 1) & np.roll(like, -1)
+        like |= convex & between & (turn >= np.deg2rad(CORNER_TURN_DEG))
+    return like
 
 
 def pick_corners(
-    uv: np.ndarray, loop: np.ndarray, *, n: int | None = None, min_separation: int = 2
+    uv: np.ndarray, loop: np.ndarray, *, n: int | None = None, min_separation: int | None = None
 ) -> np.ndarray:
     """Corners of a counter-clockwise loop of ``(N, 2)`` points -> ``(c,) int`` in loop order.
 
     Points are ranked by the size of their turning (:func:`loop_turning`; convex and concave
     alike) and taken greedily at least ``min_separation`` loop steps apart (relaxed if
-    needed). ``n`` corners when given; otherwise every point turning by at least
-    :data:`CORNER_TURN_DEG`, and at least three. A point that turns inwards while its two
+    needed). ``n`` corners when given (two steps apart by default, so that a blunt corner
+    sampled by two points does not take two places); otherwise every point that turns like a
+    corner (:func:`corner_like`), and at least three. Corners found by their own turning may be
+    neighbours (by default one step apart): a chamfer, a notch or a short step of an outline
+    is one gap between two corners. A point that turns inwards while its two
     neighbours turn it back (the three turns sum to less than half its own) is a dent, an
     interior point on the rim, not a concave corner: it is never taken.
     """
@@ -75,11 +89,13 @@ def pick_corners(
     back = np.roll(signed, 1) + signed + np.roll(signed, -1)
     dent = (signed < 0) & (np.abs(back) < 0.5 * np.abs(signed))
     turn = np.where(dent, 0.0, np.abs(signed))
-    like = corner_like(turn)
+    like = corner_like(turn, signed > 0)
     # points that turn like corners first, each group by the size of its turn
     ranking = np.lexsort((-turn, ~like))
     if n is None:
         want = max(MIN_CORNERS, int(np.sum(like)))
+    if min_separation is None:
+        min_separation = 2 if n is not None else 1
     sep = min(min_separation, max(k // want, 1))
     while True:
         chosen: list[int] = []
