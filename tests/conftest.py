@@ -59,3 +59,53 @@ def plate_file(tmp_path, plate):
                                zip(points.tolist(), labels)]
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def lattice_outline_plate(corners, *, spacing: float = 650.0, shift=(0.0, 0.0),
+                          turn_deg: float = 0.0, clearance: float = 0.45, holes=(),
+                          jitter: float = 0.0, seed: int = 0):
+    """A plate of any outline, measured as a crew measures: every corner, points along every
+    edge about ``spacing`` mm apart, and an interior lattice of ``spacing`` (shifted by
+    ``shift`` mm, turned by ``turn_deg``, each point moved by a Gaussian of ``jitter``
+    spacings) that keeps ``clearance`` spacings from every edge and hole rim. ``corners``
+    ``(c, 2)`` mm counter-clockwise; ``holes``: ``(cx, cy, rx, ry, k)`` ellipses measured by k
+    evenly spread rim points. Lifted onto a gently curved surface far from the origin.
+
+    Returns ``(points (n, 3) mm, labels (n,) int8)``: 0 interior, 1 edge, 2 corner, 3 hole.
+    """
+    from plate_recon.geometry.loops import points_in_polygon
+
+    corners = np.asarray(corners, dtype=float)
+    pts, labels = [], []
+    for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+        k = max(1, int(round(np.linalg.norm(b - a) / spacing)))
+        pts += [a + (b - a) * j / k for j in range(k)]
+        labels += [2] + [1] * (k - 1)
+    edges = [(a, b) for a, b in zip(corners, np.roll(corners, -1, axis=0))]
+    rims = []
+    for cx, cy, rx, ry, k in holes:
+        t = np.linspace(0, 2 * np.pi, int(k), endpoint=False) + 0.3
+        rims.append(np.c_[cx + rx * np.cos(t), cy + ry * np.sin(t)])
+    rng = np.random.default_rng(seed)
+    g = np.arange(-60, 61) * spacing
+    x, y = np.meshgrid(g + shift[0], g + shift[1])
+    c, s = np.cos(np.radians(turn_deg)), np.sin(np.radians(turn_deg))
+    q = np.c_[x.ravel(), y.ravel()] @ np.array([[c, -s], [s, c]]).T
+    q = q[points_in_polygon(q, corners)]
+    q = q + rng.normal(0.0, jitter * spacing, q.shape)
+
+    def dist(p, a, b):
+        d = b - a
+        t = np.clip((p - a) @ d / (d @ d), 0.0, 1.0)
+        return np.linalg.norm(p - (a + t[:, None] * d), axis=1)
+
+    clear = np.full(len(q), np.inf)
+    for a, b in edges + [(r[i], r[(i + 1) % len(r)]) for r in rims for i in range(len(r))]:
+        clear = np.minimum(clear, dist(q, a, b))
+    for r in rims:
+        clear[points_in_polygon(q, r)] = 0.0
+    q = q[clear > clearance * spacing]
+    uv = np.vstack([np.array(pts), q, *rims])
+    lab = np.r_[labels, np.zeros(len(q), int), np.full(sum(len(r) for r in rims), 3)]
+    z = 250.0 * (uv[:, 0] / 8000.0) ** 2 + 80.0 * (uv[:, 1] / 4000.0)
+    return np.c_[uv[:, 0] + 51_000.0, uv[:, 1] + 3_000.0, z - 1_500.0], lab.astype(np.int8)

@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import warped_grid_plate
+from conftest import lattice_outline_plate, warped_grid_plate
 
 import plate_recon
 from plate_recon import InputError, ReconConfig, classify, reconstruct
@@ -178,3 +178,16 @@ def test_classify_can_be_told_the_corner_count():
     points, _ = outline_plate("L")
     assert len(classify(points, config=ReconConfig(n_corners=6)).corners) == 6
     assert len(classify(points, config=ReconConfig(n_corners=4)).corners) == 4
+
+
+L_CUT_TO_CONVEX = [[0, 0], [8000, 0], [8000, 1700], [5200, 1700], [5200, 3000], [0, 3000]]
+
+
+@pytest.mark.parametrize("shift, turn", [((0, 0), 0), ((300, 200), 3), ((600, 600), 6)])
+def test_classify_an_l_shaped_plate_whose_rim_cuts_to_the_convex_corner(shift, turn):
+    # the Delaunay rim runs from the step's edge point (5850, 1700) straight to the convex
+    # corner (5200, 3000), hiding the concave corner and the point half way up the step
+    points, labels = lattice_outline_plate(L_CUT_TO_CONVEX, shift=shift, turn_deg=turn)
+    result = classify(points)
+    np.testing.assert_array_equal(result.labels, labels)
+    assert len(result.corners) == 6

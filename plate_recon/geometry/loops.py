@@ -21,11 +21,30 @@ CORNER_EXCESS_DEG = 25.0
 MIN_CORNERS = 3
 """An outline has at least three corners."""
 
+DENT_SHARE = 0.25
+"""A dent (an interior point exposed on the rim) turns the loop inwards and each of its two
+neighbours outwards by about half as much; a sharp concave turn (:data:`CORNER_SHARP_DEG`)
+with a neighbour turning back by less than this share of it is a concave corner (the inner
+corner of a step) instead."""
+
 
 def signed_area(uv: np.ndarray, loop: np.ndarray) -> float:
     """Signed area (positive counter-clockwise) of the polygon ``uv[loop]``, in uv units^2."""
     x, y = uv[loop, 0], uv[loop, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def points_in_polygon(pts: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """``(m,) bool``: points ``(m, 2)`` strictly inside the polygon ``(q, 2)`` (even-odd rule;
+    points on its sides may go either way)."""
+    p0 = np.asarray(polygon, dtype=float)
+    p1 = np.roll(p0, -1, axis=0)
+    x, y = pts[:, 0, None], pts[:, 1, None]
+    crosses = (p0[None, :, 1] > y) != (p1[None, :, 1] > y)
+    dy = p1[:, 1] - p0[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xi = p0[None, :, 0] + (y - p0[None, :, 1]) * ((p1[:, 0] - p0[:, 0]) / dy)[None, :]
+    return np.sum(crosses & (x < xi), axis=1) % 2 == 1
 
 
 def loop_turning(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
@@ -75,7 +94,8 @@ def pick_corners(
     neighbours (by default one step apart): a chamfer, a notch or a short step of an outline
     is one gap between two corners. A point that turns inwards while its two
     neighbours turn it back (the three turns sum to less than half its own) is a dent, an
-    interior point on the rim, not a concave corner: it is never taken.
+    interior point on the rim, not a concave corner: it is never taken (a sharp turn only where
+    each neighbour turns it back by :data:`DENT_SHARE` of it).
     """
     k = len(loop)
     want = MIN_CORNERS if n is None else int(n)
@@ -86,8 +106,13 @@ def pick_corners(
             f"need at least {max(want, 4)} boundary points for {want} corners, got {k}"
         )
     signed = loop_turning(uv, loop)
-    back = np.roll(signed, 1) + signed + np.roll(signed, -1)
-    dent = (signed < 0) & (np.abs(back) < 0.5 * np.abs(signed))
+    before, after = np.roll(signed, 1), np.roll(signed, -1)
+    back = before + signed + after
+    # a sharp concave turn taken back by one neighbour alone is a step's inner corner (a
+    # straight edge on its other side), not a dent, whose two neighbours share the turn back
+    shared = np.minimum(before, after) > DENT_SHARE * np.abs(signed)
+    dent = ((signed < 0) & (np.abs(back) < 0.5 * np.abs(signed))
+            & (shared | (np.abs(signed) < np.deg2rad(CORNER_SHARP_DEG))))
     turn = np.where(dent, 0.0, np.abs(signed))
     like = corner_like(turn, signed > 0)
     # points that turn like corners first, each group by the size of its turn

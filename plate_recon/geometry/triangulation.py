@@ -11,7 +11,7 @@ import numpy as np
 
 from plate_recon.errors import ClassificationError
 
-from .loops import loop_turning, signed_area
+from .loops import loop_turning, points_in_polygon, signed_area
 
 
 def surface_triangles(
@@ -232,52 +232,23 @@ def triangle_components(mask: np.ndarray, nbrs: np.ndarray) -> list[np.ndarray]:
     return [ids[g] for g in np.split(order, splits)]
 
 
-#: A rim triangle cuts a concave corner off when its apex lies within this fraction of its rim
-#: edge's length of where the rim's neighbouring edges, extended, meet.
-CONCAVE_CORNER_TOL = 0.25
-#: ...and the rim turns concave by at least this (rad) at both ends of that edge (the cut
-#: corner's turn, split in two)...
-CONCAVE_CORNER_MIN_TURN = np.deg2rad(20.0)
-#: ...and the edge is at least this many times as long as its neighbours (it skips the corner)...
-CONCAVE_CORNER_CUT = 1.25
-#: ...and the rim would turn at the corner by at least this (rad).
-CONCAVE_CORNER_TURN = np.deg2rad(45.0)
-
-
-def _line_intersections(p1, p2, q1, q2) -> np.ndarray:
-    """``(m, 2)`` intersections of lines p1-p2 and q1-q2 (``(m, 2)`` each); nan if parallel."""
-    d1, d2 = p2 - p1, q2 - q1
-    den = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-    rel = q1 - p1
-    t = np.divide(rel[:, 0] * d2[:, 1] - rel[:, 1] * d2[:, 0], den,
-                  out=np.full(len(den), np.nan), where=np.abs(den) > 1e-12 * (
-                      np.linalg.norm(d1, axis=1) * np.linalg.norm(d2, axis=1)))
-    return p1 + t[:, None] * d1
-
-
-def _in_triangle(pts: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
-                 tol: float) -> np.ndarray:
-    """``(m,) bool``: points ``(m, 2)`` inside triangle a, b, c (``(2,)`` each), edges
-    included within ``tol`` (in units of twice the triangle's area)."""
-    def side(p, q, r):
-        return (q[0] - p[0]) * (r[:, 1] - p[1]) - (q[1] - p[1]) * (r[:, 0] - p[0])
-
-    area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-    s1, s2, s3 = side(a, b, pts), side(b, c, pts), side(c, a, pts)
-    if area2 < 0:
-        s1, s2, s3 = -s1, -s2, -s3
-    lim = -tol * abs(area2)
-    return (s1 >= lim) & (s2 >= lim) & (s3 >= lim)
-
-
-def _segment_distances(pts: np.ndarray, a: np.ndarray, c: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(m,)`` distance of points ``(m, 2)`` from the nearer of the segments a-c and c-b."""
-    def dist(p, q):
-        d = q - p
-        t = np.clip((pts - p) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
-        return np.linalg.norm(pts - (p + t[:, None] * d), axis=1)
-
-    return np.minimum(dist(a, c), dist(c, b))
+def _pocket_triangles(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, centroids: np.ndarray,
+                      pocket: np.ndarray) -> np.ndarray | None:
+    """``(m,) bool`` the alive triangles that make up the polygon ``uv[pocket]``, or None when
+    they do not cover it exactly (its sides are not all edges of the triangulation: peeling
+    by centroids would leave a ragged rim)."""
+    poly = uv[pocket]
+    lo, hi = poly.min(axis=0), poly.max(axis=0)
+    box = alive & np.all((centroids >= lo) & (centroids <= hi), axis=1)
+    ids = np.flatnonzero(box)
+    inside = ids[points_in_polygon(centroids[ids], poly)]
+    area = abs(signed_area(uv, pocket))
+    covered = 0.5 * float(np.abs(twice_signed_areas(uv, tris[inside])).sum())
+    if inside.size == 0 or abs(covered - area) > 1e-6 * area:
+        return None
+    mask = np.zeros(len(tris), dtype=bool)
+    mask[inside] = True
+    return mask
 
 
 def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
@@ -286,14 +257,12 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
 
     At a concave corner (an L-shaped plate, a notch) the Delaunay triangles between the corner
     point and its neighbours lie outside the plate, but they are as well shaped as triangles
-    inside, so the peeling keeps them: the rim cuts the corner. The sign of a cut: the rim
-    turns concave at both ends of one edge (:data:`CONCAVE_CORNER_MIN_TURN`) and a point lies
-    where the rim's edges on either side, extended, meet (:data:`CONCAVE_CORNER_TOL` of the
-    cut's length), the cut is longer than the rim edges beside it (:data:`CONCAVE_CORNER_CUT`)
-    and the rim would turn sharply there (:data:`CONCAVE_CORNER_TURN`): the triangles between the
-    cut and that point are peeled. Points inside the
-    cut on its two edges (edge points before the corner) join the rim too; a cut with another
-    point inside is left alone.
+    inside, so the peeling keeps them: the rim cuts the corner. The rules of
+    :mod:`plate_recon.geometry.pockets` find such cuts and the pocket of outline behind each
+    (:func:`~plate_recon.geometry.pockets.corner_behind_cut_pockets`: a cut that turns concave
+    at both ends; :func:`~plate_recon.geometry.pockets.continued_edge_pockets`: a cut that
+    leaves an edge before its concave corner); the triangles that make up a pocket are peeled
+    (a pocket whose sides are not edges of the triangulation is left alone).
 
     After each round the ordinary peeling (``flat``, ``length_factor``, as
     :func:`surface_triangles`) goes on from the new rim; repeated until nothing changes.
@@ -303,6 +272,8 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
             neighbours; alive: ``(m,) bool`` the peeled triangles.
     """
     from scipy.spatial import cKDTree
+
+    from .pockets import continued_edge_pockets, corner_behind_cut_pockets
 
     alive = alive.copy()
     tree = cKDTree(uv)
@@ -314,33 +285,19 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
         outer, _ = rim_loops(uv, tris[ids])
         if len(outer) < 5:
             return alive
-        a, b = outer, np.roll(outer, -1)
-        prev, nxt = np.roll(outer, 1), np.roll(outer, -2)
-        turn = loop_turning(uv, outer)
         on_rim = np.zeros(len(uv), dtype=bool)
         on_rim[outer] = True
         peel = np.zeros(len(tris), dtype=bool)
-        # (1) a corner hidden behind a cut that turns concave at both ends
-        cut = (turn <= -CONCAVE_CORNER_MIN_TURN) & (np.roll(turn, -1) <= -CONCAVE_CORNER_MIN_TURN)
-        x = _line_intersections(uv[prev], uv[a], uv[b], uv[nxt])
-        cut &= np.all(np.isfinite(x), axis=1)
-        for e in np.flatnonzero(cut):
-            ab = float(np.linalg.norm(uv[b[e]] - uv[a[e]]))
-            beside = 0.5 * (np.linalg.norm(uv[a[e]] - uv[prev[e]]) + np.linalg.norm(uv[nxt[e]] - uv[b[e]]))
-            if ab < CONCAVE_CORNER_CUT * beside:
-                continue  # as long as its neighbours: a concave curve's chord, not a cut
-            dist, c = tree.query(x[e])
-            if dist > CONCAVE_CORNER_TOL * ab or on_rim[c]:
-                continue
-            if loop_turning(uv, np.array([a[e], c, b[e]]))[1] > -CONCAVE_CORNER_TURN:
-                continue  # the corner would be blunt: a curve, not a corner
-            pa, pb, pc = uv[a[e]], uv[b[e]], uv[c]
-            inside = _in_triangle(uv, pa, pb, pc, -1e-9)  # strictly inside
-            inside[[a[e], b[e], c]] = False
-            near = _segment_distances(uv[inside], pa, pc, pb)
-            if np.any(near > 0.5 * CONCAVE_CORNER_TOL * ab):
-                continue  # a point inside the cut that is not on its two edges
-            peel |= alive & _in_triangle(centroids, pa, pb, pc, 1e-9)
+        pockets = corner_behind_cut_pockets(uv, outer, on_rim, tree)
+        pockets += continued_edge_pockets(uv, outer, on_rim, tree)
+        taken = np.zeros(len(uv), dtype=bool)
+        for pocket in pockets:
+            if taken[pocket].any():
+                continue  # overlaps a pocket already opened: looked at again on the new rim
+            mask = _pocket_triangles(uv, tris, alive, centroids, pocket)
+            if mask is not None:
+                peel |= mask
+                taken[pocket] = True
         if not peel.any():
             return alive
         alive, _ = surface_triangles(uv, tris, nbrs, flat, length_factor, alive=alive & ~peel)

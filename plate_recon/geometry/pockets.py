@@ -1,0 +1,262 @@
+"""Pockets behind a plate's rim: parts of the plate's outline that its triangulation's rim cuts
+across, so that the rim misses a concave corner and the points measured on the way to it.
+
+At a concave corner (an L-shaped plate, a notch) the Delaunay triangles between the corner
+and the points beside it lie outside the plate, but they are as well shaped as the triangles
+inside, so the peeling of :func:`plate_recon.geometry.triangulation.surface_triangles` keeps
+them and the rim runs straight across: a *cut*, one rim edge ``a -> b`` with the *pocket*
+behind it, the points between ``a`` and ``b`` along the true outline (``hidden`` points, not
+on the rim). Each rule here reads one kind of evidence that a rim edge is such a cut and
+returns the pocket as a polygon ``[a, hidden..., b]`` (point indices in the order the outline
+passes them); :func:`plate_recon.geometry.triangulation.open_concave_corners` peels the
+triangles inside it.
+
+All rules share what makes a pocket an outline and not a bite out of the plate's interior:
+the hidden points form straight runs that meet at a sharp concave corner (an interior point
+near the rim does not turn the outline by 45 deg and more), and every point inside the pocket
+is on those runs (a pocket holds no interior point).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .loops import loop_turning
+
+#: A rim triangle cuts a concave corner off when its apex lies within this fraction of its rim
+#: edge's length of where the rim's neighbouring edges, extended, meet.
+CONCAVE_CORNER_TOL = 0.25
+#: ...and the rim turns concave by at least this (rad) at both ends of that edge (the cut
+#: corner's turn, split in two); one end of a cut that continues an edge
+#: (:func:`continued_edge_pockets`) turns concave by this much too...
+CONCAVE_CORNER_MIN_TURN = np.deg2rad(20.0)
+#: ...and the edge is at least this many times as long as its neighbours (it skips the corner)...
+CONCAVE_CORNER_CUT = 1.25
+#: ...and the rim would turn at the corner by at least this (rad).
+CONCAVE_CORNER_TURN = np.deg2rad(45.0)
+
+#: A hidden point continues a rim edge's line when it lies within this angle (rad) of the
+#: line's extension, seen from the edge's end: plate edges are straight or gently bowed over a
+#: gap or two (hull plates in their plane picture bend by up to ~5 deg per gap), while an
+#: ordinary interior point beside an edge's end lies 20 deg and more off its line (interior
+#: points keep about half a spacing from the edges).
+EDGE_LINE_TOL = np.deg2rad(7.0)
+#: The plate's corner where an edge starts turns by at least this (rad; as
+#: :data:`plate_recon.geometry.loops.CORNER_SHARP_DEG`).
+CORNER_SHARP = np.deg2rad(60.0)
+#: A pocket's concave corner lies at least this fraction of the cut's length behind the cut: an
+#: interior point measured close to an edge (0.05-0.15 spacings) beside the end of a long gap
+#: can turn the rim sharply, but lies right behind it.
+POCKET_DEPTH = 0.25
+
+
+def _line_intersections(p1, p2, q1, q2) -> np.ndarray:
+    """``(m, 2)`` intersections of lines p1-p2 and q1-q2 (``(m, 2)`` each); nan if parallel."""
+    d1, d2 = p2 - p1, q2 - q1
+    den = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    rel = q1 - p1
+    t = np.divide(rel[:, 0] * d2[:, 1] - rel[:, 1] * d2[:, 0], den,
+                  out=np.full(len(den), np.nan), where=np.abs(den) > 1e-12 * (
+                      np.linalg.norm(d1, axis=1) * np.linalg.norm(d2, axis=1)))
+    return p1 + t[:, None] * d1
+
+
+def _in_triangle(pts: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                 tol: float) -> np.ndarray:
+    """``(m,) bool``: points ``(m, 2)`` inside triangle a, b, c (``(2,)`` each), edges
+    included within ``tol`` (in units of twice the triangle's area)."""
+    def side(p, q, r):
+        return (q[0] - p[0]) * (r[:, 1] - p[1]) - (q[1] - p[1]) * (r[:, 0] - p[0])
+
+    area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    s1, s2, s3 = side(a, b, pts), side(b, c, pts), side(c, a, pts)
+    if area2 < 0:
+        s1, s2, s3 = -s1, -s2, -s3
+    lim = -tol * abs(area2)
+    return (s1 >= lim) & (s2 >= lim) & (s3 >= lim)
+
+
+def _segment_params(pts: np.ndarray, p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(t (m,), distance (m,))`` of points ``(m, 2)`` along segment p-q (t in [0, 1], clipped)
+    and from it."""
+    d = q - p
+    t = np.clip((pts - p) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
+    return t, np.linalg.norm(pts - (p + t[:, None] * d), axis=1)
+
+
+def _two_runs(uv: np.ndarray, a: int, c: int, b: int, near: np.ndarray) -> np.ndarray | None:
+    """The pocket polygon ``[a, run a-c..., c, run c-b..., b]`` with corner ``c``, from the
+    points ``near`` ``(m,) int`` (off the rim, around the cut a-b), or None.
+
+    A run is straight: its points lie within ``tan(EDGE_LINE_TOL) x half its length`` of its
+    chord (:data:`EDGE_LINE_TOL`, as seen from the chord's ends). Every point strictly inside
+    the triangle a, c, b must lie on a run (else None: an interior point in the pocket); a point
+    just outside it, alongside a run, within half that, joins the run too (an edge bowed a
+    little outwards, or a corner not quite where the runs' chords meet). Each run is ordered
+    from its start."""
+    near = near[(near != a) & (near != b) & (near != c)]
+    if near.size == 0:
+        return np.array([a, c, b])
+    pts = uv[near]
+    t1, d1 = _segment_params(pts, uv[a], uv[c])
+    t2, d2 = _segment_params(pts, uv[c], uv[b])
+    half_tan = 0.5 * np.tan(EDGE_LINE_TOL)
+    tol1 = half_tan * float(np.linalg.norm(uv[c] - uv[a]))
+    tol2 = half_tan * float(np.linalg.norm(uv[b] - uv[c]))
+    first = d1 / tol1 <= d2 / tol2
+    rel = np.where(first, d1 / tol1, d2 / tol2)  # distance from the nearer run, in its tolerance
+    inside = _in_triangle(pts, uv[a], uv[b], uv[c], -1e-9)
+    if np.any(inside & (rel > 1.0)):
+        return None
+    along = np.where(first, (t1 > 0) & (t1 < 1), (t2 > 0) & (t2 < 1))
+    on_run = inside | ((rel <= 0.5) & along)
+    run1 = near[on_run & first][np.argsort(t1[on_run & first])]
+    run2 = near[on_run & ~first][np.argsort(t2[on_run & ~first])]
+    return np.concatenate([[a], run1, [c], run2, [b]])
+
+
+def _off_rim_near(uv: np.ndarray, a: int, b: int, on_rim: np.ndarray, tree) -> np.ndarray:
+    """``(m,) int`` the points off the rim within the cut a-b's length of its midpoint (every
+    point of a pocket behind it whose corner turns sharply lies there)."""
+    mid = 0.5 * (uv[a] + uv[b])
+    near = np.asarray(tree.query_ball_point(mid, float(np.linalg.norm(uv[b] - uv[a]))), dtype=np.int64)
+    return near[~on_rim[near]]
+
+
+def _turn_at(uv: np.ndarray, before: int, at: int, after: int) -> float:
+    """Signed turning (rad, left positive) of the path before -> at -> after."""
+    return float(loop_turning(uv, np.array([before, at, after]))[1])
+
+
+def corner_behind_cut_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray,
+                              tree) -> list[np.ndarray]:
+    """Pockets of cuts that turn concave at both ends, with their corner where the rim's
+    edges on either side, extended, meet.
+
+    The sign of such a cut: the rim turns concave at both ends of one edge
+    (:data:`CONCAVE_CORNER_MIN_TURN`), a point lies where the rim's edges on either side,
+    extended, meet (:data:`CONCAVE_CORNER_TOL` of the cut's length), the cut is longer than
+    the rim edges beside it (:data:`CONCAVE_CORNER_CUT`) and the rim would turn sharply there
+    (:data:`CONCAVE_CORNER_TURN`). Points inside the cut on its two edges (edge points before
+    the corner) join the pocket; a cut with another point inside is left alone.
+
+    Args:
+        uv: ``(N, 2)`` plane coordinates; outer: ``(k,) int`` the rim loop, counter-clockwise;
+        on_rim: ``(N,) bool``; tree: ``scipy.spatial.cKDTree`` of ``uv``.
+    """
+    a, b = outer, np.roll(outer, -1)
+    prev, nxt = np.roll(outer, 1), np.roll(outer, -2)
+    turn = loop_turning(uv, outer)
+    cut = (turn <= -CONCAVE_CORNER_MIN_TURN) & (np.roll(turn, -1) <= -CONCAVE_CORNER_MIN_TURN)
+    x = _line_intersections(uv[prev], uv[a], uv[b], uv[nxt])
+    cut &= np.all(np.isfinite(x), axis=1)
+    pockets = []
+    for e in np.flatnonzero(cut):
+        ab = float(np.linalg.norm(uv[b[e]] - uv[a[e]]))
+        beside = 0.5 * (np.linalg.norm(uv[a[e]] - uv[prev[e]]) + np.linalg.norm(uv[nxt[e]] - uv[b[e]]))
+        if ab < CONCAVE_CORNER_CUT * beside:
+            continue  # as long as its neighbours: a concave curve's chord, not a cut
+        dist, c = tree.query(x[e])
+        if dist > CONCAVE_CORNER_TOL * ab or on_rim[c]:
+            continue
+        if _turn_at(uv, a[e], c, b[e]) > -CONCAVE_CORNER_TURN:
+            continue  # the corner would be blunt: a curve, not a corner
+        pocket = _two_runs(uv, int(a[e]), int(c), int(b[e]), _off_rim_near(uv, a[e], b[e], on_rim, tree))
+        if pocket is not None:
+            pockets.append(pocket)
+    return pockets
+
+
+def continued_edge_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray,
+                           tree) -> list[np.ndarray]:
+    """Pockets of cuts from a point of one edge to the plate's corner beyond the concave one.
+
+    Where the rim leaves an edge of an L-shaped plate before its concave corner and runs to
+    the convex corner at the end of the step (or to an edge point beyond it), the points
+    between lie on two straight runs: the first continues the edge the rim leaves
+    (:data:`EDGE_LINE_TOL`) up to the concave corner, the second runs from there to the cut's
+    other end. So: the rim turns concave where it leaves the edge
+    (:data:`CONCAVE_CORNER_MIN_TURN`); of the hidden points on the edge's extension, the
+    farthest whose triangle with the cut holds only points of the two straight runs
+    (:func:`_two_runs`) is the corner; it lies well behind the cut (:data:`POCKET_DEPTH`), the
+    outline turns sharply there (:data:`CONCAVE_CORNER_TURN`), and the cut is longer than
+    every gap of the outline it replaces (:data:`CONCAVE_CORNER_CUT`: it skips the corner).
+    At the cut's far end the outline must not turn concave (more than
+    :data:`CONCAVE_CORNER_MIN_TURN`): the step ends at a convex corner or runs on along an
+    edge (a measuring line of line-by-line measuring, taken for an edge, ends in the plate's
+    own rim and turns the outline back there). The cut may leave the edge at either end.
+
+    Args: as :func:`corner_behind_cut_pockets`.
+    """
+    turn = loop_turning(uv, outer)
+    k = len(outer)
+    pockets = []
+    # (edge index e: cut outer[e] -> outer[e+1]; the end that continues an edge, its rim
+    # neighbour beyond)
+    cands = [(e, e, (e - 1) % k) for e in np.flatnonzero(turn <= -CONCAVE_CORNER_MIN_TURN)]
+    cands += [(e, (e + 1) % k, (e + 2) % k)
+              for e in np.flatnonzero(np.roll(turn, -1) <= -CONCAVE_CORNER_MIN_TURN)]
+    tan_tol = np.tan(EDGE_LINE_TOL)
+    for e, s_pos, beyond_pos in cands:
+        a, b = int(outer[e]), int(outer[(e + 1) % k])
+        s, beyond = int(outer[s_pos]), int(outer[beyond_pos])
+        o = b if s == a else a
+        ab = float(np.linalg.norm(uv[b] - uv[a]))
+        d = uv[s] - uv[beyond]
+        edge = float(np.linalg.norm(d))
+        if CONCAVE_CORNER_CUT * edge > ab:
+            continue  # the edge continued must be an ordinary gap, not another cut
+        if EDGE_LINE_TOL < abs(turn[beyond_pos]) and turn[beyond_pos] < CORNER_SHARP:
+            continue  # the rim bends before s: s is not on a straight edge from a corner
+        d /= max(edge, 1e-300)
+        near = np.asarray(tree.query_ball_point(uv[s], 1.05 * ab), dtype=np.int64)
+        near = near[~on_rim[near]]
+        if near.size == 0:
+            continue
+        rel = uv[near] - uv[s]
+        t = rel @ d
+        off = np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0])
+        cut_dir = uv[b] - uv[a]
+        left = cut_dir[0] * (uv[near, 1] - uv[a, 1]) - cut_dir[1] * (uv[near, 0] - uv[a, 0]) > 0
+        ray = near[(t > 0) & (off <= tan_tol * t) & left]
+        ray = ray[np.argsort((uv[ray] - uv[s]) @ d)[::-1]]  # farthest first
+        around = _off_rim_near(uv, a, b, on_rim, tree)
+        for c in ray.tolist():
+            if _in_triangle(uv[on_rim], uv[a], uv[b], uv[c], -1e-9).any():
+                continue  # the rim itself passes inside: not a pocket behind one cut
+            pocket = _two_runs(uv, s, c, o, around)
+            if pocket is None:
+                continue
+            if s == b:  # the runs were built from b: the outline passes them from a
+                pocket = pocket[::-1]
+            if not _is_cut_pocket(uv, pocket, ab):
+                continue
+            if o == b:
+                far = _turn_at(uv, int(pocket[-2]), b, int(outer[(e + 2) % k]))
+            else:
+                far = _turn_at(uv, int(outer[(e - 1) % k]), a, int(pocket[1]))
+            if far < -CONCAVE_CORNER_MIN_TURN:
+                break  # the outline would turn concave at the cut's far end too: not a step
+            pockets.append(pocket)
+            break
+    return pockets
+
+
+def _is_cut_pocket(uv: np.ndarray, pocket: np.ndarray, ab: float) -> bool:
+    """The shape tests every pocket ``[a, hidden..., b]`` passes: it turns concave by
+    :data:`CONCAVE_CORNER_TURN` at one of its hidden points, that point lies
+    :data:`POCKET_DEPTH` x the cut's length ``ab`` behind the cut, and the cut is
+    :data:`CONCAVE_CORNER_CUT` times longer than every gap of the pocket's outline."""
+    q = uv[pocket]
+    turns = loop_turning(uv, pocket)[1:-1]  # at the hidden points (the loop closes by the cut)
+    gaps = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    if ab < CONCAVE_CORNER_CUT * gaps.max():
+        return False
+    # the outline passes a -> hidden -> b: these are its own turns, negative where concave
+    sharp = np.flatnonzero(turns <= -CONCAVE_CORNER_TURN)
+    if sharp.size == 0:
+        return False
+    cut = q[-1] - q[0]
+    rel = q[1:-1][sharp] - q[0]
+    depth = np.abs(rel[:, 0] * cut[1] - rel[:, 1] * cut[0]) / max(ab, 1e-300)
+    return bool(np.max(depth) >= POCKET_DEPTH * ab)
