@@ -161,3 +161,25 @@ def test_pick_corners_takes_neighbouring_corners_of_a_chamfer_and_a_notch():
     np.testing.assert_array_equal(pick_corners(uv, loop), [0, 2, 3, 4, 5, 7, 8, 9])
     # a count given: the corners are kept two steps apart
     assert len(pick_corners(uv, loop, n=4)) == 4
+
+
+def test_notch_measured_only_at_its_four_corners_is_opened():
+    """A 500 x 500 notch into an edge, measured at its four corners only, beside scattered
+    interior points: the notch's inner corners join the outline (notch_pockets)."""
+    rng = np.random.default_rng(3)
+    w, h, s = 4000.0, 2000.0, 500.0
+    rim = ([(x, 0.0) for x in np.arange(0, w, s)] + [(w, y) for y in np.arange(0, h, s)]
+           + [(x, h) for x in np.arange(w, 0, -s)] + [(0.0, y) for y in np.arange(h, 0, -s)])
+    rim = [p for p in rim if not (p[1] == 0 and 1500 < p[0] < 2000)]
+    inner: list[np.ndarray] = []
+    while len(inner) < 22:
+        q = rng.uniform([250, 250], [w - 250, h - 250])
+        if (1250 < q[0] < 2250 and q[1] < 800) or (
+                inner and np.min(np.linalg.norm(np.array(inner) - q, axis=1)) < 380):
+            continue
+        inner.append(q)
+    uv = np.vstack([rim, [[1500.0, 500.0], [2000.0, 500.0]], inner])
+    mesh = plate_mesh(lift(uv))
+    notch = [rim.index((1500.0, 0.0)), len(rim), len(rim) + 1, rim.index((2000.0, 0.0))]
+    assert set(notch) <= set(mesh.outer.tolist())
+    assert len(mesh.outer) == len(rim) + 2

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .loops import loop_turning
+from .loops import loop_turning, points_in_polygon
 
 #: A rim triangle cuts a concave corner off when its apex lies within this fraction of its rim
 #: edge's length of where the rim's neighbouring edges, extended, meet.
@@ -84,35 +84,39 @@ def _segment_params(pts: np.ndarray, p: np.ndarray, q: np.ndarray) -> tuple[np.n
     return t, np.linalg.norm(pts - (p + t[:, None] * d), axis=1)
 
 
-def _two_runs(uv: np.ndarray, a: int, c: int, b: int, near: np.ndarray) -> np.ndarray | None:
-    """The pocket polygon ``[a, run a-c..., c, run c-b..., b]`` with corner ``c``, from the
-    points ``near`` ``(m,) int`` (off the rim, around the cut a-b), or None.
+def _runs(uv: np.ndarray, chain: list[int], near: np.ndarray) -> np.ndarray | None:
+    """The pocket polygon ``[a, run..., c, run..., b]`` along the straight runs between the
+    pocket's corners ``chain`` ``[a, c, ..., b]``, from the points ``near`` ``(m,) int`` (off
+    the rim, around the cut a-b), or None.
 
     A run is straight: its points lie within ``tan(EDGE_LINE_TOL) x half its length`` of its
     chord (:data:`EDGE_LINE_TOL`, as seen from the chord's ends). Every point strictly inside
-    the triangle a, c, b must lie on a run (else None: an interior point in the pocket); a point
-    just outside it, alongside a run, within half that, joins the run too (an edge bowed a
+    the polygon of the chain must lie on a run (else None: an interior point in the pocket); a
+    point just outside it, alongside a run, within half that, joins the run too (an edge bowed a
     little outwards, or a corner not quite where the runs' chords meet). Each run is ordered
     from its start."""
-    near = near[(near != a) & (near != b) & (near != c)]
+    near = near[~np.isin(near, chain)]
     if near.size == 0:
-        return np.array([a, c, b])
+        return np.asarray(chain)
     pts = uv[near]
-    t1, d1 = _segment_params(pts, uv[a], uv[c])
-    t2, d2 = _segment_params(pts, uv[c], uv[b])
     half_tan = 0.5 * np.tan(EDGE_LINE_TOL)
-    tol1 = half_tan * float(np.linalg.norm(uv[c] - uv[a]))
-    tol2 = half_tan * float(np.linalg.norm(uv[b] - uv[c]))
-    first = d1 / tol1 <= d2 / tol2
-    rel = np.where(first, d1 / tol1, d2 / tol2)  # distance from the nearer run, in its tolerance
-    inside = _in_triangle(pts, uv[a], uv[b], uv[c], -1e-9)
-    if np.any(inside & (rel > 1.0)):
+    t = np.empty((len(chain) - 1, len(near)))
+    rel = np.empty_like(t)
+    for j, (p, q) in enumerate(zip(chain[:-1], chain[1:])):
+        t[j], dist = _segment_params(pts, uv[p], uv[q])
+        rel[j] = dist / max(half_tan * float(np.linalg.norm(uv[q] - uv[p])), 1e-300)
+    run = np.argmin(rel, axis=0)  # the nearest run, in units of its tolerance
+    cols = np.arange(len(near))
+    closest, where = rel[run, cols], t[run, cols]
+    inside = points_in_polygon(pts, uv[chain])
+    if np.any(inside & (closest > 1.0)):
         return None
-    along = np.where(first, (t1 > 0) & (t1 < 1), (t2 > 0) & (t2 < 1))
-    on_run = inside | ((rel <= 0.5) & along)
-    run1 = near[on_run & first][np.argsort(t1[on_run & first])]
-    run2 = near[on_run & ~first][np.argsort(t2[on_run & ~first])]
-    return np.concatenate([[a], run1, [c], run2, [b]])
+    on_run = inside | ((closest <= 0.5) & (where > 0) & (where < 1))
+    out = [chain[0]]
+    for j in range(len(chain) - 1):
+        mine = on_run & (run == j)
+        out += near[mine][np.argsort(where[mine])].tolist() + [chain[j + 1]]
+    return np.asarray(out)
 
 
 def _off_rim_near(uv: np.ndarray, a: int, b: int, on_rim: np.ndarray, tree) -> np.ndarray:
@@ -161,7 +165,7 @@ def corner_behind_cut_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndar
             continue
         if _turn_at(uv, a[e], c, b[e]) > -CONCAVE_CORNER_TURN:
             continue  # the corner would be blunt: a curve, not a corner
-        pocket = _two_runs(uv, int(a[e]), int(c), int(b[e]), _off_rim_near(uv, a[e], b[e], on_rim, tree))
+        pocket = _runs(uv, [int(a[e]), int(c), int(b[e])], _off_rim_near(uv, a[e], b[e], on_rim, tree))
         if pocket is not None:
             pockets.append(pocket)
     return pockets
@@ -178,7 +182,7 @@ def continued_edge_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray
     other end. So: the rim turns concave where it leaves the edge
     (:data:`CONCAVE_CORNER_MIN_TURN`); of the hidden points on the edge's extension, the
     farthest whose triangle with the cut holds only points of the two straight runs
-    (:func:`_two_runs`) is the corner; it lies well behind the cut (:data:`POCKET_DEPTH`), the
+    (:func:`_runs`) is the corner; it lies well behind the cut (:data:`POCKET_DEPTH`), the
     outline turns sharply there (:data:`CONCAVE_CORNER_TURN`), and the cut is longer than
     every gap of the outline it replaces (:data:`CONCAVE_CORNER_CUT`: it skips the corner).
     At the cut's far end the outline must not turn concave (more than
@@ -224,7 +228,7 @@ def continued_edge_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray
         for c in ray.tolist():
             if _in_triangle(uv[on_rim], uv[a], uv[b], uv[c], -1e-9).any():
                 continue  # the rim itself passes inside: not a pocket behind one cut
-            pocket = _two_runs(uv, s, c, o, around)
+            pocket = _runs(uv, [s, c, o], around)
             if pocket is None:
                 continue
             if s == b:  # the runs were built from b: the outline passes them from a
@@ -260,3 +264,120 @@ def _is_cut_pocket(uv: np.ndarray, pocket: np.ndarray, ab: float) -> bool:
     rel = q[1:-1][sharp] - q[0]
     depth = np.abs(rel[:, 0] * cut[1] - rel[:, 1] * cut[0]) / max(ab, 1e-300)
     return bool(np.max(depth) >= POCKET_DEPTH * ab)
+
+
+#: A notch (a rectangular cut into an edge, for a stiffener, measured at its four corners) is
+#: square: its four corners' angles, measured on the plate (3-D chords), are within this (deg)
+#: of 90. A machined rectangle measured with millimetre noise over half-metre sides is square
+#: to ~0.3 deg; four interior points of uneven sampling next to an edge are that square only by
+#: rare chance (~1 in 1000 plates measured), while chance squares of a lattice are caught by
+#: :data:`NOTCH_LATTICE_DEG`. Notches on strongly distorted plane pictures are missed.
+NOTCH_SQUARE_DEG = 0.5
+#: ...its two sides are as long as each other and its bottom as wide as its mouth, within this
+#: fraction of the mouth...
+NOTCH_SIDE_TOL = 0.03
+#: ...its depth is this many mouth widths (a notch about one spacing wide and deep; a
+#: shallower "notch" is the strip between an edge and the first row of a line-by-line
+#: measurement, a deeper one a lattice column)...
+NOTCH_DEPTH = (0.3, 2.0)
+#: ...its inner corners are each the nearest point off the rim within this angle (rad) of the
+#: perpendicular to the mouth at the mouth's corners...
+NOTCH_CONE = np.deg2rad(12.0)
+#: ...and they are not two sites of a lattice or two points of measuring lines: a lattice row
+#: continues beyond both inner corners along the notch's bottom, measuring lines across the
+#: edge continue beyond both along its sides; a point within this angle (deg) of such a
+#: continuation, on both sides, rejects the notch (an interior point lies by chance within it
+#: beyond one corner of a true notch in some 10% of plates, beyond both in ~1%).
+NOTCH_LATTICE_DEG = 3.0
+
+
+def _angle_deg(p: np.ndarray, at: int, x: int, y: int) -> float:
+    """Angle (deg) at point ``at`` between the chords to ``x`` and ``y`` of ``p`` ``(N, d)``."""
+    u, v = p[x] - p[at], p[y] - p[at]
+    cos = float(u @ v) / max(float(np.linalg.norm(u) * np.linalg.norm(v)), 1e-300)
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+
+
+def _continues(uv: np.ndarray, start: int, direction: np.ndarray, reach: float, skip: np.ndarray,
+               tree, min_step: float) -> bool:
+    """True when a point (not in ``skip``) lies beyond ``start`` within :data:`NOTCH_LATTICE_DEG`
+    of ``direction``, between ``min_step`` and ``reach`` away."""
+    d = direction / max(float(np.linalg.norm(direction)), 1e-300)
+    ids = np.asarray(tree.query_ball_point(uv[start], reach), dtype=np.int64)
+    ids = ids[~np.isin(ids, skip)]
+    if ids.size == 0:
+        return False
+    rel = uv[ids] - uv[start]
+    along = rel @ d
+    off = np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0])
+    ok = along > min_step
+    return bool(np.any(off[ok] <= np.tan(np.deg2rad(NOTCH_LATTICE_DEG)) * along[ok]))
+
+
+def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
+                  points: np.ndarray) -> list[np.ndarray]:
+    """Pockets of notches: rectangular cuts into a straight edge whose mouth is one rim edge.
+
+    A notch about one spacing wide and deep is often measured at its four corners only; its
+    mouth ``a -> b`` is then an ordinary rim edge on a straight stretch of the rim, and nothing
+    in the rim's turning shows it. What does: the two inner corners, the nearest points off the
+    rim straight in from the mouth's ends (:data:`NOTCH_CONE`), make a square rectangle with the
+    mouth (:data:`NOTCH_SQUARE_DEG`, :data:`NOTCH_SIDE_TOL`, :data:`NOTCH_DEPTH`) that holds no
+    point but those on its sides, and are not explained by the interior's own regularity
+    (:data:`NOTCH_LATTICE_DEG`).
+
+    Args: as :func:`corner_behind_cut_pockets`, and ``points`` ``(N, 3)`` mm (the angles and
+        lengths are measured on the plate itself, not in its plane picture).
+    """
+    turn = loop_turning(uv, outer)
+    k = len(outer)
+    straight = np.abs(turn) <= EDGE_LINE_TOL
+    pockets = []
+    tan_cone = np.tan(NOTCH_CONE)
+    lo, hi = NOTCH_DEPTH
+    for e in np.flatnonzero(straight & np.roll(straight, -1)):
+        a, b = int(outer[e]), int(outer[(e + 1) % k])
+        ab = uv[b] - uv[a]
+        width = float(np.linalg.norm(ab))
+        along = ab / max(width, 1e-300)
+        inward = np.array([-along[1], along[0]])
+        near = np.asarray(tree.query_ball_point(0.5 * (uv[a] + uv[b]), (hi + 1.0) * width),
+                          dtype=np.int64)
+        near = near[~on_rim[near]]
+        if near.size < 2:
+            continue
+        inner = []
+        for end in (a, b):
+            rel = uv[near] - uv[end]
+            depth, side = rel @ inward, rel @ along
+            ok = (depth >= lo * width) & (depth <= hi * width) & (np.abs(side) <= tan_cone * depth)
+            if not ok.any():
+                break
+            inner.append(int(near[ok][np.argmin(depth[ok])]))
+        if len(inner) < 2 or inner[0] == inner[1]:
+            continue
+        c1, c2 = inner
+        angles = [_angle_deg(points, a, b, c1), _angle_deg(points, b, a, c2),
+                  _angle_deg(points, c1, a, c2), _angle_deg(points, c2, b, c1)]
+        if max(abs(x - 90.0) for x in angles) > NOTCH_SQUARE_DEG:
+            continue
+        mouth = float(np.linalg.norm(points[b] - points[a]))
+        side1 = float(np.linalg.norm(points[c1] - points[a]))
+        side2 = float(np.linalg.norm(points[c2] - points[b]))
+        bottom = float(np.linalg.norm(points[c2] - points[c1]))
+        if (abs(side1 - side2) > NOTCH_SIDE_TOL * mouth or abs(bottom - mouth) > NOTCH_SIDE_TOL * mouth
+                or not lo * mouth <= 0.5 * (side1 + side2) <= hi * mouth):
+            continue
+        pocket = _runs(uv, [a, c1, c2, b], near)
+        if pocket is None:
+            continue
+        skip = np.concatenate([pocket, np.flatnonzero(on_rim)])
+        bottom_dir = uv[c2] - uv[c1]
+        row = (_continues(uv, c1, -bottom_dir, 1.6 * width, skip, tree, 0.2 * width)
+               and _continues(uv, c2, bottom_dir, 1.6 * width, skip, tree, 0.2 * width))
+        col = (_continues(uv, c1, uv[c1] - uv[a], 2.5 * side1, skip, tree, 0.2 * width)
+               and _continues(uv, c2, uv[c2] - uv[b], 2.5 * side2, skip, tree, 0.2 * width))
+        if row or col:
+            continue
+        pockets.append(pocket)
+    return pockets

@@ -252,7 +252,8 @@ def _pocket_triangles(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, centr
 
 
 def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
-                         *, flat: float, length_factor: float) -> np.ndarray:
+                         *, flat: float, length_factor: float,
+                         points: np.ndarray | None = None) -> np.ndarray:
     """Peel the rim triangles that hide a concave corner -> new ``alive`` ``(m,) bool``.
 
     At a concave corner (an L-shaped plate, a notch) the Delaunay triangles between the corner
@@ -261,19 +262,21 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
     :mod:`plate_recon.geometry.pockets` find such cuts and the pocket of outline behind each
     (:func:`~plate_recon.geometry.pockets.corner_behind_cut_pockets`: a cut that turns concave
     at both ends; :func:`~plate_recon.geometry.pockets.continued_edge_pockets`: a cut that
-    leaves an edge before its concave corner); the triangles that make up a pocket are peeled
-    (a pocket whose sides are not edges of the triangulation is left alone).
+    leaves an edge before its concave corner; :func:`~plate_recon.geometry.pockets.notch_pockets`:
+    a notch measured at its corners, given ``points``); the triangles that make up a pocket are
+    peeled (a pocket whose sides are not edges of the triangulation is left alone).
 
     After each round the ordinary peeling (``flat``, ``length_factor``, as
     :func:`surface_triangles`) goes on from the new rim; repeated until nothing changes.
 
     Args:
         uv: ``(N, 2)`` plane coordinates; tris, nbrs: ``(m, 3)`` Delaunay triangles and
-            neighbours; alive: ``(m,) bool`` the peeled triangles.
+            neighbours; alive: ``(m,) bool`` the peeled triangles; points: ``(N, 3)`` mm, the
+            points themselves (notches are looked for only when given).
     """
     from scipy.spatial import cKDTree
 
-    from .pockets import continued_edge_pockets, corner_behind_cut_pockets
+    from .pockets import continued_edge_pockets, corner_behind_cut_pockets, notch_pockets
 
     alive = alive.copy()
     tree = cKDTree(uv)
@@ -290,6 +293,8 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
         peel = np.zeros(len(tris), dtype=bool)
         pockets = corner_behind_cut_pockets(uv, outer, on_rim, tree)
         pockets += continued_edge_pockets(uv, outer, on_rim, tree)
+        if points is not None:
+            pockets += notch_pockets(uv, outer, on_rim, tree, points)
         taken = np.zeros(len(uv), dtype=bool)
         for pocket in pockets:
             if taken[pocket].any():
@@ -501,7 +506,7 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
                 alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad,
                                              PLATE_LENGTH_FACTOR)
     alive = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
-                                 length_factor=PLATE_LENGTH_FACTOR)
+                                 length_factor=PLATE_LENGTH_FACTOR, points=p)
     hole = hole_triangles(uv, tri.simplices, tri.neighbors, alive)
     surface = alive & ~hole
     outer, holes = rim_loops(uv, tri.simplices[surface])
