@@ -64,12 +64,17 @@ __all__ = [
 FORMATS = {"step": ".step", "iges": ".igs"}
 REPORT_SUFFIX = ".json"
 SUMMARY_NAME = "summary.csv"
-#: Columns of ``summary.csv``: one row per input plate, in input order. ``points`` counts the
-#: input points, ``boundary_points`` those labelled boundary or corner, ``rmse`` and
-#: ``max_error`` are the orthogonal point-to-surface distances (mm), ``seconds`` the wall time
-#: of the plate in this run (0 for a skipped plate), ``input`` the point file.
+#: Columns of ``summary.csv``: one row per input plate, in input order. ``status`` is ``ok``,
+#: ``review`` (written, but a self-check says the face may be wrong), ``skipped`` (done by an
+#: earlier run) or ``failed`` (nothing written; ``error`` says why); ``reason`` names the
+#: checks that put a plate to review, with their figures (also for a skipped plate that was
+#: put to review when it was converted); ``points`` counts the input points,
+#: ``boundary_points`` those labelled boundary or corner, ``rmse`` and ``max_error`` are the
+#: orthogonal point-to-surface distances (mm), ``seconds`` the wall time of the plate in this
+#: run (0 for a skipped plate), ``input`` the point file.
 SUMMARY_COLUMNS = (
-    "name", "status", "error", "points", "boundary_points", "rmse", "max_error", "seconds", "input",
+    "name", "status", "error", "reason", "points", "boundary_points", "rmse", "max_error",
+    "seconds", "input",
 )  # fmt: skip
 #: Suffixes of a text file that lists point files, one path a line.
 LIST_SUFFIXES = (".lst", ".list", ".txt")
@@ -103,6 +108,9 @@ class BatchOptions:
         formats: output formats, a subset of :data:`FORMATS` (``"step"``, ``"iges"``).
         corner_rule: one of ``plate_recon.config.CORNER_RULES``.
         schema: STEP schema, ``"AP214"`` or ``"AP242"``.
+        design: compare every plate with its design: a folder (matched by file name) or one
+            STEP / IGES file (matched by position); None = no comparison.
+        compare: the comparison's options (a ``plate_recon.asbuilt.CompareConfig``).
     """
 
     method: str = DEFAULT_METHOD
@@ -111,6 +119,8 @@ class BatchOptions:
     formats: tuple[str, ...] = ("step",)
     corner_rule: str = DEFAULT_CORNER_RULE
     schema: str = "AP214"
+    design: str | None = None
+    compare: Any = None
 
     def __post_init__(self) -> None:
         formats = tuple(dict.fromkeys(f.strip().lower() for f in self.formats if f.strip()))
@@ -141,9 +151,12 @@ class PlateOutcome:
 
     Attributes:
         name: output name (file stem).
-        status: ``"ok"`` (converted now), ``"skipped"`` (done by an earlier run) or
+        status: ``"ok"`` (converted now), ``"review"`` (converted now, but a self-check
+            says the face may be wrong), ``"skipped"`` (done by an earlier run) or
             ``"failed"``.
         error: one-line reason of a failure, else ``""``.
+        reason: the failed self-checks of a plate put to review (now or when it was
+            converted), else ``""``.
         points: input points; None when the plate failed.
         boundary_points: points labelled boundary or corner.
         rmse: RMS orthogonal distance of the points to the surface (mm).
@@ -156,6 +169,7 @@ class PlateOutcome:
     name: str
     status: str
     error: str = ""
+    reason: str = ""
     points: int | None = None
     boundary_points: int | None = None
     rmse: float | None = None
@@ -163,11 +177,17 @@ class PlateOutcome:
     seconds: float = 0.0
     input: str = ""
     outputs: tuple[str, ...] = ()
+    compare: dict[str, str] | None = None  # COMPARE_COLUMNS of a batch with --design
 
     @property
     def converted(self) -> bool:
         """True when the plate's outputs exist (converted now or earlier)."""
-        return self.status in ("ok", "skipped")
+        return self.status in ("ok", "review", "skipped")
+
+    @property
+    def needs_review(self) -> bool:
+        """Converted (now or earlier) with a self-check doubting the face."""
+        return self.status == "review" or (self.status == "skipped" and bool(self.reason))
 
     def row(self) -> dict[str, str]:
         """The ``summary.csv`` row, every value a string."""
@@ -179,12 +199,14 @@ class PlateOutcome:
             "name": self.name,
             "status": self.status,
             "error": self.error,
+            "reason": self.reason,
             "points": fmt(self.points),
             "boundary_points": fmt(self.boundary_points),
             "rmse": fmt(self.rmse),
             "max_error": fmt(self.max_error),
             "seconds": f"{self.seconds:.3f}",
             "input": self.input,
+            **(self.compare or {}),
         }
 
 
@@ -206,6 +228,11 @@ class BatchSummary:
     def failed(self) -> list[PlateOutcome]:
         return [o for o in self.outcomes if o.status == "failed"]
 
+    @property
+    def to_review(self) -> list[PlateOutcome]:
+        """Plates written whose self-checks doubt the face (now or in an earlier run)."""
+        return [o for o in self.outcomes if o.needs_review]
+
     def count(self, status: str) -> int:
         return sum(o.status == status for o in self.outcomes)
 
@@ -215,12 +242,14 @@ class BatchSummary:
 
     def describe(self) -> str:
         """One line: counts, time and throughput."""
-        done = self.count("ok")
+        done = self.count("ok") + self.count("review")
         rate = f", {done / self.seconds:.2f} plates/s" if done and self.seconds > 0 else ""
+        review = len(self.to_review)
         return (
             f"{done} converted, {self.count('skipped')} already done, {self.count('failed')} failed "
             f"of {len(self.outcomes)} plates in {self.seconds:.1f} s with {self.workers} "
             f"worker{'s' if self.workers != 1 else ''}{rate}"
+            + (f"; {review} to review ({self.count('ok')} ok)" if review else "")
         )
 
 
@@ -340,9 +369,11 @@ def _plan(paths: Sequence[Path]) -> tuple[list[PlateTask], dict[int, PlateOutcom
 def _report_outcome(task: PlateTask, report: dict, status: str, seconds: float) -> PlateOutcome:
     surface = report.get("surface") or {}
     labels = report.get("labels") or []
+    review = report.get("status") == "review"
     return PlateOutcome(
         name=task.name,
-        status=status,
+        status="review" if review and status == "ok" else status,
+        reason=_one_line(report.get("reason", "")) if review else "",
         points=int(report["points"]) if "points" in report else None,
         boundary_points=sum(1 for lab in labels if lab != "interior"),
         rmse=surface.get("rmse"),
@@ -350,7 +381,16 @@ def _report_outcome(task: PlateTask, report: dict, status: str, seconds: float) 
         seconds=round(seconds, 3),
         input=str(task.path),
         outputs=(*report.get("outputs", ()), f"{task.name}{REPORT_SUFFIX}"),
+        compare=_compare_fields(report),
     )
+
+
+def _compare_fields(report: dict) -> dict[str, str] | None:
+    if "compare" not in report:
+        return None
+    from .asbuilt.batch import summary_fields
+
+    return summary_fields(report["compare"])
 
 
 def _done_report(out_dir: Path, name: str, options: BatchOptions) -> dict | None:
@@ -365,6 +405,11 @@ def _done_report(out_dir: Path, name: str, options: BatchOptions) -> dict | None
     outputs = set(report.get("outputs") or ())
     for fname in options.output_names(name):
         if fname not in outputs or not (out_dir / fname).is_file():
+            return None
+    if options.design is not None:  # compared, with the same design, mode and tolerance
+        from .asbuilt.batch import compared_alike
+
+        if not compared_alike(report.get("compare"), name, options.design, options.compare):
             return None
     return report
 
@@ -496,6 +541,11 @@ def convert_plate(
         # File names relative to the output folder: the folder can move, or be mounted at
         # another path on a Dask worker, and the reports stay right.
         report = result.report(outputs=outputs)
+        if options.design is not None:
+            from .asbuilt.batch import compare_in_batch
+
+            report["compare"] = compare_in_batch(task.name, task.path, result,
+                                                 design=options.design, config=options.compare)
         write_text_atomic(out / f"{task.name}{REPORT_SUFFIX}", json.dumps(report, indent=1))
         return _report_outcome(task, report, "ok", time.perf_counter() - start)
     except Exception as exc:  # noqa: BLE001 - one bad plate must not stop the batch
@@ -515,9 +565,9 @@ def convert_plate(
 # ------------------------------------------------------------------------------- summary
 
 
-def _summary_text(outcomes: Sequence[PlateOutcome]) -> str:
+def _summary_text(outcomes: Sequence[PlateOutcome], columns: Sequence[str] = SUMMARY_COLUMNS) -> str:
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=SUMMARY_COLUMNS, lineterminator="\n")
+    writer = csv.DictWriter(buffer, fieldnames=columns, lineterminator="\n")
     writer.writeheader()
     for outcome in outcomes:
         writer.writerow(outcome.row())
@@ -552,12 +602,14 @@ class _Progress:
         self.done += 1
         if outcome.status == "ok":
             what = f"ok {outcome.seconds:.2f} s, rmse {outcome.rmse} mm"
+        elif outcome.status == "review":
+            what = f"review {outcome.seconds:.2f} s, rmse {outcome.rmse} mm: {outcome.reason}"
         else:
             what = f"{outcome.status} {outcome.error}".rstrip()
         if not self.bar:
             print(f"[{self.done}/{self.total}] {outcome.name}: {what}", file=self.stream, flush=True)
             return
-        if outcome.status == "failed":
+        if outcome.status in ("failed", "review"):
             print(f"\r\033[K{outcome.name}: {what}", file=self.stream)
         width = 30
         filled = int(width * self.done / max(self.total, 1))
@@ -777,6 +829,8 @@ def run_batch(
     progress: bool | None = None,
     stream: TextIO | None = None,
     reconstruct_fn: ReconstructFn | None = None,
+    design: str | os.PathLike | None = None,
+    compare: Any = None,
 ) -> BatchSummary:
     """Convert many plates: ``OUT_DIR/<name>.step`` (``.igs``), ``<name>.json``, ``summary.csv``.
 
@@ -803,13 +857,28 @@ def run_batch(
         stream: where progress goes (default stdout).
         reconstruct_fn: replaces :func:`plate_recon.reconstruct` (picklable for workers), for
             tests.
+        design: compare every plate with its design (a folder of STEP / IGES files named like
+            the plates, or one file whose faces the plates are matched to by position);
+            ``summary.csv`` then has the :data:`plate_recon.asbuilt.batch.COMPARE_COLUMNS` too.
+        compare: options of the comparison (``plate_recon.asbuilt.CompareConfig``; default
+            its defaults).
 
     Raises:
         BatchError: no inputs or bad options (nothing is converted).
     """
     start = time.perf_counter()
+    columns: tuple[str, ...] = SUMMARY_COLUMNS
+    if design is not None:
+        from .asbuilt import CompareConfig
+        from .asbuilt.batch import COMPARE_COLUMNS
+
+        if not Path(design).exists():
+            raise BatchError(f"{design}: no such design file or folder")
+        compare = CompareConfig(units=units, method=method, recon=config) if compare is None else compare
+        columns = SUMMARY_COLUMNS + COMPARE_COLUMNS
+        design = str(design)
     options = BatchOptions(method=method, config=config, units=units, formats=tuple(formats),
-                           corner_rule=corner_rule, schema=schema)
+                           corner_rule=corner_rule, schema=schema, design=design, compare=compare)
     if workers is not None and workers < 1:
         raise BatchError(f"workers must be at least 1, got {workers}")
     paths = collect_inputs(inputs)
@@ -840,7 +909,8 @@ def run_batch(
     last_write = [0.0]
 
     def write_summary() -> None:
-        write_text_atomic(out / SUMMARY_NAME, _summary_text([outcomes[i] for i in sorted(outcomes)]))
+        write_text_atomic(out / SUMMARY_NAME,
+                          _summary_text([outcomes[i] for i in sorted(outcomes)], columns))
         last_write[0] = time.monotonic()
 
     def on_done(i: int, outcome: PlateOutcome) -> None:

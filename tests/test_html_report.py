@@ -90,7 +90,29 @@ def test_one_row_per_plate_failures_first(batch_dir):
     names = [r["cells"][0]["text"] for r in table.rows]
     assert names == ["M_line", "Z_empty", "B07", "A01", "C02"]  # failed, skipped, ok; by name
     assert [r["class"] for r in table.rows] == ["failed", "failed", "skipped", "ok", "ok"]
-    assert table.rows[0]["cells"][-1]["text"] == "the points lie on a line, or nearly"
+    assert table.rows[0]["cells"][-2]["text"] == "the points lie on a line, or nearly"
+
+
+def test_review_plates_first_with_their_reason(batch_dir):
+    """A plate put to review this run (summary) and one put to review by an earlier run
+    (its report; skipped now) come before the failures, each with the checks' reason."""
+    review = dict(_report(90, 0.3, 1.1, 0.7), status="review", reason="face_folds: folds")
+    (batch_dir / "D04.json").write_text(json.dumps(review))
+    (batch_dir / "E05.json").write_text(json.dumps(review))
+    (batch_dir / "summary.csv").write_text(
+        "name,status,error,reason,points,boundary_points,rmse,max_error,seconds\n"
+        "A01,ok,,,120,10,0.21,0.9,1.5\n"
+        "D04,review,,sampling: bends 60 mm,90,10,0.3,1.1,0.7\n"
+        "E05,skipped,,,,,,,\n"
+        "Z_empty,failed,empty file,,,,,,0.01\n"
+    )
+    table = _parse(write_html_report(batch_dir))
+    names = [r["cells"][0]["text"] for r in table.rows]
+    assert names == ["D04", "E05", "Z_empty", "A01", "B07", "C02"]
+    assert [r["class"] for r in table.rows[:3]] == ["review", "review", "failed"]
+    assert table.rows[0]["cells"][-1]["text"] == "sampling: bends 60 mm"
+    assert table.rows[1]["cells"][-1]["text"] == "face_folds: folds"
+    assert "2 review, 1 failed" in (batch_dir / "report.html").read_text(encoding="utf-8")
 
 
 def test_numbers_from_summary_and_reports(batch_dir):
@@ -132,9 +154,9 @@ def test_page_is_offline_and_sortable(batch_dir):
     assert table.scripts == 1 and table.external == []  # inline script, nothing fetched
     assert "http" not in text
     assert re.search(r"addEventListener\(\"click\"", text)
-    assert len(re.findall(r"<th>", text)) == 9
+    assert len(re.findall(r"<th>", text)) == 10
     # Every row has a cell per column, each with its sort key.
-    assert all(len(r["cells"]) == 9 and all(c["v"] is not None for c in r["cells"])
+    assert all(len(r["cells"]) == 10 and all(c["v"] is not None for c in r["cells"])
                for r in table.rows)
 
 
