@@ -6,7 +6,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import warped_grid_plate
+from conftest import lattice_outline_plate, warped_grid_plate
 
 import plate_recon
 from plate_recon import FitError, InputError, ReconConfig, classify, reconstruct
@@ -246,3 +246,14 @@ def test_normal_points_towards_the_named_point(towards):
 
         d, _ = surface_distances(result.surface, result.dedup.points - result.origin)
         np.testing.assert_allclose(d[result.dedup.inverse], result.distances, atol=1e-6)
+L_CUT_TO_CONVEX = [[0, 0], [8000, 0], [8000, 1700], [5200, 1700], [5200, 3000], [0, 3000]]
+
+
+@pytest.mark.parametrize("shift, turn", [((0, 0), 0), ((300, 200), 3), ((600, 600), 6)])
+def test_classify_an_l_shaped_plate_whose_rim_cuts_to_the_convex_corner(shift, turn):
+    # the Delaunay rim runs from the step's edge point (5850, 1700) straight to the convex
+    # corner (5200, 3000), hiding the concave corner and the point half way up the step
+    points, labels = lattice_outline_plate(L_CUT_TO_CONVEX, shift=shift, turn_deg=turn)
+    result = classify(points)
+    np.testing.assert_array_equal(result.labels, labels)
+    assert len(result.corners) == 6
