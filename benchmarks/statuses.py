@@ -45,9 +45,11 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from plate_recon.checks.measures import inside_margins  # noqa: E402
 from plate_recon.errors import CheckError, PlateReconError  # noqa: E402
 from plate_recon.fitting import surface_distances  # noqa: E402
 from plate_recon.geometry.polyline import polyline_offsets  # noqa: E402
+from plate_recon.lab.truth import face_loops  # noqa: E402
 from plate_recon.pipeline import reconstruct  # noqa: E402
 
 WRONG_RMS_MM = 2.0
@@ -80,25 +82,24 @@ class Row:
         return bool(self.true_rms > WRONG_RMS_MM or self.true_max > WRONG_MAX_MM)
 
 
-def _edge_samples(fit, m: int = 400) -> np.ndarray:
-    s = np.linspace(0.0, 1.0, m)
-    z, o = np.zeros_like(s), np.ones_like(s)
-    return np.vstack([fit.evaluate(np.column_stack(c)) for c in ((s, z), (o, s), (s, o), (z, s))])
-
-
 def truth_file_deviation(fit, truth_path: Path) -> tuple[float, float, dict]:
-    """RMS and max (mm) of a face (ship coordinates) against a ``.truth.npz``."""
+    """RMS and max (mm) of a face (ship coordinates; four-sided or trimmed) against a
+    ``.truth.npz``: the true surface samples' distances to the surface, the face's outline
+    against the true one (both ways: a face larger or smaller than the plate), and the
+    radius of any true hole the face covers."""
     with np.load(truth_path) as t:
         samples, outline = t["surface_points"], t["outline"]
         holes = [t[k] for k in sorted(t.files) if k.startswith("hole_")]
     d = np.abs(surface_distances(fit, samples)[0])
     ring = np.vstack([outline, outline[:1]])
-    beyond = float(np.linalg.norm(polyline_offsets(_edge_samples(fit), ring), axis=1).max())
+    edge = face_loops(fit)[0]
+    edge = np.vstack([edge, edge[:1]])
+    beyond = float(max(np.linalg.norm(polyline_offsets(edge, ring), axis=1).max(),
+                       np.linalg.norm(polyline_offsets(ring, edge), axis=1).max()))
     spanned = 0.0
     for rim in holes:
         centre = rim.mean(axis=0)
-        _, uv = surface_distances(fit, centre[None])
-        if np.all((uv > 1e-9) & (uv < 1 - 1e-9)):       # the face covers the hole's centre
+        if inside_margins(fit, centre[None])[0] > 0:          # the face covers the hole's centre
             spanned = max(spanned, float(np.linalg.norm(rim - centre, axis=1).min()))
     rms = float(np.sqrt(np.mean(d ** 2)))
     return rms, max(float(d.max()), beyond, spanned), {

@@ -69,12 +69,13 @@ SUMMARY_NAME = "summary.csv"
 #: earlier run) or ``failed`` (nothing written; ``error`` says why); ``reason`` names the
 #: checks that put a plate to review, with their figures (also for a skipped plate that was
 #: put to review when it was converted); ``points`` counts the input points,
-#: ``boundary_points`` those labelled boundary or corner, ``rmse`` and ``max_error`` are the
-#: orthogonal point-to-surface distances (mm), ``seconds`` the wall time of the plate in this
-#: run (0 for a skipped plate), ``input`` the point file.
+#: ``boundary_points`` those labelled boundary, corner or hole, ``corners`` and ``holes`` the
+#: outline's corners and the holes found, ``face`` ``coons`` or ``trimmed``, ``rmse`` and
+#: ``max_error`` are the orthogonal point-to-surface distances (mm), ``seconds`` the wall
+#: time of the plate in this run (0 for a skipped plate), ``input`` the point file.
 SUMMARY_COLUMNS = (
-    "name", "status", "error", "reason", "points", "boundary_points", "rmse", "max_error",
-    "seconds", "input",
+    "name", "status", "error", "reason", "points", "boundary_points", "corners", "holes", "face",
+    "rmse", "max_error", "seconds", "input",
 )  # fmt: skip
 #: Suffixes of a text file that lists point files, one path a line.
 LIST_SUFFIXES = (".lst", ".list", ".txt")
@@ -158,7 +159,10 @@ class PlateOutcome:
         reason: the failed self-checks of a plate put to review (now or when it was
             converted), else ``""``.
         points: input points; None when the plate failed.
-        boundary_points: points labelled boundary or corner.
+        boundary_points: points labelled boundary, corner or hole.
+        corners: corners of the outline.
+        holes: holes of the plate.
+        face: ``"coons"`` (four-sided patch) or ``"trimmed"``.
         rmse: RMS orthogonal distance of the points to the surface (mm).
         max_error: largest orthogonal distance (mm).
         seconds: wall time in this run (s).
@@ -172,6 +176,9 @@ class PlateOutcome:
     reason: str = ""
     points: int | None = None
     boundary_points: int | None = None
+    corners: int | None = None
+    holes: int | None = None
+    face: str = ""
     rmse: float | None = None
     max_error: float | None = None
     seconds: float = 0.0
@@ -202,6 +209,9 @@ class PlateOutcome:
             "reason": self.reason,
             "points": fmt(self.points),
             "boundary_points": fmt(self.boundary_points),
+            "corners": fmt(self.corners),
+            "holes": fmt(self.holes),
+            "face": self.face,
             "rmse": fmt(self.rmse),
             "max_error": fmt(self.max_error),
             "seconds": f"{self.seconds:.3f}",
@@ -376,6 +386,9 @@ def _report_outcome(task: PlateTask, report: dict, status: str, seconds: float) 
         reason=_one_line(report.get("reason", "")) if review else "",
         points=int(report["points"]) if "points" in report else None,
         boundary_points=sum(1 for lab in labels if lab != "interior"),
+        corners=len(report["corners"]) if "corners" in report else None,
+        holes=len(report.get("holes", [])) if "corners" in report else None,
+        face=str(surface.get("kind", "")),
         rmse=surface.get("rmse"),
         max_error=surface.get("max_error"),
         seconds=round(seconds, 3),

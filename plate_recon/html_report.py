@@ -42,6 +42,8 @@ class PlateRow:
     reason: str = ""
     points: int | None = None
     boundary: int | None = None
+    corners: int | None = None
+    holes: int | None = None
     rmse: float | None = None
     max_error: float | None = None
     seconds: float | None = None
@@ -73,8 +75,8 @@ def _read_summary(path: Path) -> dict[str, dict[str, str]]:
     """summary.csv (as :func:`plate_recon.batch.read_summary` reads it) -> {name: {field: text}}."""
     from .batch import read_summary
 
-    fields = ("name", "status", "error", "reason", "points", "boundary", "rmse", "max_error",
-              "seconds", "verdict", "dev_rms", "dev_max")
+    fields = ("name", "status", "error", "reason", "points", "boundary", "corners", "holes",
+              "rmse", "max_error", "seconds", "verdict", "dev_rms", "dev_max")
     try:
         lines = read_summary(path)
     except (OSError, csv.Error, UnicodeDecodeError) as exc:
@@ -102,6 +104,8 @@ def _from_report(path: Path) -> dict[str, Any]:
     out: dict[str, Any] = {
         "points": report.get("points"),
         "boundary": None if labels is None else sum(1 for lab in labels if lab != "interior"),
+        "corners": len(report["corners"]) if "corners" in report else None,
+        "holes": len(report.get("holes", [])) if "corners" in report else None,
         "rmse": surface.get("rmse"),
         "max_error": surface.get("max_error"),
         "seconds": (report.get("timings_s") or {}).get("total"),
@@ -156,6 +160,8 @@ def collect_rows(out_dir: str | os.PathLike) -> list[PlateRow]:
             reason=str(fields.get("reason", "")),
             points=_number(fields.get("points"), int),
             boundary=_number(fields.get("boundary"), int),
+            corners=_number(fields.get("corners"), int),
+            holes=_number(fields.get("holes"), int),
             rmse=_number(fields.get("rmse"), float),
             max_error=_number(fields.get("max_error"), float),
             seconds=_number(fields.get("seconds"), float),
@@ -205,7 +211,7 @@ document.querySelectorAll("th").forEach(function (th, col) {
 });
 """
 
-_COLUMNS = ("plate", "status", "points", "boundary", "RMS (mm)", "max (mm)", "time (s)",
+_COLUMNS = ("plate", "status", "points", "boundary", "corners", "holes", "RMS (mm)", "max (mm)", "time (s)",
             "picture", "error", "reason")
 #: Added after "picture" when the batch compared the plates with their designs.
 _COMPARE_COLUMNS = ("verdict", "deviation RMS (mm)", "deviation max (mm)", "deviation map")
@@ -240,6 +246,8 @@ def _row_html(row: PlateRow, out: Path, embed: bool, compared: bool = False) -> 
         _cell(STATUS_RANK.get(row.status, _UNKNOWN_RANK), html.escape(row.status), "status"),
         _cell(row.points, _fmt(row.points, "d")),
         _cell(row.boundary, _fmt(row.boundary, "d")),
+        _cell(row.corners, _fmt(row.corners, "d")),
+        _cell(row.holes, _fmt(row.holes, "d")),
         _cell(row.rmse, _fmt(row.rmse, ".3f")),
         _cell(row.max_error, _fmt(row.max_error, ".3f")),
         _cell(row.seconds, _fmt(row.seconds, ".2f")),

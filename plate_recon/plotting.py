@@ -467,7 +467,9 @@ def drawing_from_report(report_path: str | os.PathLike, *,
         if len(found) != 1:
             raise PlateReconError(f"{face_path}: expected one face, found {len(found)}")
         surface = bspline_of_face(found[0])
-        outline = (face_edges(found[0]) - centroid) @ to_plane
+        trimmed = (report.get("surface") or {}).get("kind") == "trimmed"
+        edges = face_edges(found[0]) if trimmed else surface_outline(surface)
+        outline = (edges - centroid) @ to_plane
         distances, _ = surface_distances(surface, points)
     return PlateDrawing(name=report_path.stem, plane=(points - centroid) @ to_plane,
                         labels=labels, corners=corners, chains=chains, outline=outline,
@@ -475,7 +477,7 @@ def drawing_from_report(report_path: str | os.PathLike, *,
                         holes=holes)
 
 
-def face_edges(face: Any, *, samples: int = 60) -> np.ndarray:
+def face_edges(face: Any, *, samples: int = OUTLINE_SAMPLES) -> np.ndarray:
     """The edges of an OCCT face, wire by wire, as closed polylines ``(m, 3)`` mm with NaN rows
     between the wires (as :func:`surface_outline` gives them): a trimmed face's outline and
     holes, a four-sided face's four edges."""

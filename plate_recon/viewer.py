@@ -20,7 +20,15 @@ import numpy as np
 
 from .errors import PlateReconError
 from .io import write_text_atomic
-from .plotting import CORNER_COLOR, FACE_SUFFIXES, INTERIOR_COLOR, bspline_of_face
+from .plotting import (
+    CORNER_COLOR,
+    FACE_SUFFIXES,
+    HOLE_COLOR,
+    INTERIOR_COLOR,
+    bspline_of_face,
+    face_edges,
+    surface_outline,
+)
 
 __all__ = ["Scene", "scene_from_face_file", "scene_from_result", "show_in_ocp_vscode", "view",
            "write_view_html"]
@@ -28,7 +36,7 @@ __all__ = ["Scene", "scene_from_face_file", "scene_from_result", "show_in_ocp_vs
 #: Iso-parameter lines per direction, and samples along each.
 ISO_LINES = 11
 ISO_SAMPLES = 64
-LABEL_COLORS = (INTERIOR_COLOR, "#222222", CORNER_COLOR)
+LABEL_COLORS = (INTERIOR_COLOR, "#222222", CORNER_COLOR, HOLE_COLOR)
 
 
 @dataclass(frozen=True)
@@ -39,10 +47,12 @@ class Scene:
         name: title.
         centre: ``(3,) float`` ship coordinates of the scene origin, mm.
         points: ``(n, 3) float`` points, or ``(0, 3)``.
-        labels: ``(n,) int`` 0/1/2, or None.
+        labels: ``(n,) int`` 0/1/2/3 (interior, boundary, corner, hole rim), or None.
         distances: ``(n,) float`` signed distances to the face, mm, or None.
         lines: ``(m, k, 3) float`` iso-parameter lines of the surfaces (``m`` lines of ``k``
             points), or ``(0, k, 3)``.
+        loops: the faces' edges, one closed ``(k_i, 3) float`` polyline per wire (outline,
+            holes).
     """
 
     name: str
@@ -51,6 +61,14 @@ class Scene:
     labels: np.ndarray | None
     distances: np.ndarray | None
     lines: np.ndarray
+    loops: tuple[np.ndarray, ...] = ()
+
+
+def _split_loops(polyline: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Closed polylines separated by NaN rows (``plotting.surface_outline``) -> a tuple."""
+    gaps = np.flatnonzero(np.isnan(polyline[:, 0]))
+    parts = (part[~np.isnan(part[:, 0])] for part in np.split(polyline, gaps))
+    return tuple(part for part in parts if len(part) > 1)
 
 
 def _iso_lines(surface: Any) -> np.ndarray:
@@ -74,15 +92,18 @@ def scene_from_result(result: Any, *, name: str | None = None) -> Scene:
     points = np.asarray(result.points, dtype=float)
     centre = points.mean(axis=0)
     lines = np.zeros((0, ISO_SAMPLES, 3))
+    loops: tuple[np.ndarray, ...] = ()
     surface = getattr(result, "surface", None)
     if surface is not None:
-        lines = _iso_lines(surface) + np.asarray(result.origin, float) - centre
+        shift = np.asarray(result.origin, float) - centre
+        lines = _iso_lines(surface) + shift
+        loops = _split_loops(surface_outline(surface) + shift)
     distances = getattr(result, "distances", None)
     source = getattr(result, "source", None)
     return Scene(name=name or (Path(source).stem if source else "plate"), centre=centre,
                  points=points - centre, labels=np.asarray(result.labels),
                  distances=None if distances is None else np.asarray(distances, float),
-                 lines=lines)
+                 lines=lines, loops=loops)
 
 
 def scene_from_face_file(path: str | os.PathLike) -> Scene:
@@ -94,9 +115,10 @@ def scene_from_face_file(path: str | os.PathLike) -> Scene:
     if not faces:
         raise PlateReconError(f"{path}: no face to show")
     lines = np.concatenate([_iso_lines(bspline_of_face(f)) for f in faces])
-    centre = lines.reshape(-1, 3).mean(axis=0)
+    loops = [loop for f in faces for loop in _split_loops(face_edges(f))]
+    centre = np.concatenate([lines.reshape(-1, 3), *loops]).mean(axis=0)
     return Scene(name=path.stem, centre=centre, points=np.zeros((0, 3)), labels=None,
-                 distances=None, lines=lines - centre)
+                 distances=None, lines=lines - centre, loops=tuple(loop - centre for loop in loops))
 
 
 _SCRIPT = """
@@ -123,6 +145,12 @@ function draw() {
     l.forEach(function (p, i) { var q = P(p); i ? g.lineTo(q[0], q[1]) : g.moveTo(q[0], q[1]); });
     g.stroke();
   });
+  g.strokeStyle = "#111"; g.lineWidth = 2.2;  // the faces' edges: outline and holes
+  S.loops.forEach(function (l) {
+    g.beginPath();
+    l.forEach(function (p, i) { var q = P(p); i ? g.lineTo(q[0], q[1]) : g.moveTo(q[0], q[1]); });
+    g.closePath(); g.stroke();
+  });
   var order = S.points.map(function (p, i) { return [P(p), i]; });
   order.sort(function (a, b) { return a[0][2] - b[0][2]; });  // far first: near points on top
   order.forEach(function (e) {
@@ -133,7 +161,7 @@ function draw() {
   });
   document.getElementById("mode").textContent = byDev && S.dist ?
     "colour: signed distance, blue -" + lim.toPrecision(3) + " mm ... red +" + lim.toPrecision(3) + " mm" :
-    "colour: grey interior, black boundary, red corner";
+    "colour: grey interior, black boundary, red corner, cyan hole rim; thick lines: the face's edges";
 }
 cv.onmousedown = function (e) { drag = [e.clientX, e.clientY]; };
 window.onmouseup = function () { drag = null; };
@@ -157,6 +185,7 @@ def write_view_html(scene: Scene, path: str | os.PathLike) -> Path:
         "dlim": None if scene.distances is None or not len(scene.distances)
         else float(np.abs(scene.distances).max()) or 1e-3,
         "lines": np.round(scene.lines, 3).tolist(),
+        "loops": [np.round(loop, 3).tolist() for loop in scene.loops],
         "colors": list(LABEL_COLORS),
         "centre": [float(v) for v in scene.centre],
     }

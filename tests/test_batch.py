@@ -74,7 +74,9 @@ class FakeResult:
             "input": self.source,
             "points": len(self.points),
             "labels": self.labels.tolist(),
-            "surface": {"rmse": self.rmse, "max_error": self.max_error},
+            "corners": [0, 1, 2, 3],
+            "holes": [],
+            "surface": {"rmse": self.rmse, "max_error": self.max_error, "kind": "coons"},
             "outputs": list(outputs or []),
         }
 
@@ -201,6 +203,7 @@ def test_outputs_summary_and_failures(tmp_path):
     report = json.loads((out / "plate_00.json").read_text())
     assert report["outputs"] == ["plate_00.step", "plate_00.igs"]
     assert ok["points"] == "25" and ok["boundary_points"] == "16" and ok["error"] == ""
+    assert (ok["corners"], ok["holes"], ok["face"]) == ("4", "0", "coons")
     assert float(ok["rmse"]) == report["surface"]["rmse"] and ok["input"] == str(folder / "plate_00.xyz")
     assert all("\n" not in r["error"] for r in rows)
     assert (out / "plate_00.step").read_text().startswith("STEP-AP214 ")

@@ -196,7 +196,12 @@ def test_a_five_sided_trimmed_flat_design(tmp_path):
         np.testing.assert_allclose(result.registered, points, atol=1e-3)
         assert np.abs(result.deviations).max() < 1e-3
     assert result.registration.free_directions == 3        # a flat face: the outline places it
-    assert result.reconstruction_error is not None and "corners" in result.reconstruction_error
+    # the five-sided plate is reconstructed as a trimmed face: one edge a side, on the design
+    assert result.reconstruction_error is None
+    diff = result.difference
+    assert len(diff.edge_max_per_edge_mm) == 5
+    assert diff.max_normal_mm < 0.01 and diff.edge_max_mm < 1.0
+    assert abs(diff.area_difference_mm2) < 1e-3 * diff.design_area_mm2
 
 
 # ---------------------------------------------------------------------- sign, verdict

@@ -333,7 +333,7 @@ def test_occ_surface_matches_numpy_and_face_edges_match_curves():
     from OCP.TopAbs import TopAbs_EDGE
     from OCP.TopExp import TopExp_Explorer
 
-    from cad_export.writers import _topods_cast
+    from cad_export.writers import topods_cast
 
     chains, interior = chains_of(dome, 9), scattered(dome, 80)
     fit = fit_coons_surface(chains, interior)
@@ -352,7 +352,7 @@ def test_occ_surface_matches_numpy_and_face_edges_match_curves():
     matched = []
     explorer = TopExp_Explorer(face, TopAbs_EDGE)
     while explorer.More():
-        edge = BRepAdaptor_Curve(_topods_cast(explorer.Current(), "Edge"))
+        edge = BRepAdaptor_Curve(topods_cast(explorer.Current(), "Edge"))
         f, last = edge.FirstParameter(), edge.LastParameter()
         pts = np.array([[p.X(), p.Y(), p.Z()]
                         for p in (edge.Value(f + s * (last - f)) for s in t)])

@@ -52,9 +52,12 @@ class _Table(HTMLParser):
             self._cell["text"] += data
 
 
-def _report(points: int, rmse: float, max_error: float, seconds: float) -> dict:
-    labels = ["interior"] * (points - 10) + ["boundary"] * 6 + ["corner"] * 4
+def _report(points: int, rmse: float, max_error: float, seconds: float, *, corners: int = 4,
+            holes: int = 0) -> dict:
+    labels = ["interior"] * (points - 10) + ["boundary"] * (10 - corners) + ["corner"] * corners
     return {"input": "in.xyz", "points": points, "labels": labels,
+            "corners": list(range(points - corners, points)),
+            "holes": [[0, 1, 2]] * holes,
             "surface": {"rmse": rmse, "max_error": max_error}, "timings_s": {"total": seconds}}
 
 
@@ -62,7 +65,7 @@ def _report(points: int, rmse: float, max_error: float, seconds: float) -> dict:
 def batch_dir(tmp_path):
     """A batch output folder: 3 good plates (one skipped this run), 2 failures."""
     reports = {"A01": _report(120, 0.21, 0.9, 1.5), "B07": _report(300, 0.05, 0.2, 3.25),
-               "C02": _report(80, 0.5, 1.7, 0.8)}
+               "C02": _report(80, 0.5, 1.7, 0.8, corners=5, holes=1)}
     for name, rep in reports.items():
         (tmp_path / f"{name}.json").write_text(json.dumps(rep))
         (tmp_path / f"{name}.png").write_bytes(PNG)
@@ -124,8 +127,12 @@ def test_numbers_from_summary_and_reports(batch_dir):
     assert rows["Z_empty"].rmse is None and rows["Z_empty"].seconds == 0.01
     table = _parse(write_html_report(batch_dir))
     b07 = next(r for r in table.rows if r["cells"][0]["text"] == "B07")
-    assert [c["text"] for c in b07["cells"][2:7]] == ["300", "10", "0.050", "0.200", "3.25"]
-    assert b07["cells"][4]["v"] == "0.05"  # the sort key is the full value
+    assert [c["text"] for c in b07["cells"][2:9]] == ["300", "10", "4", "0", "0.050", "0.200",
+                                                      "3.25"]
+    assert b07["cells"][6]["v"] == "0.05"  # the sort key is the full value
+    # corners and holes per plate (a five-sided plate with a hole)
+    c02 = next(r for r in table.rows if r["cells"][0]["text"] == "C02")
+    assert [c["text"] for c in c02["cells"][4:6]] == ["5", "1"]
 
 
 def test_thumbnails_are_relative_links_that_exist(batch_dir):
@@ -154,9 +161,9 @@ def test_page_is_offline_and_sortable(batch_dir):
     assert table.scripts == 1 and table.external == []  # inline script, nothing fetched
     assert "http" not in text
     assert re.search(r"addEventListener\(\"click\"", text)
-    assert len(re.findall(r"<th>", text)) == 10
+    assert len(re.findall(r"<th>", text)) == 12
     # Every row has a cell per column, each with its sort key.
-    assert all(len(r["cells"]) == 10 and all(c["v"] is not None for c in r["cells"])
+    assert all(len(r["cells"]) == 12 and all(c["v"] is not None for c in r["cells"])
                for r in table.rows)
 
 

@@ -15,7 +15,7 @@ from OCP.GProp import GProp_GProps
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_IN, TopAbs_OUT, TopAbs_REVERSED
 from OCP.TopExp import TopExp_Explorer
 
-from cad_export.writers import _topods_cast
+from cad_export.writers import topods_cast
 from plate_recon.config import ReconConfig
 from plate_recon.errors import FitError
 from plate_recon.fitting import (
@@ -159,7 +159,7 @@ def test_l_plate_face_is_valid_with_one_outer_wire(l_plate, l_fit):
     edges = TopExp_Explorer(face, TopAbs_EDGE)
     n_edges = 0
     while edges.More():
-        edge = _topods_cast(edges.Current(), "Edge")
+        edge = topods_cast(edges.Current(), "Edge")
         assert BRep_Tool.Curve_s(edge, 0.0, 1.0) is not None          # a 3-D curve
         assert BRepAdaptor_Curve2d(edge, face).GetType() is not None   # and a pcurve
         n_edges += 1

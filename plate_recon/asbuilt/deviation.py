@@ -7,7 +7,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..geometry.bspline import surface_grid
 from .design import DesignFace, surface_area
 
 __all__ = ["FaceDifference", "face_difference"]
@@ -25,12 +24,13 @@ class FaceDifference:
             sample of the reconstructed face to the design face, along the design normal.
         area_mm2, design_area_mm2: the two areas; ``area_difference_mm2`` = reconstructed -
             design.
-        edge_rms_mm, edge_max_mm: distance of the reconstructed face's four boundary curves to
-            the design outline (samples of the curves, each to its closest outline point).
+        edge_rms_mm, edge_max_mm: distance of the reconstructed face's boundary curves (its
+            four edges, or a trimmed face's outline curves) to the design outline (samples of
+            the curves, each to its closest outline point).
         edge_normal_rms_mm, edge_inplane_rms_mm: that offset along the design face's normal
             and within its tangent plane (the face is larger or smaller than the design).
         edge_max_per_edge_mm: largest offset of each reconstructed edge, in chain order
-            (chain 0 .. 3 of the reconstruction).
+            (chain 0 .. n-1 of the reconstruction).
     """
 
     max_normal_mm: float
@@ -41,7 +41,7 @@ class FaceDifference:
     edge_max_mm: float
     edge_normal_rms_mm: float
     edge_inplane_rms_mm: float
-    edge_max_per_edge_mm: tuple[float, float, float, float]
+    edge_max_per_edge_mm: tuple[float, ...]
 
     @property
     def area_difference_mm2(self) -> float:
@@ -71,21 +71,21 @@ def face_difference(reconstruction, rotation: np.ndarray, translation: np.ndarra
                     face: DesignFace, *, grid: int = 41) -> FaceDifference:
     """The reconstructed face of ``reconstruction`` (a ``ReconstructionResult``), moved by the
     registration ``x -> R x + t``, against the design face."""
-    from ..plotting import surface_outline
+    from ..fitting.trimmed import TrimmedSurfaceFit, face_edge_curves, face_uv_sample
 
     world = reconstruction.world_surface()
     placed = replace(world, poles=world.poles @ rotation.T + translation)
-    g = np.linspace(0.0, 1.0, grid)
-    samples = surface_grid(placed.poles, placed.knots_u, placed.knots_v, g, g,
-                           degree=placed.degree).reshape(-1, 3)
+    samples = placed.evaluate(face_uv_sample(placed, grid))
     height = face.project(samples).height
-    loop = surface_outline(placed, samples=EDGE_SAMPLES)[:-1]
+    edges = face_edge_curves(placed, EDGE_SAMPLES)
+    loop = np.vstack(edges)
     foot, _, normal = face.outline.foot(loop)
     offset = loop - foot
     dist = np.linalg.norm(offset, axis=1)
     along = np.einsum("ij,ij->i", offset, normal)
     inplane = np.sqrt(np.maximum(dist**2 - along**2, 0.0))
-    per_edge = dist.reshape(4, EDGE_SAMPLES).max(axis=1)
+    per_edge = dist.reshape(len(edges), EDGE_SAMPLES).max(axis=1)
+    area = placed.area if isinstance(placed, TrimmedSurfaceFit) else surface_area(placed)
 
     def rms(a: np.ndarray) -> float:
         return float(np.sqrt(np.mean(a**2)))
@@ -93,7 +93,7 @@ def face_difference(reconstruction, rotation: np.ndarray, translation: np.ndarra
     return FaceDifference(
         max_normal_mm=float(np.max(np.abs(height))),
         rms_normal_mm=rms(height),
-        area_mm2=surface_area(placed),
+        area_mm2=float(area),
         design_area_mm2=face.area_mm2,
         edge_rms_mm=rms(dist),
         edge_max_mm=float(dist.max()),

@@ -26,9 +26,10 @@ from plate_recon.fitting.fairing import (
     surface_fairing_matrix,
 )
 from plate_recon.fitting.surface import _interior_design
+from plate_recon.fitting.trimmed import face_uv_sample
 from plate_recon.geometry.bspline import surface_derivatives
 from plate_recon.geometry.frames import knn, local_frames, plate_frame
-from plate_recon.geometry.polygons import point_polyline_distances, points_in_polygon
+from plate_recon.geometry.polygons import point_polyline_distances
 
 __all__ = [
     "LeaveOneOut",
@@ -171,15 +172,6 @@ def _(fit: SurfaceFit, points: np.ndarray, uv: np.ndarray | None = None) -> np.n
     return np.where(out > 0, -out, inside)
 
 
-def _inside_trim(fit: TrimmedSurfaceFit, uv: np.ndarray) -> np.ndarray:
-    """``(n,) bool``: which parameters lie inside the outline and outside every hole."""
-    loops = fit.loops_uv()
-    inside = points_in_polygon(uv, loops[0])
-    for hole in loops[1:]:
-        inside &= ~points_in_polygon(uv, hole)
-    return inside
-
-
 @inside_margins.register
 def _(fit: TrimmedSurfaceFit, points: np.ndarray, uv: np.ndarray | None = None) -> np.ndarray:
     # The trim loops in mm-scaled parameters (the domain is a near-isometric flattening of
@@ -192,20 +184,7 @@ def _(fit: TrimmedSurfaceFit, points: np.ndarray, uv: np.ndarray | None = None) 
     scale = np.asarray(fit.lengths, dtype=float)
     dist = np.min([point_polyline_distances(uv * scale, loop * scale)
                    for loop in fit.loops_uv()], axis=0)
-    return np.where(_inside_trim(fit, uv), dist, -dist)
-
-
-def _face_sample(fit, grid: int) -> np.ndarray:
-    """Parameters ``(m, 2)`` spread over the face: a ``grid x grid`` sample of the parameter
-    square, for a trimmed face its part inside the trim loops (sampled finer)."""
-    if isinstance(fit, TrimmedSurfaceFit):
-        g = np.linspace(0.0, 1.0, 2 * grid)
-        uv = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
-        inside = uv[_inside_trim(fit, uv)]
-        if len(inside) >= 9:
-            return inside
-    g = np.linspace(0.0, 1.0, grid)
-    return np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    return np.where(fit.contains_uv(uv), dist, -dist)
 
 
 def face_turning(fit, *, grid: int = 15) -> tuple[float, float]:
@@ -216,7 +195,7 @@ def face_turning(fit, *, grid: int = 15) -> tuple[float, float]:
     median, signed by the normal's side (below 0 the face folds over itself; near 0 it is
     pinched).
     """
-    uv = _face_sample(fit, grid)
+    uv = face_uv_sample(fit, grid)
     d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
     n = np.cross(d["Su"], d["Sv"])
     area = np.linalg.norm(n, axis=1)
@@ -475,7 +454,7 @@ def bend_between_points(fit, points: np.ndarray, loop: np.ndarray | None = None,
     bilge plate bends tens of mm between its points, a flat or densely measured plate
     almost nothing).
     """
-    uv = _face_sample(fit, grid)
+    uv = face_uv_sample(fit, grid)
     d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
     n = np.cross(d["Su"], d["Sv"])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)

@@ -182,12 +182,46 @@ class TrimmedSurfaceFit(FittedSurface):
         outline = np.vstack([c.sample(per_span)[:-1] for c in self.outer])
         return [outline] + [h.sample(per_span) for h in self.holes]
 
+    def contains_uv(self, uv: np.ndarray) -> np.ndarray:
+        """``(n,) bool``: which parameters ``(n, 2)`` lie inside the outline and outside every
+        hole (the trimmed face's region in its parameter square)."""
+        loops = self.loops_uv()
+        inside = points_in_polygon(uv, loops[0])
+        for hole in loops[1:]:
+            inside &= ~points_in_polygon(uv, hole)
+        return inside
+
     def occ_face(self):
         """The trimmed face as an OCCT ``TopoDS_Face`` (:func:`~.occ_trimmed.occ_trimmed_face`);
         the writers of :mod:`cad_export` accept the fit itself for it."""
         from .occ_trimmed import occ_trimmed_face
 
         return occ_trimmed_face(self)
+
+
+def face_uv_sample(fit: FittedSurface, grid: int) -> np.ndarray:
+    """Parameters ``(m, 2)`` spread over a face: a ``grid x grid`` sample of the parameter
+    square; for a trimmed face its part inside the trim loops (sampled twice as finely; the
+    whole square if fewer than 9 samples fall inside)."""
+    if isinstance(fit, TrimmedSurfaceFit):
+        g = np.linspace(0.0, 1.0, 2 * grid)
+        uv = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+        inside = uv[fit.contains_uv(uv)]
+        if len(inside) >= 9:
+            return inside
+    g = np.linspace(0.0, 1.0, grid)
+    return np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+
+
+def face_edge_curves(fit: FittedSurface, samples: int) -> list[np.ndarray]:
+    """The outer edges of a face, each sampled ``(samples, 3)`` mm from corner to corner: a
+    four-sided fit's boundary iso-curves (v=0, u=1, v=1, u=0, in the order of its chains), a
+    trimmed fit's outline curves (in loop order)."""
+    t = np.linspace(0.0, 1.0, samples)
+    if isinstance(fit, TrimmedSurfaceFit):
+        return [fit.evaluate(c.evaluate(t)) for c in fit.outer]
+    z, o = np.zeros_like(t), np.ones_like(t)
+    return [fit.evaluate(np.column_stack(c)) for c in ((t, z), (o, t), (1 - t, o), (z, 1 - t))]
 
 
 def trimmed_outline(fit: TrimmedSurfaceFit, *, per_span: int = SAMPLES_PER_SPAN) -> list[np.ndarray]:
