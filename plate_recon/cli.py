@@ -188,6 +188,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="independent generator: heldout (report only) or dev (tune on it)")
     p.add_argument("--sets", default=None,
                    help="independent generator: comma-separated sets (default: analytic,hull,hard,outline)")
+    p.add_argument("--kinds", default=None,
+                   help="independent generator: comma-separated kinds of those sets (default: all); "
+                        "other kinds' files are left as they are")
 
     p = sub.add_parser("evaluate", help="compare classifiers on folders of labelled plates")
     p.add_argument("input", type=Path, nargs="+",
@@ -343,7 +346,8 @@ def _cmd_make_dataset(args: argparse.Namespace) -> int:
         from .lab.fieldplates import write_sets
 
         sets = None if args.sets is None else [s.strip() for s in args.sets.split(",") if s.strip()]
-        paths = write_sets(args.output, split=args.split, sets=sets, per_kind=args.per_kind,
+        kinds = None if args.kinds is None else [k.strip() for k in args.kinds.split(",") if k.strip()]
+        paths = write_sets(args.output, split=args.split, sets=sets, per_kind=args.per_kind, kinds=kinds,
                            hull_dir=DEFAULT_HULL_DIR if args.hulls is None else args.hulls,
                            log=lambda msg: print(f"plate-recon: {msg}", file=sys.stderr))
         print(f"{len(paths)} labelled plates ({args.split}) -> {args.output}")

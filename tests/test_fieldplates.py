@@ -150,8 +150,8 @@ def test_four_sided_kinds_are_consistent(set_name, kind):
     f = plate_of(set_name, kind)
     assert f.plate.set_name == set_name and f.plate.kind == kind and len(f.plate.corners) == 4
     _check_common(f)
-    lo, hi = {"sparse": (20, 50), "sparse-curved": (20, 50), "rows": (70, 260),
-              "long": (40, 200)}.get(kind, (70, 200))
+    lo, hi = {"sparse": (20, 50), "sparse-curved": (20, 50), "sparse-uneven": (20, 50),
+              "sparse-hull": (20, 50), "rows": (70, 260), "long": (40, 200)}.get(kind, (70, 200))
     assert lo <= f.plate.n <= hi
 
 
@@ -169,6 +169,86 @@ def test_sparse_plates_have_one_to_three_points_on_short_edges():
             ring = p.points[np.append(p.loop, p.loop[0])]
             assert np.linalg.norm(np.diff(ring, axis=0), axis=1).max() < 1400 * 1.15
     assert plate_of("hard", "sparse-curved").plate.meta["girth_turn_deg"] >= 50
+
+
+def _short_edge_counts(f: fp.FieldPlate) -> list[int]:
+    """Points between the corners of the two shortest true edges."""
+    edges = _loop_edges(f.plate)
+    lengths = [_length(e) for e in _edges(f.truth)]
+    return [len(edges[e]) - 2 for e in np.argsort(lengths)[:2]]
+
+
+def _nn_cv(points: np.ndarray) -> float:
+    """Coefficient of variation of the nearest-neighbour distances of a point set."""
+    d, _ = cKDTree(points).query(points, k=2)
+    return float(d[:, 1].std() / d[:, 1].mean())
+
+
+#: Survey plates the tests draw: four analytic ones and two cut from the tiny hull (side, bilge).
+SURVEY_PLATES = [("sparse-uneven", i) for i in range(4)] + [("sparse-hull", i) for i in range(2)]
+#: Irregularity bound: nearest-neighbour distances vary more than on a jittered lattice.
+IRREGULAR_CV = 0.15
+
+
+@pytest.mark.parametrize(("kind", "i"), SURVEY_PLATES)
+def test_survey_plates_keep_their_promises(kind, i):
+    f = plate_of("hard", kind, i)
+    p, t, m = f.plate, f.truth, f.plate.meta
+    _check_common(f)
+    assert m["pattern"] == "sparse-uneven" and 20 <= p.n <= 50
+    # 1-3 points on each short edge, no gap along the outline over 1.4 m
+    assert all(1 <= k <= 3 for k in _short_edge_counts(f))
+    ring = p.points[np.append(p.loop, p.loop[0])]
+    assert np.linalg.norm(np.diff(ring, axis=0), axis=1).max() <= 1400.0 + 1e-6
+    lengths = [_length(e) for e in _edges(t)]
+    assert (lengths[0] + lengths[2]) / (lengths[1] + lengths[3]) <= 6.0
+    # irregular: not a lattice; a local spacing of 600-1400 mm that varies over the plate
+    assert _nn_cv(p.points) > IRREGULAR_CV
+    lo, hi = float(m["spacing_min_mm"]), float(m["spacing_max_mm"])
+    assert 600.0 <= lo and hi <= 1400.0 and hi / lo >= 1.3
+    # interior points: 0.42 local spacing from the outline, or near-edge points at 0.2-0.4
+    interior = p.points[p.labels == INTERIOR]
+    d = _polyline_distance(interior, t.outline)
+    assert d.min() >= 0.2 * lo - 1.0
+    near = [float(x) for x in str(m["near_edge_mm"]).split(",") if x]
+    ratios = [float(x) for x in str(m["near_edge_ratio"]).split(",") if x]
+    assert len(near) == len(ratios) == int(m["near_edge_points"]) <= 3
+    assert all(0.2 - 1e-3 <= r <= 0.4 + 1e-3 for r in ratios)
+    for depth in near:  # each is an interior point of the file at that distance from the edge
+        assert np.min(np.abs(d - depth)) < 1.0
+    assert np.sum(d < 0.42 * lo - 1.0) <= len(near)
+
+
+def test_survey_kinds_mix_sheets_and_near_edge_points():
+    plates = [plate_of("hard", k, i) for k, i in SURVEY_PLATES]
+    assert any(int(f.plate.meta["near_edge_points"]) > 0 for f in plates)
+    assert {f.plate.meta["cut"] for f in plates if f.plate.kind == "sparse-hull"} == {"side", "bilge"}
+    assert all(f.plate.meta["hull"] == "tiny" for f in plates if f.plate.kind == "sparse-hull")
+    for f in plates:
+        if f.plate.kind != "sparse-uneven":
+            continue
+        strong = int(f.plate.name[-3:]) % 2 == 1
+        assert f.plate.meta["curvature"] == ("strong" if strong else "gentle")
+        if strong:  # the true surface turns by 15 deg or more
+            n = f.truth.normals
+            mean = n.mean(axis=0) / np.linalg.norm(n.mean(axis=0))
+            assert 2 * np.degrees(np.arccos(np.clip(n @ mean, -1, 1)).max()) >= 15.0
+
+
+def test_irregularity_bound_separates_the_lattice_kinds():
+    """The coarse-lattice sparse kinds stay under the bound the survey kinds must exceed."""
+    for kind in ("sparse", "sparse-curved"):
+        for i in range(2):
+            assert _nn_cv(plate_of("hard", kind, i).plate.points) < 0.7 * IRREGULAR_CV
+
+
+def test_survey_hull_plates_need_hulls():
+    # without hulls the hull kind is skipped, the analytic one still made (the same plate)
+    made = list(fp.generate_set("hard", seed=SEED, per_kind=1, kinds=["sparse-uneven", "sparse-hull"]))
+    assert [x.plate.name for x in made] == ["hard-sparse-uneven-000"]
+    np.testing.assert_array_equal(made[0].plate.points, plate_of("hard", "sparse-uneven", 0).plate.points)
+    with pytest.raises(LookupError):
+        make_plate(np.random.default_rng(0), "sparse-hull", set_name="hard", name="hard-sparse-hull-000")
 
 
 def test_long_plates_are_four_to_eight_to_one():
@@ -344,14 +424,17 @@ def test_hull_cuts_follow_frames_and_lie_on_the_hull(kind):
 # seeds, files, command line
 
 
-def test_reproducible_and_seeded():
-    a = plate_of("hard", "rows", 1)
-    rng = np.random.default_rng(_seed(SEED, "hard", "rows", 1))
-    b = make_plate(rng, "rows", set_name="hard", name="hard-rows-001")
+@pytest.mark.parametrize("kind", ["rows", "sparse-uneven"])
+def test_reproducible_and_seeded(kind):
+    a = plate_of("hard", kind, 1)
+    rng = np.random.default_rng(_seed(SEED, "hard", kind, 1))
+    b = make_plate(rng, kind, set_name="hard", name=f"hard-{kind}-001")
     np.testing.assert_array_equal(a.plate.points, b.plate.points)
     np.testing.assert_array_equal(a.plate.labels, b.plate.labels)
+    np.testing.assert_array_equal(a.plate.loop, b.plate.loop)
     np.testing.assert_array_equal(a.truth.outline, b.truth.outline)
-    other = plate_of("hard", "rows", 1, seed=fp.HELDOUT_SEED)
+    assert a.plate.meta == b.plate.meta
+    other = plate_of("hard", kind, 1, seed=fp.HELDOUT_SEED)
     assert other.plate.n != a.plate.n or not np.allclose(other.plate.points, a.plate.points)
     assert fp.DEV_SEED != fp.HELDOUT_SEED
 
@@ -379,10 +462,29 @@ def test_cli_writes_sets_and_evaluate_reads_them(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "skipped" in err
     csvs = sorted((out / "hard").glob("*.csv"))
-    assert [c.stem for c in csvs] == sorted(f"hard-{k}-000" for k, _ in fp.SETS["hard"])
+    analytic_hard = [k for k, _ in fp.SETS["hard"] if k not in fp.sets.HULL_KINDS]
+    assert [c.stem for c in csvs] == sorted(f"hard-{k}-000" for k in analytic_hard)
     assert all(fp.truth_path(c).is_file() for c in csvs) and not (out / "hull").exists()
     md = tmp_path / "t.md"
     assert main(["evaluate", str(out), "--methods", "topo", "--markdown", str(md)]) == 0
     table = md.read_text()
-    assert "| hard | sparse | 1 |" in table and "| hard | **all** | 4 |" in table
+    assert "| hard | sparse | 1 |" in table and f"| hard | **all** | {len(analytic_hard)} |" in table
     assert main(["make-dataset", str(out), "--generator", "independent", "--sets", "nope"]) == 1
+
+
+def test_cli_writes_only_the_kinds_asked_for(tmp_path):
+    out = tmp_path / "indep"
+    other = out / "hard" / "hard-sparse-000.csv"
+    other.parent.mkdir(parents=True)
+    other.write_text("left alone")
+    assert main(["make-dataset", str(out), "--generator", "independent", "--split", "dev",
+                 "--sets", "hard", "--kinds", "sparse-uneven", "--per-kind", "2",
+                 "--hulls", str(tmp_path / "none")]) == 0
+    assert sorted(c.name for c in (out / "hard").iterdir()) == [
+        "hard-sparse-000.csv", "hard-sparse-uneven-000.csv", "hard-sparse-uneven-000.truth.npz",
+        "hard-sparse-uneven-001.csv", "hard-sparse-uneven-001.truth.npz"]
+    assert other.read_text() == "left alone"
+    back = read_plate(out / "hard" / "hard-sparse-uneven-001.csv")
+    np.testing.assert_allclose(back.points, plate_of("hard", "sparse-uneven", 1).plate.points, atol=1e-4)
+    assert main(["make-dataset", str(out), "--generator", "independent", "--sets", "hard",
+                 "--kinds", "ordinary"]) == 1

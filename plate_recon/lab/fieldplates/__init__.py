@@ -19,6 +19,8 @@ How it differs from the training generator:
 * measuring (:mod:`.sampling`): edge points by 3-D arc length, a chalk-line lattice turned off
   the plate's axis, dart throwing with a varying radius, line-by-line rows (across, along,
   oblique), a coarse sparse lattice, interior points pushed to within 0.15 spacing of an edge;
+  sparse surveys (:mod:`.survey`): 20-50 irregular points, 1-3 on a short edge, a spacing that
+  varies over the plate, some interior points 0.2-0.4 spacing from an edge;
 * truth (:mod:`.truthfile`): every plate ships a dense sample of its true surface, outline,
   holes and area in ``<name>.truth.npz``.
 

@@ -31,6 +31,7 @@ from .sampling import (
 )
 from .shapes import five_cornered, four_sided, l_shaped, notched, three_cornered, with_holes
 from .sheets import Sheet, analytic_sheet
+from .survey import survey_measure
 from .truthfile import PlateTruth, make_truth
 
 #: Point-count range of the ordinary kinds, of the sparse kinds, of the outline kinds.
@@ -189,6 +190,57 @@ def _sparse(curved: bool) -> Callable:
     return recipe
 
 
+#: Sheets of the ``sparse-uneven`` kind: even plate numbers gently curved, odd ones strongly.
+SURVEY_STRONG_SHEETS = ("bilge", "twisted", "doubly-curved")
+#: Regions of the ``sparse-hull`` kind, by plate number modulo 4.
+SURVEY_HULL_REGIONS = ("side", "bilge", "bow-twisted", "flat-bottom")
+#: Largest aspect of the survey kinds.
+SURVEY_MAX_ASPECT = 6.0
+
+
+def _sparse_uneven(strong: bool) -> Callable:
+    """A large four-sided plate (6-13 m long, 1.2-3.5 m wide, aspect 1.5-6) measured by the
+    survey rules (:mod:`.survey`), on a gently curved sheet or (``strong``) a bilge turning
+    45-85 deg, a 10-35 deg twist or a doubly curved sheet."""
+
+    def recipe(rng, hulls):
+        length = rng.uniform(6000, 13000)
+        aspect = rng.uniform(1.5, SURVEY_MAX_ASPECT)
+        width = float(np.clip(length / aspect, 1200, 3500))
+        outline, info = four_sided(rng, length, width, skew=0.08)
+        info = {**info, "design_aspect": round(length / width, 3)}
+        if not strong:
+            return Draw(_sheet_ordinary(rng, length), outline, "sparse-uneven", SPARSE_POINTS, 0.0,
+                        {**info, "curvature": "gentle"})
+        family = str(rng.choice(SURVEY_STRONG_SHEETS, p=[0.5, 0.25, 0.25]))
+        if family == "bilge":
+            sheet, turn = _sheet_bilge(rng, length, width, (45, 85))
+            info["design_turn_deg"] = round(turn, 2)
+        elif family == "twisted":
+            sheet, twist = _sheet_twisted(rng, length)
+            info["twist_deg"] = round(twist, 2)
+        else:
+            sheet = _sheet_doubly(rng)
+        return Draw(sheet, outline, "sparse-uneven", SPARSE_POINTS, 0.0,
+                    {**info, "curvature": "strong", "strong_sheet": family})
+
+    return recipe
+
+
+def _sparse_hull(region: str) -> Callable:
+    """A plate cut from a real hull (:func:`.hullcuts.cut_plate`, ``region`` one of the hull
+    kinds), measured by the survey rules."""
+
+    def recipe(rng, hulls):
+        if hulls is None:
+            raise LookupError("hull plates need the hull folder")
+        sheet, outline, info = cut_plate(rng, hulls, region)
+        return Draw(sheet, outline, "sparse-uneven", SPARSE_POINTS, 0.0,
+                    {**info, "cut": region})
+
+    return recipe
+
+
 def _rows(rng, hulls):
     length, width = _size(rng)
     outline, info = four_sided(rng, length, width)
@@ -275,6 +327,9 @@ RECIPES: dict[str, Callable] = {
 
 OUTLINE_KINDS = ("three-corner", "five-corner", "l-shape", "notched", "holes")
 
+#: Kinds whose recipe depends on the plate number (see :func:`_recipe`).
+NUMBERED_KINDS = ("sparse-uneven", "sparse-hull")
+
 
 # --------------------------------------------------------------------------------------------
 # measuring
@@ -286,6 +341,8 @@ def _spacing_for(tables: Tables, pattern: str, target: int) -> float:
     perim = float(sum(tables.length))
     density = 3.0 if pattern.startswith("rows") else 1.0
     a, b = density * area, (0.58 if density == 1.0 else 1.2) * perim
+    if pattern == "sparse-uneven":  # a Poisson disk is less dense than a lattice, edges are not
+        a, b = 0.55 * area, perim
     return float((b + np.sqrt(b * b + 4 * target * a)) / (2 * target))
 
 
@@ -312,6 +369,8 @@ def measure(tables: Tables, pattern: str, spacing: float, rng: np.random.Generat
         meta["near_edge_points"] = len(moved)
     elif pattern == "sparse":
         return _sparse_measure(tables, spacing, rng, meta)
+    elif pattern == "sparse-uneven":
+        return survey_measure(tables, spacing, rng, meta)
     else:
         raise ValueError(f"unknown pattern {pattern!r}")
     return Measured(edge_t=edge_t, interior=interior, holes=holes, meta=meta)
@@ -389,10 +448,16 @@ def make_plate(rng: np.random.Generator, kind: str, *, set_name: str, name: str,
 def _recipe(kind: str, name: str) -> Callable:
     if kind in RECIPES:
         return RECIPES[kind]
+    number = int(name.rsplit("-", 1)[-1]) if name.rsplit("-", 1)[-1].isdigit() else 0
     if kind in OUTLINE_KINDS:
         # even plate numbers on analytic sheets, odd ones on real hulls
-        number = int(name.rsplit("-", 1)[-1]) if name.rsplit("-", 1)[-1].isdigit() else 0
         return _outline_kind(kind, use_hull=bool(number % 2))
+    if kind == "sparse-uneven":
+        # even plate numbers gently curved, odd ones strongly
+        return _sparse_uneven(strong=bool(number % 2))
+    if kind == "sparse-hull":
+        # the hull regions in turn
+        return _sparse_hull(SURVEY_HULL_REGIONS[number % len(SURVEY_HULL_REGIONS)])
     raise ValueError(f"unknown kind {kind!r}")
 
 
@@ -478,5 +543,19 @@ def _check_kind(kind: str, meta: dict, tables: Tables, placed) -> None:
             raise Redraw("cut plate of the wrong size")
     if meta.get("pattern") == "sparse" and meta.get("spacing_mm", 0) > MAX_SPARSE_SPACING_MM + 1:
         raise Redraw("sparse spacing too large")
+    if kind in NUMBERED_KINDS:
+        _check_survey(kind, meta, tables)
     if kind == "near-edge" and meta.get("near_edge_points", 0) < 4:
         raise Redraw("too few near-edge points")
+
+
+def _check_survey(kind: str, meta: dict, tables: Tables) -> None:
+    """The promises of the survey kinds (:mod:`.survey`)."""
+    if meta["aspect"] > SURVEY_MAX_ASPECT:
+        raise Redraw(f"aspect {meta['aspect']}")
+    if meta["spacing_ratio"] < 1.3:
+        raise Redraw("the spacing hardly varies over the plate")
+    if meta.get("strong_sheet") == "bilge" and not 45.0 <= meta["girth_turn_deg"] <= 85.0:
+        raise Redraw(f"girth turn {meta['girth_turn_deg']}")
+    if kind == "sparse-hull":
+        _check_kind(meta["cut"], meta, tables, None)

@@ -19,11 +19,13 @@ Rules (this generator's own; none is shared with the training generator):
   oblique (only the line ends land on the edges);
 * ``sparse``: a coarse lattice of 20-50 points, 1-3 points on each short edge between its
   corners, spacing up to 1.4 m;
+* ``sparse-uneven``: a sparse survey, irregular (:mod:`.survey`, built on these pieces);
 * holes: 6-16 rim points per hole, closer than the plate's spacing.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -212,13 +214,20 @@ def uneven_interior(tables: Tables, spacing: float, rng: np.random.Generator,
     n_try = int(15 * abs(signed_area(tables.polygon)) / spacing**2) + 200
     cand = lo + rng.uniform(size=(n_try, 2)) * (hi - lo)
     cand = keep_clear(tables, cand, CLEARANCE * spacing)
-    r2 = radius(cand) ** 2
-    boundary_ab = np.asarray(boundary_ab, dtype=float).reshape(-1, 2)
-    placed = np.empty((len(boundary_ab) + len(cand), 2))
-    placed[:len(boundary_ab)] = boundary_ab
-    count = len(boundary_ab)
+    return throw_darts(cand, radius(cand), boundary_ab)
+
+
+def throw_darts(candidates: np.ndarray, radius_mm: np.ndarray, fixed_ab: np.ndarray) -> np.ndarray:
+    """Dart throwing: the candidates (m, 2), in their order, that are at least their own
+    ``radius_mm`` (m,) from every point placed before them (the ``fixed_ab`` (f, 2) points
+    first, then the candidates accepted). Returns the accepted candidates (k, 2)."""
+    r2 = np.asarray(radius_mm, dtype=float) ** 2
+    fixed_ab = np.asarray(fixed_ab, dtype=float).reshape(-1, 2)
+    placed = np.empty((len(fixed_ab) + len(candidates), 2))
+    placed[:len(fixed_ab)] = fixed_ab
+    count = len(fixed_ab)
     accepted = []
-    for p, rp2 in zip(cand, r2):
+    for p, rp2 in zip(candidates, r2):
         if count and (((placed[:count] - p) ** 2).sum(axis=1)).min() < rp2:
             continue
         placed[count] = p
@@ -228,13 +237,17 @@ def uneven_interior(tables: Tables, spacing: float, rng: np.random.Generator,
 
 
 def near_edge(tables: Tables, edge_t: list[np.ndarray], spacing: float, rng: np.random.Generator,
-              interior: np.ndarray, *, count: int) -> tuple[np.ndarray, np.ndarray]:
+              interior: np.ndarray, *, count: int, depth: tuple[float, float] = NEAR_EDGE,
+              local_spacing: Callable[[np.ndarray], np.ndarray] | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
     """Interior points moved to within 0.15 spacing of an edge.
 
     ``count`` gaps between neighbouring outline points (of at least 0.6 spacing, not touching
-    a corner) get an interior point at the gap's middle, moved inward by 0.05-0.14 spacing of
-    3-D distance along the edge's normal. Lattice points within 0.6 spacing of them are
-    dropped. Returns (interior with the new points (m, 2), the new points (c, 2)).
+    a corner) get an interior point at the gap's middle, moved inward by ``depth`` (default
+    0.05-0.14) spacing of 3-D distance along the edge's normal; with ``local_spacing`` (layout
+    points (m, 2) -> spacing (m,) mm) the depth is in the spacing at the gap's middle instead.
+    Lattice points within 0.6 spacing of them are dropped. Returns (interior with the new
+    points (m, 2), the new points (c, 2)).
     """
     gaps = []
     for i, t in enumerate(edge_t):
@@ -256,7 +269,8 @@ def near_edge(tables: Tables, edge_t: list[np.ndarray], spacing: float, rng: np.
         tangent = edge.at(np.array([tm + 1e-4]))[0] - edge.at(np.array([tm - 1e-4]))[0]
         tangent /= np.linalg.norm(tangent)
         inward = np.array([-tangent[1], tangent[0]])  # left of a CCW loop
-        target = rng.uniform(*NEAR_EDGE) * spacing
+        here = spacing if local_spacing is None else float(local_spacing(p[None])[0])
+        target = rng.uniform(*depth) * here
         q = p + target * inward
         for _ in range(3):  # correct the layout step to the 3-D distance
             d3 = _distance_to_outline_3d(tables, q)

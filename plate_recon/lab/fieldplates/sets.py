@@ -6,7 +6,8 @@ Sets (plates per kind):
   concave (12 each) on closed-form hull-like sheets;
 * ``hull`` (60): side, bilge, flat-bottom, bow-twisted (15 each) cut from the five real hulls
   at full scale (needs the hull folder);
-* ``hard`` (48): sparse, rows, near-edge, sparse-curved (12 each);
+* ``hard`` (72): sparse, rows, near-edge, sparse-curved, sparse-uneven, sparse-hull (12 each;
+  sparse-hull is cut from the real hulls and needs the hull folder);
 * ``outline`` (60): three-corner, five-corner, l-shape, notched, holes (12 each), the even
   numbers on analytic sheets and the odd ones on real hulls (those need the hull folder).
 
@@ -42,12 +43,13 @@ SETS: dict[str, tuple[tuple[str, int], ...]] = {
     "analytic": (("ordinary", 12), ("uneven", 12), ("noisy", 12), ("bilge-turn", 12),
                  ("twisted", 12), ("doubly-curved", 12), ("long", 12), ("concave", 12)),
     "hull": (("side", 15), ("bilge", 15), ("flat-bottom", 15), ("bow-twisted", 15)),
-    "hard": (("sparse", 12), ("rows", 12), ("near-edge", 12), ("sparse-curved", 12)),
+    "hard": (("sparse", 12), ("rows", 12), ("near-edge", 12), ("sparse-curved", 12),
+             ("sparse-uneven", 12), ("sparse-hull", 12)),
     "outline": tuple((k, 12) for k in OUTLINE_KINDS),
 }
 
 #: Kinds that cut every plate from a real hull.
-HULL_KINDS = frozenset(k for k, _ in SETS["hull"])
+HULL_KINDS = frozenset(k for k, _ in SETS["hull"]) | {"sparse-hull"}
 
 
 def _seed(seed: int, set_name: str, kind: str, i: int) -> np.random.SeedSequence:
@@ -88,11 +90,13 @@ def write_field_plate(fp: FieldPlate, folder: str | os.PathLike) -> Path:
 
 def write_sets(out_dir: str | os.PathLike, *, split: str = "heldout",
                sets: Sequence[str] | None = None, hull_dir: str | os.PathLike | None = None,
-               per_kind: int | None = None, log=print) -> list[Path]:
+               per_kind: int | None = None, kinds: Sequence[str] | None = None, log=print
+               ) -> list[Path]:
     """Write the independent sets of ``split`` into ``out_dir/<set>/``.
 
     Hull plates need ``hull_dir`` (the five hull IGES files); without it they are skipped and
-    ``log`` says so. Returns the CSV files written.
+    ``log`` says so. ``kinds`` writes only those kinds (of the sets chosen): the files of the
+    other kinds are left as they are. Returns the CSV files written.
     """
     if split not in SPLITS:
         raise InputError(f"unknown split {split!r}; expected dev or heldout")
@@ -103,13 +107,19 @@ def write_sets(out_dir: str | os.PathLike, *, split: str = "heldout",
     for s in names:
         if s not in SETS:
             raise InputError(f"unknown set {s!r}; expected some of {', '.join(SETS)}")
+    known = {k for s in names for k, _ in SETS[s]}
+    unknown = [k for k in (kinds or []) if k not in known]
+    if unknown:
+        raise InputError(f"unknown kind {unknown[0]!r} in sets {', '.join(names)}; expected some of "
+                         f"{', '.join(sorted(known))}")
     hulls = None
     if hull_dir is not None and Path(hull_dir).is_dir() and any(Path(hull_dir).glob("*.iges")):
         hulls = HullLibrary(hull_dir)
-    elif any(needs_hulls(s, k, i) for s in names for k, c in SETS[s] for i in range(c)):
+    elif any(needs_hulls(s, k, i) for s in names for k, c in SETS[s] for i in range(c)
+             if kinds is None or k in kinds):
         log(f"no hull files in {hull_dir}: plates cut from real hulls are skipped")
     written = []
     for s in names:
-        for fp in generate_set(s, seed=SPLITS[split], hulls=hulls, per_kind=per_kind):
+        for fp in generate_set(s, seed=SPLITS[split], hulls=hulls, per_kind=per_kind, kinds=kinds):
             written.append(write_field_plate(fp, out / s))
     return written
