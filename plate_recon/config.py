@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 
@@ -47,6 +48,20 @@ class ReconConfig:
             and interior points together, so that the interior points near an edge inform
             its height and slope (the boundary points keep their parameters on their edge).
             False = the paper's fixed-boundary fit. See docs/accuracy.md.
+        normal_towards: a point (x, y, z) in ship coordinates (mm) the face normal at the
+            plate's centre must point towards; None = away from the ship's centre plane
+            y = 0 (down for plates within 10 deg of horizontal). The rule in full:
+            :mod:`plate_recon.fitting.orientation`.
+        columns: which columns of a text (or .npy) point file are x, y, z, 0-based
+            ``(x, y, z)`` (``plate_recon.io.parse_columns`` reads ``"2,3,4"``); None = from
+            the header or the file's layout (``plate_recon.io.read_points``).
+        self_checks: run the self-checks and give every plate a status (``ok``,
+            ``review``, ``failed``; docs/statuses.md). False: no checks, status ``ok``.
+        strict: a plate whose status is ``review`` fails instead (nothing is written).
+        check_rms_mm: the RMS error (mm) the self-checks allow the face, between points
+            and against its points (noise apart): above it the plate is ``review``.
+        check_max_mm: the largest single error (mm) they allow (an edge straying from its
+            points, a point the face misses).
     """
 
     delta_mm: float | None = None
@@ -65,12 +80,24 @@ class ReconConfig:
     max_rmse_mm: float | None = None
     n_corners: int | None = None
     outline: str = "auto"
+    normal_towards: tuple[float, float, float] | None = None
+
+    columns: tuple[int, int, int] | None = None
+    self_checks: bool = True
+    strict: bool = False
+    check_rms_mm: float = 2.0
+    check_max_mm: float = 10.0
 
     def __post_init__(self) -> None:
         if self.outline not in OUTLINES:
             raise ValueError(f"outline must be one of {', '.join(OUTLINES)}, got {self.outline!r}")
         if self.n_corners is not None and self.n_corners < 3:
             raise ValueError(f"n_corners must be at least 3, got {self.n_corners}")
+        if self.normal_towards is not None and (
+                len(self.normal_towards) != 3
+                or not all(math.isfinite(float(c)) for c in self.normal_towards)):
+            raise ValueError(f"normal_towards must be three finite numbers (x, y, z) mm, got "
+                             f"{self.normal_towards!r}")
 
     def with_(self, **changes) -> ReconConfig:
         """A copy with some fields changed."""

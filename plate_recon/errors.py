@@ -52,3 +52,17 @@ class DesignError(PlateReconError):
 class RegistrationError(PlateReconError):
     """The measured points could not be placed on the design face (no convergence, or a residual
     too large for the points to be this plate)."""
+class CheckError(PlateReconError):
+    """The self-checks refuse the plate: the points are not one plate, or (``strict``) a
+    check says the face may be wrong. Nothing is written.
+
+    Attributes:
+        checks: the checks (:class:`plate_recon.checks.Check`), the failed ones among them.
+        path: the point file, or None.
+    """
+
+    def __init__(self, problem: str, *, path: str | Path | None = None, checks: tuple = ()):
+        self.problem = problem
+        self.path = None if path is None else str(path)
+        self.checks = tuple(checks)
+        super().__init__(f"{self.path}: {problem}" if self.path else problem)

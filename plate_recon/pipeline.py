@@ -13,14 +13,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .config import DEFAULT_CONFIG, DEFAULT_CORNER_RULE, DEFAULT_METHOD, ReconConfig
-from .dedup import Dedup, remove_duplicates
+from .dedup import Dedup, point_spacing, remove_duplicates
 from .errors import FitError, InputError
 from .geometry.frames import plate_frame
 from .io import PointCloud, as_point_array, read_points
 from .labels import BOUNDARY, CORNER, HOLE, INTERIOR, label_names
 from .ordering import BoundaryChains, boundary_chains
+from .threads import single_blas_thread
 
 if TYPE_CHECKING:
+    from .checks import Check
     from .fitting import SurfaceFit
 
 #: Fewest distinct points a plate can be fitted with: four corners, at least one more point on
@@ -70,6 +72,7 @@ class Classification:
         units: unit of the input file.
         source: input file path, or None.
         timings_s: seconds per step.
+        checks: the self-checks passed so far (the cloud is one plate; docs/statuses.md).
     """
 
     points: np.ndarray
@@ -86,6 +89,7 @@ class Classification:
     source: str | None = None
     config: ReconConfig = DEFAULT_CONFIG
     timings_s: dict[str, float] = field(default_factory=dict)
+    checks: tuple[Check, ...] = ()
 
     @property
     def is_boundary(self) -> np.ndarray:
@@ -110,6 +114,7 @@ class Classification:
             "corners": [int(c) for c in self.corners],
             "boundary": [[int(i) for i in chain] for chain in self.chains],
             "holes": [[int(i) for i in hole] for hole in self.holes],
+            "checks": [c.report() for c in self.checks],
             "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
         }
 
@@ -123,10 +128,40 @@ class ReconstructionResult(Classification):
             :meth:`occ_face` / :meth:`to_build123d` for the face at ship coordinates.
         distances: ``(n,) float`` signed orthogonal distance of every input point to the
             surface, mm.
+        status: ``"ok"`` or ``"review"`` (the face is written, but a check says it may be
+            wrong: see ``checks`` and :attr:`reason`); a ``"failed"`` plate raises
+            :class:`~plate_recon.errors.CheckError` instead (docs/statuses.md).
+        repairs: what the self-checks fixed before judging (e.g. boundary points that
+            were labelled interior, relabelled and refitted).
     """
 
     surface: SurfaceFit | None = None
     distances: np.ndarray | None = None
+    status: str = "ok"
+    repairs: tuple[str, ...] = ()
+
+    @property
+    def reason(self) -> str:
+        """The failed checks with their figures, ``""`` when the status is ``ok``."""
+        from .checks import reasons
+
+        return reasons(self.checks)
+
+    @property
+    def trimmed(self) -> bool:
+        """Whether the face is a trimmed face (any outline, holes) rather than a Coons patch."""
+        from .fitting import TrimmedSurfaceFit
+
+        return isinstance(self.surface, TrimmedSurfaceFit)
+
+    @property
+    def area(self) -> float:
+        """Area of the face, mm^2 (a trimmed face: inside its outline, holes left out)."""
+        if self.trimmed:
+            return float(self.surface.area)
+        from .fitting.surface import patch_area
+
+        return patch_area(self.surface)
 
     @property
     def rmse(self) -> float:
@@ -157,6 +192,8 @@ class ReconstructionResult(Classification):
         from OCP.gp import gp_Trsf, gp_Vec
         from OCP.TopLoc import TopLoc_Location
 
+        from cad_export import topods_cast
+
         from .fitting import occ_face
 
         face = occ_face(self.surface)
@@ -164,7 +201,7 @@ class ReconstructionResult(Classification):
             return face
         trsf = gp_Trsf()
         trsf.SetTranslation(gp_Vec(*(float(c) for c in self.origin)))
-        return face.Moved(TopLoc_Location(trsf))
+        return topods_cast(face.Moved(TopLoc_Location(trsf)), "Face")
 
     def to_build123d(self):
         """The face as a ``build123d.Face``."""
@@ -200,18 +237,25 @@ class ReconstructionResult(Classification):
             "p95_error": round(self.p95_error, 6),
             "iterations": int(s.iterations),
             "fairing_weight": float(s.fairing_weight),
+            "kind": "trimmed" if self.trimmed else "coons",
+            "area_mm2": round(float(self.area), 3),
         }
+        out["status"] = self.status
+        out["reason"] = self.reason
+        out["repairs"] = list(self.repairs)
         out["outputs"] = list(outputs or [])
         timings = out.pop("timings_s")
         out["timings_s"] = timings
         return out
 
 
-def _load(points: np.ndarray | PointCloud | str | os.PathLike, units: str) -> PointCloud:
+def _load(points: np.ndarray | PointCloud | str | os.PathLike, units: str,
+          columns: tuple[int, int, int] | None = None) -> PointCloud:
     if isinstance(points, PointCloud):
         return points
     if isinstance(points, (str, os.PathLike)):
-        return read_points(points, units=units)
+        return read_points(points, units=units,
+                           columns=None if columns is None else tuple(c + 1 for c in columns))
     from .io import unit_scale
 
     return PointCloud(points=as_point_array(points) * unit_scale(units), units=units)
@@ -292,6 +336,7 @@ def _check_plate(points: np.ndarray, source: str | None, *, n_input: int | None 
         )
 
 
+@single_blas_thread
 def classify(
     points: np.ndarray | PointCloud | str | os.PathLike,
     *,
@@ -320,11 +365,14 @@ def classify(
 
     timer = _Timer()
     with timer.step("read"):
-        cloud = _load(points, units)
+        cloud = _load(points, units, config.columns)
     source = None if cloud.path is None else str(cloud.path)
     with timer.step("dedup"):
         dedup = remove_duplicates(cloud.points, delta_mm=config.delta_mm, delta_rel=config.delta_rel)
         _check_plate(dedup.points, source, n_input=len(cloud.points))
+    with timer.step("checks"):
+        cloud_checks = _cloud_checks(dedup.points, source, config)
+    with timer.step("dedup"):
         centroid, _ = plate_frame(dedup.points)
         origin = np.round(centroid, 0)  # local frame: far-from-zero ship coordinates keep their precision
         local = dedup.points - origin
@@ -341,11 +389,7 @@ def classify(
             local, index_u, boundary_u, seed=config.seed, corner_rule=corner_rule, mesh=mesh,
             n_corners=config.n_corners,
         )
-    labels_u = np.full(len(local), INTERIOR, dtype=np.int8)
-    labels_u[chains_u.loop] = BOUNDARY
-    for hole in chains_u.holes:
-        labels_u[hole] = HOLE
-    labels_u[chains_u.corners] = CORNER
+    labels_u = _labels_u(len(local), chains_u)
     kept = dedup.kept
     return Classification(
         points=cloud.points,
@@ -362,9 +406,107 @@ def classify(
         source=source,
         config=config,
         timings_s=timer.seconds,
+        checks=cloud_checks,
     )
 
 
+def _labels_u(n: int, chains_u: BoundaryChains) -> np.ndarray:
+    """``(n,) int8`` labels of the distinct points from their ordered boundary."""
+    labels_u = np.full(n, INTERIOR, dtype=np.int8)
+    labels_u[chains_u.loop] = BOUNDARY
+    for hole in chains_u.holes:
+        labels_u[hole] = HOLE
+    labels_u[chains_u.corners] = CORNER
+    return labels_u
+
+
+def _cloud_checks(points: np.ndarray, source: str | None, config: ReconConfig) -> tuple:
+    """The self-checks of the cloud (one plate at all?); raises CheckError when it is not."""
+    if not config.self_checks:
+        return ()
+    from .checks import cloud_checks, raise_if_failed
+
+    checks = cloud_checks(points)
+    raise_if_failed(checks, source=source)
+    return checks
+
+
+def _with_boundary(cls: Classification, boundary_u: np.ndarray, corner_rule: str) -> Classification:
+    """``cls`` re-ordered with another boundary (distinct-point mask ``boundary_u``)."""
+    from dataclasses import replace
+
+    from .geometry.triangulation import plate_mesh
+
+    local = cls.dedup.points - cls.origin
+    index_u = cls.index[cls.dedup.kept]
+    chains_u = boundary_chains(local, index_u, boundary_u, seed=cls.config.seed,
+                               corner_rule=corner_rule, mesh=plate_mesh(local),
+                               n_corners=cls.config.n_corners)
+    kept = cls.dedup.kept
+    return replace(cls, labels=_labels_u(len(local), chains_u)[cls.dedup.inverse],
+                   corners=kept[chains_u.corners], chains=tuple(kept[c] for c in chains_u.chains),
+                   holes=tuple(kept[h] for h in chains_u.holes), ordering=chains_u)
+
+
+def _use_trimmed(cls: Classification, config: ReconConfig) -> bool:
+    """Whether the plate gets a trimmed face (``config.outline``; ``"auto"``: every plate but
+    a four-sided one without holes). Raises FitError for ``"coons"`` on such a plate."""
+    four_sided = len(cls.corners) == 4 and not cls.holes
+    if config.outline == "coons" and not four_sided:
+        where = f"{cls.source}: " if cls.source else ""
+        raise FitError(
+            f"{where}the plate has {len(cls.corners)} corners and {len(cls.holes)} hole(s): "
+            "the Coons path (--outline coons) needs four corners and no hole; use "
+            "--outline auto or trimmed"
+        )
+    return config.outline == "trimmed" or not four_sided
+
+
+def _fit_face(cls: Classification, config: ReconConfig) -> tuple[SurfaceFit, np.ndarray]:
+    """Step 6 on a classification: the face (Coons or trimmed, its normal on the side
+    ``config.normal_towards`` asks for) and every distinct point's distance to it."""
+    from .fitting import fit_coons_surface, fit_trimmed_surface, orient_fit
+
+    local = cls.dedup.points - cls.origin
+    chains = list(cls.ordering.chains)
+    holes = list(cls.ordering.holes) if _use_trimmed(cls, config) else []
+    rim = np.concatenate(chains + holes)
+    interior_u = np.flatnonzero(~np.isin(np.arange(len(local)), rim))
+    chains_xyz = [local[c] for c in chains]
+    if _use_trimmed(cls, config):
+        fit = fit_trimmed_surface(chains_xyz, [local[h] for h in holes], local[interior_u],
+                                  config=config)
+    else:
+        fit = fit_coons_surface(chains_xyz, local[interior_u], config=config)
+    oriented = orient_fit(fit, towards=config.normal_towards, origin=cls.origin)
+    # The fit has every point's orthogonal distance, in its own order: the chains without
+    # their last (shared) point, the hole rims, then the interior points.
+    fitted_order = np.concatenate([c[:-1] for c in chains] + holes + [interior_u])
+    distances_u = np.empty(len(local))
+    distances_u[fitted_order] = oriented.distances
+    return oriented, distances_u
+
+
+def _evidence(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray):
+    from .checks import FaceEvidence
+    from .fitting import TrimmedSurfaceFit
+
+    local = cls.dedup.points - cls.origin
+    chains = tuple(cls.ordering.chains)
+    if not isinstance(fit, TrimmedSurfaceFit):
+        start = local[chains[0][0]]
+        corners = fit.evaluate(np.array([[0.0, 0.0], [1.0, 0.0]]))
+        if np.linalg.norm(corners[1] - start) < np.linalg.norm(corners[0] - start):
+            # A four-sided face reversed by the orientation has its edges (v=0, u=1, v=1,
+            # u=0) on chains 0, 3, 2, 1, each run backwards (fitting.orientation).
+            chains = tuple(chains[i][::-1] for i in (0, 3, 2, 1))
+    return FaceEvidence(points=local, labels=cls.labels[cls.dedup.kept],
+                        loop=cls.ordering.loop, corners=cls.ordering.corners,
+                        chains=chains, fit=fit, distances=distances_u,
+                        input_index=cls.dedup.kept, spacing=point_spacing(local))
+
+
+@single_blas_thread
 def reconstruct(
     points: np.ndarray | PointCloud | str | os.PathLike,
     *,
@@ -373,7 +515,10 @@ def reconstruct(
     units: str = "mm",
     corner_rule: str = DEFAULT_CORNER_RULE,
 ) -> ReconstructionResult:
-    """The whole method: points -> classified boundary -> Coons-based B-spline surface.
+    """The whole method: points -> classified boundary -> B-spline face: the paper's
+    Coons-based surface for a four-sided plate without holes, else (or with
+    ``config.outline == "trimmed"``) one surface trimmed by the outline and the holes
+    (docs/trimmed.md); its normal on the side ``config.normal_towards`` asks for.
 
     Args:
         points: ``(n, 3) float`` array (mm, or ``units``), a :class:`PointCloud`, or a file path.
@@ -389,30 +534,11 @@ def reconstruct(
     Raises:
         InputError, ClassificationError, OrderingError, FitError.
     """
-    from .fitting import fit_coons_surface
-
     start = time.perf_counter()
     cls = classify(points, method=method, config=config, units=units, corner_rule=corner_rule)
-    four_sided = len(cls.corners) == 4 and not cls.holes
-    if not four_sided or config.outline == "trimmed":
-        where = f"{cls.source}: " if cls.source else ""
-        raise FitError(
-            f"{where}the plate has {len(cls.corners)} corners and {len(cls.holes)} hole(s): "
-            "only four-sided plates without holes can be fitted by this build (Coons path)"
-        )
     timings = dict(cls.timings_s)
     t0 = time.perf_counter()
-    local = cls.dedup.points - cls.origin
-    chains_xyz = [local[c] for c in cls.ordering.chains]
-    interior_u = np.flatnonzero(
-        ~np.isin(np.arange(len(local)), np.concatenate(cls.ordering.chains))
-    )
-    fit = fit_coons_surface(chains_xyz, local[interior_u], config=config)
-    # The fit already has every point's orthogonal distance, in its own order: the chains
-    # without their last (shared) point, then the interior points.
-    fitted_order = np.concatenate([c[:-1] for c in cls.ordering.chains] + [interior_u])
-    distances_u = np.empty(len(local))
-    distances_u[fitted_order] = fit.distances
+    fit, distances_u = _fit_face(cls, config)
     rmse = float(np.sqrt(np.mean(distances_u**2)))
     if config.max_rmse_mm is not None and not rmse <= config.max_rmse_mm:
         where = f"{cls.source}: " if cls.source else ""
@@ -421,11 +547,40 @@ def reconstruct(
             f"{config.max_rmse_mm:g} mm (wrong boundary, or not one plate?)"
         )
     timings["fit"] = time.perf_counter() - t0
+    status, checks, repairs = "ok", cls.checks, ()
+    if config.self_checks:
+        t0 = time.perf_counter()
+        cls, fit, distances_u, status, checks, repairs = _self_check(cls, fit, distances_u,
+                                                                     config, corner_rule)
+        timings["checks"] = timings.get("checks", 0.0) + time.perf_counter() - t0
     timings["total"] = time.perf_counter() - start
-    fields = {f: getattr(cls, f) for f in cls.__dataclass_fields__ if f != "timings_s"}
+    fields = {f: getattr(cls, f) for f in cls.__dataclass_fields__
+              if f not in ("timings_s", "checks")}
     return ReconstructionResult(
         **fields,
         timings_s=timings,
+        checks=checks,
         surface=fit,
         distances=distances_u[cls.dedup.inverse],
+        status=status,
+        repairs=repairs,
     )
+
+
+def _self_check(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray,
+                config: ReconConfig, corner_rule: str):
+    """The face checks (plate_recon.checks), with relabel-and-refit repairs; raises
+    CheckError for a failed plate (or a review one when ``config.strict``)."""
+    from .checks import check_face, raise_if_failed
+
+    def refit(boundary_u: np.ndarray):
+        new_cls = _with_boundary(cls, boundary_u, corner_rule)
+        new_fit, new_dist = _fit_face(new_cls, config)
+        return (new_cls, new_fit, new_dist), _evidence(new_cls, new_fit, new_dist)
+
+    verdict = check_face((cls, fit, distances_u), _evidence(cls, fit, distances_u),
+                         config=config, refit=refit)
+    cls, fit, distances_u = verdict.state
+    checks = (*cls.checks, *verdict.checks)
+    raise_if_failed(checks, source=cls.source, strict=config.strict)
+    return cls, fit, distances_u, verdict.status, checks, verdict.repairs
