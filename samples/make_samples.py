@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from plate_recon.lab import hulls, synthetic
+from plate_recon.lab.plates import write_plate
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ROOT / "samples"
@@ -93,6 +94,25 @@ def kcs_plates(hull_dir: Path) -> list[synthetic.LabelledPlate]:
     return [side, bilge]
 
 
+def kcs_outline_plates(hull_dir: Path) -> list:
+    """Two KCS side plates of other outlines (face 11, 8 x 3 m, about 75 points): an L-shaped
+    plate (one concave corner, as beside a stern frame) and a plate with an elliptical cut-out
+    (a sea chest) measured by 8 rim points (``lab.outlines.hull_outline_plate``, seeds 0 and 2;
+    seeds 0 and 1 of the hole plate give 6-point rims as sparse as the plate, which the
+    classifier misses: README, "Plates of any outline")."""
+    from plate_recon.lab.outlines import hull_outline_plate
+    from plate_recon.lab.plates import LabelledPlate
+
+    faces = hulls.load_hull(hull_dir / "kcs.iges")
+    out = []
+    for name, kind, seed in (("kcs_l_plate", "L", 0), ("kcs_hole_plate", "hole1", 2)):
+        p = hull_outline_plate(faces[11], seed, kind=kind, size=(8000.0, 3000.0), n_points=90)
+        out.append(LabelledPlate(name=name, kind=p.kind, points=p.points, labels=p.labels,
+                                 corners=p.corners, loop=p.loop, holes=list(p.holes),
+                                 meta={"hull": "kcs", "shape": kind}))
+    return out
+
+
 def generated_plates() -> list[synthetic.LabelledPlate]:
     """Generated full-scale plates: long thin, noisy, concave edge, curved edge."""
     out = []
@@ -116,18 +136,21 @@ def main(argv: list[str] | None = None) -> None:
     write_tiny_hull(TEST_DATA / "tiny_hull.iges")
     plates = generated_plates()
     if (args.hulls / "kcs.iges").is_file():
-        plates = kcs_plates(args.hulls) + plates
+        plates = kcs_plates(args.hulls) + kcs_outline_plates(args.hulls) + plates
     else:
         print(f"no {args.hulls / 'kcs.iges'}: the KCS samples are left as they are")
     for plate in plates:
         if plate.name == "curved_edge_plate":
             path = write_xyz(plate, SAMPLES / f"{plate.name}.xyz")
+        elif plate.name in ("kcs_l_plate", "kcs_hole_plate"):
+            path = write_plate(plate, SAMPLES / f"{plate.name}.csv")
         else:
             path = synthetic.write_plate(plate, SAMPLES / f"{plate.name}.csv")
         if plate.name == "kcs_bilge_plate":
             synthetic.write_plate(plate, TEST_DATA / "kcs_bilge_plate.csv")
         n_b = int((plate.labels != 0).sum())
-        print(f"{path.relative_to(ROOT)}: {plate.n} points ({n_b} boundary), kind {plate.kind}")
+        print(f"{path.relative_to(ROOT)}: {len(plate.points)} points ({n_b} boundary), "
+              f"kind {plate.kind}")
 
 
 if __name__ == "__main__":

@@ -338,6 +338,13 @@ HOLE_ROUNDNESS = 0.8
 #: ...whose rim turns one way (a cut-out is convex: circles, ellipses, rounded rectangles):
 #: the other way by at most this much (rad) at any point.
 HOLE_MAX_REVERSE_TURN = np.deg2rad(10.0)
+#: A small hole measured by 6-8 points is often split by short chords into a middle part
+#: and "ears": triangles of three neighbouring rim points, obtuse at the middle one (about
+#: 90-135 deg for 6-8 points unevenly spread round an ellipse). A candidate region takes in a
+#: neighbouring triangle with at least this angle (deg) at its third point; a plate point
+#: outside the rim would make the ring turn back, or leave it uneven or not round, which the
+#: tests that follow refuse (no false hole on the 624 four-sided and outline dev plates).
+HOLE_EAR_DEG = 85.0
 
 
 def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
@@ -387,10 +394,17 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     reaches = np.zeros(m, dtype=bool)
     reaches[np.unique(region[alive & np.any(alive[:, None] & ~inside, axis=1)])] = True
     sizes = np.bincount(region[alive], minlength=m)
-    for r in np.unique(region[alive & ~reaches[region]]):
-        if sizes[r] < HOLE_MIN_POINTS - 2:
-            continue  # a polygon of k points has k - 2 triangles
+    # regions of several triangles, largest first, each taking in its ears
+    taken = np.zeros(m, dtype=bool)
+    candidates = [r for r in np.unique(region[alive & ~reaches[region]]) if sizes[r] >= 2]
+    for r in sorted(candidates, key=lambda r: -sizes[r]):
         comp = np.flatnonzero(alive & (region == r))
+        if taken[comp].any():
+            continue
+        comp = _grow_ears(uv, tris, nbrs, alive, comp, taken)
+        if len(comp) < HOLE_MIN_POINTS - 2:
+            continue  # a polygon of k points has k - 2 triangles
+        comp = _trim_ears(uv, tris, comp)
         ring, inner = rim_loops(uv, tris[comp])
         if inner or len(ring) < HOLE_MIN_POINTS:
             continue
@@ -411,7 +425,56 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         if measured or (roundness >= HOLE_ROUNDNESS and evenness <= HOLE_RIM_EVENNESS
                         and density <= HOLE_RING_SPACING):
             holes[comp] = True
+            taken[comp] = True
     return holes
+
+
+def _grow_ears(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
+               comp: np.ndarray, taken: np.ndarray, *, rounds: int = 3) -> np.ndarray:
+    """``comp`` with the neighbouring plate triangles obtuse (:data:`HOLE_EAR_DEG`) at the
+    vertex opposite their shared edge, not already ``taken`` by a larger region."""
+    cos_ear = np.cos(np.radians(HOLE_EAR_DEG))
+    member = np.zeros(len(tris), dtype=bool)
+    member[comp] = True
+    for _ in range(rounds):
+        added = False
+        for t in np.flatnonzero(member):
+            for j in range(3):
+                n = nbrs[t, j]
+                if n < 0 or member[n] or not alive[n] or taken[n]:
+                    continue
+                shared = {int(tris[t, (j + 1) % 3]), int(tris[t, (j + 2) % 3])}
+                c = next(int(v) for v in tris[n] if int(v) not in shared)
+                a, b = (uv[v] - uv[c] for v in shared)
+                cos = float(a @ b) / max(float(np.linalg.norm(a) * np.linalg.norm(b)), 1e-300)
+                if cos <= cos_ear:
+                    member[n] = added = True
+        if not added:
+            break
+    return np.flatnonzero(member)
+
+
+def _trim_ears(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, *, rounds: int = 3) -> np.ndarray:
+    """A candidate hole region less the triangles that bulge out of it: a plate point beside
+    the hole joined to it across a long chord makes the region's rim turn back at both its
+    neighbours; its ear triangle (the point and those two neighbours) is dropped."""
+    for _ in range(rounds):
+        ring, inner = rim_loops(uv, tris[comp])
+        if inner or len(ring) < HOLE_MIN_POINTS + 1:
+            return comp
+        turn = loop_turning(uv, ring)
+        back = turn < -HOLE_MAX_REVERSE_TURN
+        ears = np.flatnonzero(np.roll(back, 1) & np.roll(back, -1) & ~back)
+        if not ears.size:
+            return comp
+        drop = np.zeros(len(comp), dtype=bool)
+        for i in ears:
+            corner = {int(ring[i - 1]), int(ring[i]), int(ring[(i + 1) % len(ring)])}
+            drop |= np.array([set(map(int, t)) == corner for t in tris[comp]])
+        if not drop.any() or drop.all():
+            return comp
+        comp = comp[~drop]
+    return comp
 
 
 #: Sliver angle and long-edge factor of the peeling that decides which triangles are the plate
