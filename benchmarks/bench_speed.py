@@ -160,24 +160,38 @@ def whole_process(tmp: Path) -> dict:
     return {"help_s": t_help, "reconstruct_cold_s": min(runs), "import_s": t_imp}
 
 
-def batch(tmp: Path, n_plates: int) -> dict:
+def batch(tmp: Path, n_plates: int, *, source: Path | None = None) -> dict:
+    """``plate-recon batch`` on ``n_plates`` generated plates, or on the point files of the
+    folder ``source`` (points only: the labels are dropped, as a user's files have none)."""
     from plate_recon.lab.synthetic import REALISTIC_KINDS, realistic_plate
 
-    folder = tmp / "batch_in"
+    name = "batch" if source is None else source.name
+    folder = tmp / f"{name}_in"
     folder.mkdir()
-    for i in range(n_plates):
-        plate = realistic_plate(i, kind=REALISTIC_KINDS[i % len(REALISTIC_KINDS)])
-        write_xyz(folder / f"plate_{i:03d}.xyz", plate.points)
-    dt, out = timed([*cli(), "batch", str(folder), "-o", str(tmp / "batch_out"), "--no-progress"],
+    if source is None:
+        for i in range(n_plates):
+            plate = realistic_plate(i, kind=REALISTIC_KINDS[i % len(REALISTIC_KINDS)])
+            write_xyz(folder / f"plate_{i:03d}.xyz", plate.points)
+    else:
+        from plate_recon.io import read_points
+
+        files = sorted(source.rglob("*.csv"))
+        for p in files:
+            write_xyz(folder / f"{p.stem}.xyz", read_points(p).points)
+        n_plates = len(files)
+    out_dir = tmp / f"{name}_out"
+    load = os.getloadavg()[0]
+    dt, out = timed([*cli(), "batch", str(folder), "-o", str(out_dir), "--no-progress"],
                     timeout=1800)
-    reports = sorted((tmp / "batch_out").glob("*.json"))
+    reports = sorted(out_dir.glob("*.json"))
     per_plate = []
     for r in reports:
         try:
             per_plate.append(json.loads(r.read_text()).get("timings_s", {}).get("total", np.nan))
         except (json.JSONDecodeError, AttributeError):
             pass
-    return {"plates": n_plates, "converted": len(reports), "wall_s": dt, "rc": out.returncode,
+    return {"name": name, "load": load,
+            "plates": n_plates, "converted": len(reports), "wall_s": dt, "rc": out.returncode,
             "s_per_plate": dt / n_plates, "plates_per_s": n_plates / dt,
             "in_process_median_s": float(np.nanmedian(per_plate)) if per_plate else float("nan")}
 
@@ -192,6 +206,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--batch-plates", type=int, default=60)
     ap.add_argument("--skip-big", action="store_true")
     ap.add_argument("--skip-batch", action="store_true")
+    ap.add_argument("--batch-dir", type=Path, action="append", default=[],
+                    help="also time batch on the point files of this folder (may repeat)")
+    ap.add_argument("--only-batch", action="store_true", help="the batch tables only")
     ap.add_argument("--markdown", type=Path, default=ROOT / "docs" / "benchmarks.md")
     args = ap.parse_args(argv)
 
@@ -202,21 +219,22 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.repeat} runs in process.", ""]
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        rows = per_step(tmp, args.repeat)
-        g = growth(rows)
-        head = ["n", "ctrl", *STEPS, "total"]
-        print("per-step time (ms):")
-        print(" ".join(f"{h:>9s}" for h in head))
-        md += ["## Per step, one plate", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        for r in rows:
-            cells = [str(r["n"]), str(r["ctrl"]), *(fmt_ms(r[s]) for s in (*STEPS, "total"))]
-            print(" ".join(f"{c:>9s}" for c in cells))
-            md.append("| " + " | ".join(cells) + " |")
-        gcells = ["growth n^k", "", *(f"{g[s]:.2f}" for s in (*STEPS, "total"))]
-        print(" ".join(f"{c:>9s}" for c in gcells))
-        md += ["| " + " | ".join(gcells) + " |", "",
-               "*growth*: exponent k of time ~ n^k fitted over the sizes above.", ""]
-        if not args.skip_big:
+        rows = [] if args.only_batch else per_step(tmp, args.repeat)
+        g = growth(rows) if rows else {}
+        if rows:
+            head = ["n", "ctrl", *STEPS, "total"]
+            print("per-step time (ms):")
+            print(" ".join(f"{h:>9s}" for h in head))
+            md += ["## Per step, one plate", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+            for r in rows:
+                cells = [str(r["n"]), str(r["ctrl"]), *(fmt_ms(r[s]) for s in (*STEPS, "total"))]
+                print(" ".join(f"{c:>9s}" for c in cells))
+                md.append("| " + " | ".join(cells) + " |")
+            gcells = ["growth n^k", "", *(f"{g[s]:.2f}" for s in (*STEPS, "total"))]
+            print(" ".join(f"{c:>9s}" for c in gcells))
+            md += ["| " + " | ".join(gcells) + " |", "",
+                   "*growth*: exponent k of time ~ n^k fitted over the sizes above.", ""]
+        if not args.skip_big and not args.only_batch:
             big = big_clouds()
             print("index + classify, large clouds:")
             md += ["## Index + classify, large clouds (fresh process each)", "",
@@ -232,25 +250,32 @@ def main(argv: list[str] | None = None) -> int:
                 print("  " + line)
                 md.append(line)
             md.append("")
-        wp = whole_process(tmp)
-        print(f"whole process: --help {wp['help_s']:.2f} s, import plate_recon {wp['import_s']:.2f} s, "
-              f"reconstruct cold {wp['reconstruct_cold_s']:.2f} s")
-        md += ["## Whole process (subprocess, best of 3)", "",
-               "| command | s |", "|---|---|",
-               f"| `plate-recon --help` | {wp['help_s']:.2f} |",
-               f"| `python -c 'import plate_recon'` | {wp['import_s']:.2f} |",
-               f"| `plate-recon reconstruct` (300 points, STEP) cold | {wp['reconstruct_cold_s']:.2f} |",
-               ""]
+        if not args.only_batch:
+            wp = whole_process(tmp)
+            print(f"whole process: --help {wp['help_s']:.2f} s, import plate_recon {wp['import_s']:.2f} s, "
+                  f"reconstruct cold {wp['reconstruct_cold_s']:.2f} s")
+            md += ["## Whole process (subprocess, best of 3)", "",
+                   "| command | s |", "|---|---|",
+                   f"| `plate-recon --help` | {wp['help_s']:.2f} |",
+                   f"| `python -c 'import plate_recon'` | {wp['import_s']:.2f} |",
+                   f"| `plate-recon reconstruct` (300 points, STEP) cold | {wp['reconstruct_cold_s']:.2f} |",
+                   ""]
         if not args.skip_batch:
-            b = batch(tmp, args.batch_plates)
-            print(f"batch: {b['converted']}/{b['plates']} plates in {b['wall_s']:.1f} s = "
-                  f"{b['s_per_plate']:.3f} s/plate ({b['plates_per_s']:.1f} plates/s), "
-                  f"in-process median {b['in_process_median_s'] * 1e3:.0f} ms/plate, rc {b['rc']}")
+            runs = [batch(tmp, args.batch_plates)] + [batch(tmp, 0, source=d) for d in args.batch_dir]
             md += ["## Batch (`plate-recon batch`, default workers)", "",
-                   "| plates | converted | wall s | s / plate incl. start-up | plates / s | "
-                   "in-process median ms / plate |", "|---|---|---|---|---|---|",
-                   f"| {b['plates']} | {b['converted']} | {b['wall_s']:.1f} | {b['s_per_plate']:.3f} | "
-                   f"{b['plates_per_s']:.1f} | {1e3 * b['in_process_median_s']:.0f} |", ""]
+                   "| plates | converted | exit | wall s | s / plate incl. start-up | plates / s | "
+                   "in-process median ms / plate | load before |",
+                   "|---|---|---|---|---|---|---|---|"]
+            for b in runs:
+                print(f"batch {b['name']}: {b['converted']}/{b['plates']} plates in "
+                      f"{b['wall_s']:.1f} s = {b['s_per_plate']:.3f} s/plate "
+                      f"({b['plates_per_s']:.1f} plates/s), in-process median "
+                      f"{b['in_process_median_s'] * 1e3:.0f} ms/plate, rc {b['rc']}, "
+                      f"load {b['load']:.1f}")
+                md.append(f"| {b['name']}: {b['plates']} | {b['converted']} | {b['rc']} | "
+                          f"{b['wall_s']:.1f} | {b['s_per_plate']:.3f} | {b['plates_per_s']:.1f} | "
+                          f"{1e3 * b['in_process_median_s']:.0f} | {b['load']:.1f} |")
+            md.append("")
     args.markdown.parent.mkdir(parents=True, exist_ok=True)
     args.markdown.write_text("\n".join(md) + "\n")
     print(f"wrote {args.markdown}")

@@ -345,6 +345,10 @@ HOLE_MAX_REVERSE_TURN = np.deg2rad(10.0)
 #: outside the rim would make the ring turn back, or leave it uneven or not round, which the
 #: tests that follow refuse (no false hole on the 624 four-sided and outline dev plates).
 HOLE_EAR_DEG = 85.0
+#: A region grown by ears must be ringed more evenly than other candidates (largest gap at
+#: most this many median gaps): four points of a square cell of a grid and two random points
+#: beside it can pass the other tests by chance (gaps up to 1.5 medians).
+HOLE_GROWN_EVENNESS = 1.3
 
 
 def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
@@ -401,7 +405,9 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         comp = np.flatnonzero(alive & (region == r))
         if taken[comp].any():
             continue
+        seed = len(comp)
         comp = _grow_ears(uv, tris, nbrs, alive, comp, taken)
+        grown = len(comp) > seed
         if len(comp) < HOLE_MIN_POINTS - 2:
             continue  # a polygon of k points has k - 2 triangles
         comp = _trim_ears(uv, tris, comp)
@@ -422,7 +428,8 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         density = float(np.median(gaps) / np.median(spacing[beside]))
         measured = (len(ring) >= HOLE_EVEN_RING_POINTS and evenness <= HOLE_EVEN_RING_EVENNESS
                     and roundness >= HOLE_EVEN_RING_ROUNDNESS and density <= HOLE_EVEN_RING_SPACING)
-        if measured or (roundness >= HOLE_ROUNDNESS and evenness <= HOLE_RIM_EVENNESS
+        even_enough = evenness <= (HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS)
+        if measured or (roundness >= HOLE_ROUNDNESS and even_enough
                         and density <= HOLE_RING_SPACING):
             holes[comp] = True
             taken[comp] = True
