@@ -96,10 +96,15 @@ def _runs(uv: np.ndarray, chain: list[int], near: np.ndarray) -> np.ndarray | No
     little outwards, or a corner not quite where the runs' chords meet). Each run is ordered
     from its start."""
     near = near[~np.isin(near, chain)]
+    half_tan = 0.5 * np.tan(EDGE_LINE_TOL)
+    # only points about the chain's polygon can lie in it or alongside one of its runs
+    corners = uv[chain]
+    longest = float(np.max(np.linalg.norm(np.diff(corners, axis=0), axis=1)))
+    lo, hi = corners.min(axis=0) - half_tan * longest, corners.max(axis=0) + half_tan * longest
+    near = near[np.all((uv[near] >= lo) & (uv[near] <= hi), axis=1)]
     if near.size == 0:
         return np.asarray(chain)
     pts = uv[near]
-    half_tan = 0.5 * np.tan(EDGE_LINE_TOL)
     t = np.empty((len(chain) - 1, len(near)))
     rel = np.empty_like(t)
     for j, (p, q) in enumerate(zip(chain[:-1], chain[1:])):
@@ -300,11 +305,11 @@ def _angle_deg(p: np.ndarray, at: int, x: int, y: int) -> float:
 
 def _continues(uv: np.ndarray, start: int, direction: np.ndarray, reach: float, skip: np.ndarray,
                tree, min_step: float) -> bool:
-    """True when a point (not in ``skip``) lies beyond ``start`` within :data:`NOTCH_LATTICE_DEG`
-    of ``direction``, between ``min_step`` and ``reach`` away."""
+    """True when a point (not marked in the ``(N,) bool`` mask ``skip``) lies beyond ``start``
+    within :data:`NOTCH_LATTICE_DEG` of ``direction``, between ``min_step`` and ``reach`` away."""
     d = direction / max(float(np.linalg.norm(direction)), 1e-300)
     ids = np.asarray(tree.query_ball_point(uv[start], reach), dtype=np.int64)
-    ids = ids[~np.isin(ids, skip)]
+    ids = ids[~skip[ids]]
     if ids.size == 0:
         return False
     rel = uv[ids] - uv[start]
@@ -371,7 +376,8 @@ def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
         pocket = _runs(uv, [a, c1, c2, b], near)
         if pocket is None:
             continue
-        skip = np.concatenate([pocket, np.flatnonzero(on_rim)])
+        skip = on_rim.copy()
+        skip[pocket] = True
         bottom_dir = uv[c2] - uv[c1]
         row = (_continues(uv, c1, -bottom_dir, 1.6 * width, skip, tree, 0.2 * width)
                and _continues(uv, c2, bottom_dir, 1.6 * width, skip, tree, 0.2 * width))

@@ -349,6 +349,10 @@ HOLE_EAR_DEG = 85.0
 #: most this many median gaps): four points of a square cell of a grid and two random points
 #: beside it can pass the other tests by chance (gaps up to 1.5 medians).
 HOLE_GROWN_EVENNESS = 1.3
+#: A region too small to be a hole grows only when the gaps round it are at most this many
+#: median spacings of the plate (a rim is measured more densely than the plate; the test that
+#: follows asks 0.68 of the points beside it).
+HOLE_SEED_SPACING = 0.85
 
 
 def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
@@ -401,12 +405,15 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     # regions of several triangles, largest first, each taking in its ears
     taken = np.zeros(m, dtype=bool)
     candidates = [r for r in np.unique(region[alive & ~reaches[region]]) if sizes[r] >= 2]
+    plate_spacing = float(np.median(spacing[np.unique(tris[alive])]))
     for r in sorted(candidates, key=lambda r: -sizes[r]):
         comp = np.flatnonzero(alive & (region == r))
         if taken[comp].any():
             continue
         seed = len(comp)
-        comp = _grow_ears(uv, tris, nbrs, alive, comp, taken)
+        if seed >= HOLE_MIN_POINTS - 2 or _rim_gap(uv, tris[comp]) <= HOLE_SEED_SPACING * plate_spacing:
+            # only a seed ringed more densely than the plate grows (not every grid cell)
+            comp = _grow_ears(uv, tris, nbrs, alive, comp, taken)
         grown = len(comp) > seed
         if len(comp) < HOLE_MIN_POINTS - 2:
             continue  # a polygon of k points has k - 2 triangles
@@ -434,6 +441,14 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
             holes[comp] = True
             taken[comp] = True
     return holes
+
+
+def _rim_gap(uv: np.ndarray, tris: np.ndarray) -> float:
+    """Median length of the edges that bound a set of triangles (used by one triangle only)."""
+    edges = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1)
+    unique, count = np.unique(edges, axis=0, return_counts=True)
+    rim = unique[count == 1]
+    return float(np.median(np.linalg.norm(uv[rim[:, 0]] - uv[rim[:, 1]], axis=1)))
 
 
 def _grow_ears(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
