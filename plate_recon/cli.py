@@ -45,6 +45,12 @@ def _add_fit(p: argparse.ArgumentParser) -> None:
                    help="the paper's fit: boundary curves fixed, no final joint round")
     p.add_argument("--fairing", type=float, default=None, metavar="W",
                    help="fairing weight (default: chosen automatically)")
+    p.add_argument("--sizing", default=None, choices=["cv", "eq4"],
+                   help="control points when --control-points is not given: cv = the net that "
+                        "best predicts left-out points (default), eq4 = the paper's eq. 4")
+    p.add_argument("--fairing-criterion", default=None, choices=["hybrid", "loo", "gcv"],
+                   help="how the automatic fairing weight is chosen (default hybrid; gcv with "
+                        "--sizing eq4 is the fit before issue 10)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -154,7 +160,8 @@ def _config(args: argparse.Namespace):
         changes["joint_boundary"] = False
     for attr, name in (("tau", "tau_mm"), ("control_points", "n_ctrl"),
                        ("fit_tolerance", "fit_tolerance_mm"), ("fairing", "fairing_weight"),
-                       ("max_rmse", "max_rmse_mm")):
+                       ("max_rmse", "max_rmse_mm"), ("sizing", "sizing"),
+                       ("fairing_criterion", "fairing_criterion")):
         value = getattr(args, attr, None)
         if value is not None:
             changes[name] = value

@@ -22,10 +22,22 @@ class ReconConfig:
         fairing_weight: relative weight of the minimum-jerk fairing of the surface and its
             boundary curves, ``lam * trace(G) / trace(A^T A)`` (fairing energy over data
             term, so independent of units and point count); None = chosen per fit by
-            generalised cross-validation (1e-4 where it cannot decide); 0 = the plain least
-            squares. See docs/accuracy.md.
-        n_ctrl: control points per direction; None = the paper's eq. 4, capped at
+            ``fairing_criterion``; 0 = the plain least squares. See docs/accuracy.md.
+        fairing_criterion: how an automatic fairing weight is chosen: ``"hybrid"``
+            (default) the boundary curves' by the leave-one-out prediction error of their
+            points, the surface's by generalised cross-validation where that sees noise
+            and else by leave-one-out; ``"loo"`` leave-one-out for both; ``"gcv"``
+            generalised cross-validation (1e-4 where it cannot decide, the unbiased risk at
+            the edges' noise where a net has as many control points as points): the release
+            before issue 10. See docs/accuracy.md.
+        n_ctrl: control points per direction; None = chosen by ``sizing``, capped at
             ``max_ctrl``.
+        sizing: how the control-point counts are chosen when ``n_ctrl`` is None: ``"cv"``
+            (default) the net size, possibly different along u and v, with the smallest
+            leave-one-out prediction error among the paper's eq. 4 and sizes scaled to the
+            point spacing (``plate_recon.fitting.sizing``); ``"eq4"`` the paper's eq. 4
+            (``control_point_count``). ``sizing="eq4", fairing_criterion="gcv"`` is the
+            fit of the release before issue 10.
         max_ctrl: the most control points per direction eq. 4 may give (plates of 70-500
             points get 5-23; a dense scan of 20,000 points would get 140, a 19,600-unknown
             system that needs gigabytes and describes no more of a smooth plate).
@@ -51,7 +63,9 @@ class ReconConfig:
     tau_mm: float = 0.05
     max_iterations: int = 10
     fairing_weight: float | None = None
+    fairing_criterion: str = "hybrid"
     n_ctrl: int | None = None
+    sizing: str = "cv"
     max_ctrl: int = 40
     fit_tolerance_mm: float | None = None
     fit_min_gain: float = 0.01

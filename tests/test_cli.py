@@ -92,3 +92,17 @@ def test_max_rmse_gate_fails_the_plate_and_writes_nothing(tmp_path, capsys):
     assert not out.exists()
     assert main(["reconstruct", str(sample), "-o", str(out), "--max-rmse", "5"]) == 0
     assert out.exists()
+
+
+def test_sizing_and_fairing_criterion_options_reach_the_config():
+    from plate_recon.cli import _config, build_parser
+    from plate_recon.config import ReconConfig
+
+    args = build_parser().parse_args(["reconstruct", "p.csv", "-o", "p.step", "--sizing", "eq4",
+                                      "--fairing-criterion", "gcv"])
+    config = _config(args)
+    assert (config.sizing, config.fairing_criterion) == ("eq4", "gcv")
+    default = _config(build_parser().parse_args(["reconstruct", "p.csv", "-o", "p.step"]))
+    assert (default.sizing, default.fairing_criterion) == (ReconConfig().sizing, "hybrid")
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["reconstruct", "p.csv", "-o", "p.step", "--sizing", "eq5"])

@@ -483,22 +483,26 @@ def _edge_rms(fit, plate, n=31):
     return float(np.sqrt(np.mean(cKDTree(dense).query(edge)[0] ** 2)))
 
 
-def test_joint_boundary_round_brings_the_edge_closer_to_the_truth():
+LEGACY_WEIGHTS = DEFAULT_CONFIG.with_(sizing="eq4", fairing_criterion="gcv")
+
+
+@pytest.mark.parametrize("config", [LEGACY_WEIGHTS, DEFAULT_CONFIG], ids=["gcv-eq4", "default"])
+def test_joint_boundary_round_brings_the_edge_closer_to_the_truth(config):
     from dataclasses import replace
 
     from plate_recon.lab.labelled import fit_labelled
     from plate_recon.lab.synthetic import realistic_plate
 
     sigma = 2.0
-    fixed_cfg = DEFAULT_CONFIG.with_(joint_boundary=False)
-    assert DEFAULT_CONFIG.joint_boundary
+    fixed_cfg = config.with_(joint_boundary=False)
+    assert config.joint_boundary
     rows = []
     for seed, kind in [(3, "hull-like"), (5, "hull-like"), (5, "curved-edge"), (7, "uneven"),
                        (9, "concave-edge"), (11, "hull-like")]:
         base = realistic_plate(seed, kind=kind, noise_mm=0.0)
         noise = np.random.default_rng(seed).normal(0.0, sigma, base.points.shape)
         plate = replace(base, points=base.points + noise)
-        fixed, joint = fit_labelled(plate, config=fixed_cfg), fit_labelled(plate)
+        fixed, joint = fit_labelled(plate, config=fixed_cfg), fit_labelled(plate, config=config)
         # The paper's fit interpolates the measured corners; the joint round weighs them.
         corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
         np.testing.assert_allclose(fixed.evaluate(corners), plate.points[plate.corners],
@@ -512,12 +516,19 @@ def test_joint_boundary_round_brings_the_edge_closer_to_the_truth():
         rows.append((_edge_rms(fixed, plate), _edge_rms(joint, plate),
                      _true_rms(fixed, plate)[0], _true_rms(joint, plate)[0]))
     rows = np.array(rows)
-    # Measured: every plate closer at its edge and over its whole surface; medians edge
-    # 1.46 -> 1.40 mm, true surface 0.97 -> 0.91 mm.
-    assert np.all(rows[:, 1] <= rows[:, 0]) and np.all(rows[:, 3] < rows[:, 2])
     edge_fixed, edge_joint, true_fixed, true_joint = np.median(rows, axis=0)
-    assert edge_joint < 0.97 * edge_fixed and edge_joint < sigma
-    assert true_joint < 0.97 * true_fixed
+    if config is LEGACY_WEIGHTS:
+        # Measured (GCV weights, eq. 4 nets): every plate closer at its edge and over its
+        # whole surface; medians edge 1.46 -> 1.40 mm, true surface 0.97 -> 0.91 mm.
+        assert np.all(rows[:, 1] <= rows[:, 0]) and np.all(rows[:, 3] < rows[:, 2])
+        assert edge_joint < 0.97 * edge_fixed and true_joint < 0.97 * true_fixed
+    else:
+        # Measured (LOO curves): medians edge 1.42 -> 1.38 mm, true surface 0.96 -> 0.91 mm;
+        # the LOO curves already put two edges closer than GCV's (1.21 vs 1.29 mm), and the
+        # joint round then moves those by < 4 %.
+        assert np.all(rows[:, 1] <= 1.05 * rows[:, 0]) and np.all(rows[:, 3] < 1.05 * rows[:, 2])
+        assert edge_joint < 0.98 * edge_fixed and true_joint < 0.97 * true_fixed
+    assert edge_joint < sigma
     assert true_joint <= true_fixed
 
 
@@ -533,3 +544,133 @@ def test_joint_boundary_leaves_exact_fits_alone():
     fixed = fit_coons_surface(chains, interior, config=cfg.with_(joint_boundary=False))
     np.testing.assert_allclose(joint.poles, poles, atol=1e-5)
     assert joint.rmse < 1e-7 and fixed.rmse < 1e-8
+
+
+# ------------------------------------------------------------ net size from the data (issue 10)
+
+def bilge_like(uv: np.ndarray) -> np.ndarray:
+    """A 10 m bilge plate turning 70 deg round a radius that shrinks from 2.5 m to 1.3 m
+    toward the ends and rising 0.6 m toward the bow (mm)."""
+    u, v = uv[:, 0], uv[:, 1]
+    radius = 2500.0 - 1200.0 * (2 * u - 1) ** 2
+    a = np.radians(70.0) * v
+    return np.stack([10000.0 * u, radius * np.sin(a),
+                     radius * (1 - np.cos(a)) + 600.0 * u ** 3], axis=1)
+
+
+def sparse_bilge(seed: int = 0, n_along: int = 10, n_across: int = 3):
+    """30 points about 1.1 m apart: 10 along each seam, 1 on each butt between its
+    corners, 8 interior points jittered off their lattice."""
+    rng = np.random.default_rng(seed)
+    u, v = np.linspace(0, 1, n_along), np.linspace(0, 1, n_across)
+    sides = (np.stack([u, 0 * u], 1), np.stack([1 + 0 * v, v], 1),
+             np.stack([u[::-1], 1 + 0 * u], 1), np.stack([0 * v, v[::-1]], 1))
+    gu, gv = np.meshgrid(u[1:-1], v[1:-1], indexing="ij")
+    inner = np.stack([gu.ravel(), gv.ravel()], 1)
+    inner += rng.uniform(-0.15, 0.15, inner.shape) / [n_along - 1, n_across - 1]
+    return [bilge_like(s) for s in sides], bilge_like(inner)
+
+
+def _true_dev(fit, surface=bilge_like, n: int = 41) -> np.ndarray:
+    g = np.linspace(0.0, 1.0, n)
+    uv = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+    return np.abs(surface_distances(fit, surface(uv))[0])
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_sparse_bilge_plate_gets_a_net_that_does_not_underfit(seed):
+    chains, inner = sparse_bilge(seed)
+    assert sum(len(c) - 1 for c in chains) + len(inner) == 30
+    eq4 = fit_coons_surface(chains, inner, config=LEGACY_WEIGHTS)
+    fit = fit_coons_surface(chains, inner)
+    # Eq. 4 gives 8 interior points a 4 x 4 net: 4.4 mm from its own noise-free points and
+    # 4.4-6.2 mm RMS (11-15 mm max) from the true plate (measured).
+    assert eq4.n_ctrl == (4, 4) and eq4.rmse > 3.0
+    assert np.sqrt(np.mean(_true_dev(eq4) ** 2)) > 4.0
+    # Chosen from the data: more control points along the 10 m seams than across.
+    nu, nv = fit.n_ctrl
+    assert nu > nv >= 4 and nu > 4
+    dev = _true_dev(fit)
+    # Measured 1.7 mm RMS, 5.4-5.5 mm max: three points across a 70 deg turn are all the
+    # plate tells; the rest is the minimum-jerk continuation, which does not wiggle.
+    assert fit.rmse < 1.0
+    assert np.sqrt(np.mean(dev ** 2)) < 2.5 and dev.max() < 7.0
+
+
+def test_net_size_is_deterministic_and_fixed_sizes_are_kept():
+    chains, inner = sparse_bilge(0)
+    first, second = fit_coons_surface(chains, inner), fit_coons_surface(chains, inner)
+    assert first.n_ctrl == second.n_ctrl
+    np.testing.assert_array_equal(first.poles, second.poles)
+    for m in (4, 7, 12):
+        assert fit_coons_surface(chains, inner, config=DEFAULT_CONFIG.with_(n_ctrl=m)).n_ctrl == (m, m)
+    paper = fit_coons_surface(chains, inner, config=DEFAULT_CONFIG.with_(sizing="eq4"))
+    assert paper.n_ctrl == (control_point_count(30, 22),) * 2 == (4, 4)
+    with pytest.raises(FitError, match="sizing"):
+        fit_coons_surface(chains, inner, config=DEFAULT_CONFIG.with_(sizing="eq5"))
+    with pytest.raises(FitError, match="criterion"):
+        fit_coons_surface(chains, inner, config=DEFAULT_CONFIG.with_(fairing_criterion="aic"))
+
+
+def quadric_sheet(uv: np.ndarray) -> np.ndarray:
+    """A 10 x 2.5 m sheet skewed 0.3 m, its height a quadric of x, y 770 mm deep (mm): the
+    minimum-jerk fairing's null space, so between points it is the fairing's to carry."""
+    x, y = 10000.0 * uv[:, 0], 2500.0 * uv[:, 1] + 300.0 * uv[:, 0]
+    z = 1.2e-4 * (y - 1200) ** 2 + 8e-6 * (x - 4000) ** 2 + 2e-5 * (x - 5000) * (y - 1000)
+    return np.stack([x, y, z], axis=1)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_fairing_carries_a_net_larger_than_the_points_without_wiggles(seed, monkeypatch):
+    import sys
+
+    monkeypatch.setattr(sys.modules[__name__], "bilge_like", quadric_sheet)
+    chains, inner = sparse_bilge(seed)                # the 30-point layout, on the sheet
+    chosen = fit_coons_surface(chains, inner)
+    # 16 x 16 = 256 control points for 30 points 1.1 m apart: the fairing carries the shape.
+    big = fit_coons_surface(chains, inner, config=DEFAULT_CONFIG.with_(n_ctrl=16))
+    dev, dev_chosen = _true_dev(big, quadric_sheet), _true_dev(chosen, quadric_sheet)
+    assert big.rmse < 0.01
+    # Measured: 1.33-1.36 mm RMS, 3.70 mm max (chosen nets 4x4 / 5x4: 0.76-0.82 RMS, 3.63-3.68
+    # max; the max is the 3-point butts' chord parameters, the same for every net): no bump
+    # between the points.
+    assert np.sqrt(np.mean(dev ** 2)) < 1.6
+    assert dev.max() < 1.1 * dev_chosen.max() + 0.3
+
+
+def test_leave_one_out_residuals_are_exact_refits():
+    from plate_recon.fitting.fairing import _PenalisedLstsq
+
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(25, 10))
+    r = rng.normal(size=(25, 3))
+    g = np.diag(np.arange(1.0, 11.0) ** 2)
+    h = rng.normal(size=(10, 3))
+    problem = _PenalisedLstsq(a, r, g, h)
+    rel = 3e-2
+    lam = rel * problem.scale
+    brute = []
+    for i in range(25):
+        keep = np.arange(25) != i
+        x = np.linalg.solve(a[keep].T @ a[keep] + lam * g, a[keep].T @ r[keep] - lam * h)
+        brute.append(np.sum((a[i] @ x - r[i]) ** 2))
+    np.testing.assert_allclose(problem.loo(rel), brute, rtol=1e-7)
+
+
+def test_size_candidates_follow_the_plate_and_score_rows():
+    from plate_recon.fitting.sizing import MAX_UNKNOWNS, scored_rows, size_candidates
+
+    cands = size_candidates((12000.0, 1500.0), 500.0, 6, max_ctrl=40)
+    assert (6, 6) in cands
+    assert all(nu * nv <= MAX_UNKNOWNS for nu, nv in cands)
+    assert [nu * nv for nu, nv in cands] == sorted(nu * nv for nu, nv in cands)
+    # An 8:1 plate: the scaled nets have several times more control points along it.
+    assert all(nu >= 2 * nv for nu, nv in cands if (nu, nv) != (6, 6))
+    # Chains of 12, 3, 12, 3 points (corners included), then 5 interior points: scored are
+    # the interior and the inner points of the long chains, never a corner.
+    rows = scored_rows([12, 3, 12, 3], 4 * 0 + 11 + 2 + 11 + 2 + 5)
+    expect = np.zeros(31, dtype=bool)
+    expect[1:11] = True
+    expect[14:24] = True
+    expect[26:] = True
+    np.testing.assert_array_equal(rows, expect)

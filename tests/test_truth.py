@@ -97,3 +97,56 @@ def test_plates_without_truth_are_refused(flat):
         edge_inplane_floor(replace(plate, loop=None))
     with pytest.raises(ValueError, match="grid"):
         true_deviation(fit, plate, grid=2)
+
+
+def test_polyline_offsets_match_brute_force_on_a_dense_curve():
+    rng = np.random.default_rng(4)
+    t = np.linspace(0.0, 3.0, 801)
+    line = np.stack([1000 * np.cos(t), 1000 * np.sin(t), 50 * t], 1)
+    pts = rng.normal(0.0, 800.0, (300, 3))
+    a, ab = line[:-1], np.diff(line, axis=0)
+    tt = np.clip(np.einsum("pkj,kj->pk", pts[:, None] - a, ab) / np.sum(ab * ab, 1), 0, 1)
+    off = a + tt[..., None] * ab - pts[:, None]
+    brute = off[np.arange(len(pts)), np.argmin(np.sum(off ** 2, -1), axis=1)]
+    np.testing.assert_allclose(polyline_offsets(pts, line), brute, atol=1e-9)
+
+
+def _curved_plate():
+    """The flat plate bent into a 1.5 m radius cylinder across its width (true samples)."""
+    plate = _flat_plate(7)
+
+    def surface(uv):
+        uv = np.asarray(uv, dtype=float)
+        a = WIDTH / 1500.0 * uv[:, 1]
+        return np.stack([LENGTH * uv[:, 0], 1500.0 * np.sin(a), 1500.0 * (1 - np.cos(a))], 1)
+
+    return replace(plate, surface=surface, points=surface(plate.uv))
+
+
+def test_face_deviation_of_our_face_is_true_deviation():
+    from plate_recon.fitting import occ_face
+    from plate_recon.lab.peer import face_true_deviation
+
+    plate = _curved_plate()
+    fit = fit_labelled(plate)
+    ours, occ = true_deviation(fit, plate, grid=21), face_true_deviation(occ_face(fit), plate, grid=21)
+    assert ours.true_rms > 1e-3                      # a real (small) error, not an exact fit
+    for name in ("true_rms", "true_max", "interior_rms", "edge_rms", "edge_max",
+                 "edge_normal_rms", "edge_inplane_rms"):
+        assert getattr(occ, name) == pytest.approx(getattr(ours, name), rel=1e-4, abs=1e-6)
+
+
+def test_make_surface_peer_on_the_same_chains():
+    from plate_recon.errors import FitError
+    from plate_recon.lab.peer import face_sample_distances, face_true_deviation, labelled_peer_face, peer_face
+
+    plate = _curved_plate()
+    face = labelled_peer_face(plate)
+    dev = face_true_deviation(face, plate, grid=21)
+    # OCCT plate filling through 4 splines and 25 interior points of a 1.5 m radius bend:
+    # within a millimetre of it (measured 0.02 mm RMS), its corners on the measured ones.
+    assert dev.true_rms < 1.0 and dev.edge_rms < 1.0
+    corners = plate.points[plate.corners]
+    np.testing.assert_allclose(face_sample_distances(face, corners), 0.0, atol=1e-4)
+    with pytest.raises(FitError, match="4 boundary chains"):
+        peer_face([corners[:2]] * 3, np.zeros((0, 3)))

@@ -19,8 +19,11 @@ from .curves import _fit_curves, chord_length_params
 from .fairing import (
     FAIRING_FLOOR_REL,
     GCV_GRID,
+    _check_criterion,
     _check_relative,
     _gcv_relative,
+    _hybrid_relative,
+    _loo_relative,
     _noise_variance,
     _PenalisedLstsq,
     _ubre_relative,
@@ -28,6 +31,7 @@ from .fairing import (
 )
 from .joint import _joint_rounds
 from .projection import _project, _signed_distances, _unit_normals
+from .sizing import choose_net_size
 from .surface import (
     DAMPING_START,
     DENSE_MAX,
@@ -38,6 +42,8 @@ from .surface import (
 )
 
 MAX_CTRL = 40
+#: Ways of choosing the net size when ``ReconConfig.n_ctrl`` is None (``ReconConfig.sizing``).
+SIZINGS = ("cv", "eq4")
 
 
 def coons_control_net(bottom: np.ndarray, right: np.ndarray, top: np.ndarray,
@@ -101,15 +107,18 @@ def coons_control_net(bottom: np.ndarray, right: np.ndarray, top: np.ndarray,
 def _solve_interior(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, pts: np.ndarray,
                     uv: np.ndarray, g, relative: float | None, normals: np.ndarray | None,
                     damping: float = 0.0, weight: float | None = None,
-                    sigma2: float | None = None) -> tuple[np.ndarray, float, float]:
+                    sigma2: float | None = None,
+                    criterion: str = "hybrid") -> tuple[np.ndarray, float, float]:
     """Least-squares interior control points with the boundary rows fixed (eq. 10-15).
 
     Minimises ``sum_k (S_k - p_k)^T W_k (S_k - p_k) + lam * E_jerk`` over the interior
     control points, ``S_k = M_k Q_in + H_k``. Without ``normals``, ``W_k = I`` (the paper's
     point-distance least squares, eq. 15), and ``lam`` is ``relative`` times the trace ratio
-    or chosen by GCV (``relative=None``; :func:`_gcv_relative`), or where GCV cannot decide
-    by the unbiased risk with the boundary curves' noise variance ``sigma2``
-    (:func:`_ubre_relative`). With the foot-point
+    or, with ``relative=None``, chosen by leave-one-out cross-validation (``criterion="loo"``;
+    ``"hybrid"``: GCV where it sees noise, else LOO, :func:`_hybrid_relative`;
+    :func:`_loo_relative`) or by GCV (``"gcv"``, :func:`_gcv_relative`; where GCV cannot
+    decide, by the unbiased risk with the boundary curves' noise variance ``sigma2``,
+    :func:`_ubre_relative`). With the foot-point
     ``normals`` of the previous surface, ``W_k = n n^T + w_t (I - n n^T)`` (tangent-distance
     minimisation, ``w_t = TANGENT_WEIGHT``) with the absolute ``weight`` of round 1: the
     error that is measured, the orthogonal distance, is then what is minimised, and the
@@ -136,6 +145,10 @@ def _solve_interior(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, pts: np.n
             problem = _PenalisedLstsq(m_in, rhs, g_ii.toarray(), fair_rhs)
             if relative is not None:
                 rel = float(relative)
+            elif criterion == "loo":
+                rel = _loo_relative([problem])
+            elif criterion == "hybrid":
+                rel = _hybrid_relative([problem])
             elif _noise_variance([problem], GCV_GRID[0]) is None and sigma2 is not None:
                 rel = _ubre_relative(problem, sigma2)   # GCV cannot decide: the edges can
             else:
@@ -211,19 +224,23 @@ def _polyline_length(points: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
 
+def _plate_lengths(chains: Sequence[np.ndarray]) -> tuple[float, float]:
+    """The plate's size along u (chains 0 and 2) and v (chains 1 and 3), mm."""
+    return (0.5 * (_polyline_length(chains[0]) + _polyline_length(chains[2])),
+            0.5 * (_polyline_length(chains[1]) + _polyline_length(chains[3])))
+
+
 def _fit_fixed_size(chains: list[np.ndarray], interior: np.ndarray, pts: np.ndarray,
                     n_boundary: int, uv_boundary: np.ndarray, nu: int, nv: int,
                     config: ReconConfig) -> SurfaceFit:
     """One fit with ``nu x nv`` control points (steps 1-4 of the module docstring)."""
     (bottom, right, top, left), sigma2, curve_lams = _fit_curves(
         [chains[0], chains[1], chains[2][::-1], chains[3][::-1]], n_ctrl=[nu, nv, nu, nv],
-        fairing=config.fairing_weight)
+        fairing=config.fairing_weight, criterion=config.fairing_criterion)
     ku, kv = bottom.knots, left.knots
     poles = coons_control_net(bottom.control_points, right.control_points,
                               top.control_points, left.control_points, knots_u=ku, knots_v=kv)
-    lengths = (0.5 * (_polyline_length(chains[0]) + _polyline_length(chains[2])),
-               0.5 * (_polyline_length(chains[1]) + _polyline_length(chains[3])))
-    g = surface_fairing_matrix(nu, nv, lengths=lengths)
+    g = surface_fairing_matrix(nu, nv, lengths=_plate_lengths(chains))
     uv_in = _project(poles, ku, kv, interior)            # base-surface parametrisation
     uv_b = _project(poles, ku, kv, pts[:n_boundary], uv_boundary)
     history: list[float] = []
@@ -247,8 +264,9 @@ def _fit_fixed_size(chains: list[np.ndarray], interior: np.ndarray, pts: np.ndar
             # parameter error would look like noise to GCV and make it over-smooth.
             start = poles if best is None else best.poles
             rel_in = (FAIRING_FLOOR_REL if best is None else None) if auto else relative
-            new_poles, weight, relative = _solve_interior(start, ku, kv, interior, uv_in, g,
-                                                          rel_in, None, sigma2=sigma2)
+            new_poles, weight, relative = _solve_interior(
+                start, ku, kv, interior, uv_in, g, rel_in, None, sigma2=sigma2,
+                criterion=config.fairing_criterion)
         else:
             new_poles = poles
         new_uv_in = _project(new_poles, ku, kv, interior, uv_in)
@@ -290,9 +308,11 @@ def fit_coons_surface(chains_xyz: Sequence[np.ndarray], interior: np.ndarray, *,
             1 -> 2 -> 3 -> 0, each including both end corners (as ``BoundaryChains.chains``);
             consecutive chains share a corner (if they differ slightly, the mean is used).
         interior: ``(n, 3)`` float mm interior points (may be empty).
-        config: ``n_ctrl`` (control points per direction, default eq. 4), ``fairing_weight``
-            (default automatic, see ``_auto_fairing_weight``; 0 = the paper's plain least
-            squares), ``tau_mm`` / ``max_iterations`` (re-parametrisation loop) and
+        config: ``n_ctrl`` (control points per direction; default ``sizing``: ``"cv"``
+            fits the eq. 4 net first, then the net size with the smallest leave-one-out
+            error, :func:`.sizing.choose_net_size`; ``"eq4"`` the paper's eq. 4),
+            ``fairing_weight`` (default chosen by ``fairing_criterion``; 0 = the paper's
+            plain least squares), ``tau_mm`` / ``max_iterations`` (re-parametrisation loop) and
             ``fit_tolerance_mm`` (if set: add control points, from the eq. 4 / ``n_ctrl``
             count up to 40, until the RMS is below it; the best fit is returned if never)
             and ``joint_boundary`` (default True: the final joint round of step 5 of the
@@ -321,11 +341,21 @@ def fit_coons_surface(chains_xyz: Sequence[np.ndarray], interior: np.ndarray, *,
         np.stack([1 - t[2], np.ones_like(t[2])], axis=1),
         np.stack([np.zeros_like(t[3]), 1 - t[3]], axis=1),
     ])
+    if config.sizing not in SIZINGS:
+        raise FitError(f"sizing must be one of {SIZINGS}, got {config.sizing!r}")
+    _check_criterion(config.fairing_criterion)
     m = config.n_ctrl or min(control_point_count(pts.shape[0], n_boundary), config.max_ctrl)
     if m < DEGREE + 1:
         raise FitError(f"n_ctrl must be at least 4, got {m}")
     fit = _fit_fixed_size(chains, inner, pts, n_boundary, uv_boundary, m, m, config)
     tol = config.fit_tolerance_mm
+    if config.n_ctrl is None and config.sizing == "cv" and tol is None:
+        # The eq. 4 fit is the pilot: its parameters are the data of the size search.
+        size = choose_net_size(fit, [len(c) for c in chains], _plate_lengths(chains),
+                               max_ctrl=config.max_ctrl)
+        if (size.nu, size.nv) != fit.n_ctrl:
+            fit = _fit_fixed_size(chains, inner, pts, n_boundary, uv_boundary, size.nu,
+                                  size.nv, config)
     if tol is not None:
         best = fit
         # Larger nets keep the fairing weight chosen at the starting size (the noise is the

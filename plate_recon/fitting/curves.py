@@ -19,8 +19,10 @@ from plate_recon.geometry.bspline import (
 from .fairing import (
     FAIRING_FLOOR_REL,
     GCV_GRID,
+    _check_criterion,
     _check_relative,
     _gcv_relative,
+    _loo_relative,
     _noise_variance,
     _PenalisedLstsq,
     curve_fairing_matrix,
@@ -110,7 +112,7 @@ def _curve_from(pts: np.ndarray, t: np.ndarray, knots: np.ndarray,
 
 def fit_boundary_curve(points: np.ndarray, *, n_ctrl: int,
                        params: np.ndarray | None = None,
-                       fairing: float | None = None) -> CurveFit:
+                       fairing: float | None = None, criterion: str = "loo") -> CurveFit:
     """Least-squares cubic B-spline through ordered boundary points, minimum-jerk faired.
 
     Chord-length parameters, clamped uniform knots, the first and last point interpolated
@@ -119,15 +121,17 @@ def fit_boundary_curve(points: np.ndarray, *, n_ctrl: int,
     ``sum |C(t_k) - p_k|^2 + lam integral |C'''|^2`` (:func:`curve_fairing_matrix`): the
     fairing makes chains with fewer points than control points well posed (2 points give a
     straight line, 3 a parabola) and, when ``fairing`` is None, its weight is chosen by
-    generalised cross-validation (:func:`_gcv_relative`), so noisy chains are smoothed and
-    noise-free ones interpolated.
+    leave-one-out cross-validation (:func:`_loo_relative`; ``criterion="gcv"``: generalised
+    cross-validation, :func:`_gcv_relative`), so noisy chains are smoothed and noise-free
+    ones interpolated.
 
     Args:
         points: ``(k, 3)`` float mm, ordered along the chain, ``k >= 2``.
         n_ctrl: control points ``m >= 4``.
         params: ``(k,)`` increasing parameters from 0 to 1; default chord length.
         fairing: relative fairing weight ``>= 0`` (:class:`_PenalisedLstsq`; 0 = plain
-            least squares), None = GCV.
+            least squares), None = chosen by ``criterion``.
+        criterion: ``"loo"`` (``"hybrid"`` is the same for curves) or ``"gcv"``.
 
     Returns:
         CurveFit with ``(m, 3)`` control points.
@@ -135,40 +139,52 @@ def fit_boundary_curve(points: np.ndarray, *, n_ctrl: int,
     Raises:
         FitError: fewer than 2 points, non-finite values, or zero chain length.
     """
-    return fit_boundary_curves([points], n_ctrl=[n_ctrl], params=[params], fairing=fairing)[0]
+    return fit_boundary_curves([points], n_ctrl=[n_ctrl], params=[params], fairing=fairing,
+                               criterion=criterion)[0]
 
 
 def fit_boundary_curves(chains: Sequence[np.ndarray], *, n_ctrl: Sequence[int],
                         params: Sequence[np.ndarray | None] | None = None,
-                        fairing: float | None = None) -> list[CurveFit]:
+                        fairing: float | None = None, criterion: str = "loo") -> list[CurveFit]:
     """:func:`fit_boundary_curve` for several chains sharing one fairing weight.
 
-    With ``fairing=None`` the weight minimises the pooled GCV score of all the chains (the
-    boundary of one plate is measured with one instrument: the long edges tell the noise
-    level to the short ones, whose few points cannot).
+    With ``fairing=None`` the weight minimises the pooled LOO (or GCV) score of all the
+    chains (the boundary of one plate is measured with one instrument: the long edges tell
+    the noise level to the short ones, whose few points cannot).
 
     Args:
         chains: ``(k_i, 3)`` float mm point chains.
         n_ctrl: control points of each curve.
         params: per chain parameters or None (chord length).
-        fairing: relative fairing weight ``>= 0``, None = pooled GCV.
+        fairing: relative fairing weight ``>= 0``, None = pooled ``criterion``.
+        criterion: ``"loo"`` or ``"gcv"``.
     """
-    return _fit_curves(chains, n_ctrl=n_ctrl, params=params, fairing=fairing)[0]
+    return _fit_curves(chains, n_ctrl=n_ctrl, params=params, fairing=fairing,
+                       criterion=criterion)[0]
 
 
 def _fit_curves(chains: Sequence[np.ndarray], *, n_ctrl: Sequence[int],
                 params: Sequence[np.ndarray | None] | None = None,
-                fairing: float | None = None
+                fairing: float | None = None, criterion: str = "loo"
                 ) -> tuple[list[CurveFit], float | None, list[float]]:
     """:func:`fit_boundary_curves`, the boundary's noise variance (mm^2 per coordinate,
     :func:`_noise_variance`; None where it cannot be told) and each curve's absolute
     fairing weight (0 for a two-point chain, whose line needs none)."""
     _check_relative(fairing)
+    _check_criterion(criterion)
     params = [None] * len(chains) if params is None else list(params)
     prepared = [_curve_problem(c, m, p) for c, m, p in zip(chains, n_ctrl, params, strict=True)]
     problems = [pb for *_, pb in prepared if pb is not None]
     auto = fairing is None
-    if fairing is None:
+    if fairing is None and criterion in ("loo", "hybrid"):
+        # Leave-one-out for the curves under "hybrid" too: a chain of 3-12 points cannot
+        # tell noise from the misfit of too few control points, and GCV then flattens the
+        # edge (measured: GCV's curves cost 2-10 mm on girth-curved plates, LOO's cost
+        # 2-4 % on noisy ones). LOO needs no slack either: with as many control points
+        # as points it still tells how well each point is predicted by the others.
+        fairing = _loo_relative(problems) if problems else FAIRING_FLOOR_REL
+        auto = False
+    elif fairing is None:
         fairing = _gcv_relative(problems) if problems else FAIRING_FLOOR_REL
     sigma2 = _noise_variance(problems, fairing) if problems and fairing > 0 else None
     if auto and problems and _noise_variance(problems, GCV_GRID[0]) is None:

@@ -1,8 +1,9 @@
 """Fairing energies and the penalised least squares that weighs them (GCV, unbiased risk).
 
 Relative fairing weights (``_PenalisedLstsq``) are independent of units, point count and net
-size; the weight is chosen per fit by generalised cross-validation (:func:`_gcv_relative`) or,
-where the residual cannot show the noise, by the unbiased risk at a measured noise level
+size; the weight is chosen per fit by leave-one-out cross-validation (:func:`_loo_relative`,
+the default) or by generalised cross-validation (:func:`_gcv_relative`) and, where the
+residual cannot show the noise, the unbiased risk at a measured noise level
 (:func:`_ubre_relative`). Lengths in mm.
 """
 
@@ -30,6 +31,15 @@ GCV_GAMMA = 1.4
 #: GCV needs this many more data rows than effective parameters to mean anything; with fewer
 #: the floor weight is used.
 GCV_MIN_SLACK = 3
+#: Relative weights tried by leave-one-out cross-validation (:func:`_loo_relative`). Below
+#: 1e-8 a noise-free plate's LOO score is flat (the fit already interpolates) and the
+#: hat-matrix formula loses precision (1 - h_ii ~ 1e-12).
+LOO_GRID = GCV_GRID[GCV_GRID >= 1e-8]
+#: Ways of choosing a fairing weight (``ReconConfig.fairing_criterion``): ``"hybrid"`` (the
+#: default: curves by LOO, the surface by :func:`_hybrid_relative`), ``"loo"`` leave-one-out
+#: prediction error, ``"gcv"`` generalised cross-validation with the unbiased risk where it
+#: cannot decide (the release before issue 10).
+FAIRING_CRITERIA = ("hybrid", "loo", "gcv")
 #: Weight of the tangential part of the residual in the tangent-distance rounds (1 = plain
 
 
@@ -85,9 +95,21 @@ class _PenalisedLstsq:
 
     def rss(self, relative: float) -> float:
         """Residual sum of squares (all coordinates), mm^2."""
+        return float(np.sum(self._residuals(relative) ** 2))
+
+    def _residuals(self, relative: float) -> np.ndarray:
         if self._at is None:
             self._at = self.a @ self.t
-        return float(np.sum((self._at @ self.coefficients(relative) - self.r) ** 2))
+        return self._at @ self.coefficients(relative) - self.r
+
+    def loo(self, relative: float) -> np.ndarray:
+        """``(n,)`` squared leave-one-out residuals (3 coordinates summed), mm^2: the error
+        at each row of the fit made without it, ``|r_i| / (1 - h_ii)`` from the hat matrix
+        ``h_ii = sum_k (A T)_ik^2 / (th_k + lam' gs_k)`` (exact for a linear smoother,
+        no refit)."""
+        res = self._residuals(relative)
+        hat = (self._at ** 2) @ (1.0 / self._denominator(relative))
+        return np.sum(res ** 2, axis=1) / np.maximum(1.0 - hat, 1e-12) ** 2
 
 
 def _gcv_relative(problems: Sequence[_PenalisedLstsq]) -> float:
@@ -118,6 +140,50 @@ def _gcv_relative(problems: Sequence[_PenalisedLstsq]) -> float:
     # Ties (noise-free data: RSS ~ 0 for every weight) go to the smallest weight.
     tie = 1e-9 * float(np.abs(scores[np.isfinite(scores)]).max())
     return float(rels[int(np.argmin(scores + tie * np.arange(rels.size)))])
+
+
+def _loo_relative(problems: Sequence[_PenalisedLstsq]) -> float:
+    """The relative fairing weight that minimises the pooled leave-one-out prediction error
+    ``sum_i |r_i / (1 - h_ii)|^2`` of one or more penalised fits over ``LOO_GRID``.
+
+    Unlike GCV (one mean leverage for all rows), LOO sees each row's own leverage: a point
+    that alone holds up a part of the net (``h_ii`` near 1: the one point of a 1.4 m gap,
+    or of a plate's short edge) is predicted badly when left out unless the fairing
+    carries that part, so LOO picks a weight at which the net between sparse points is the
+    fairing's and not a wiggle through one point. On noise-free data, where GCV ties and
+    takes the smallest weight, the prediction error still decides; where the residual is
+    model error (a net too small for the plate) it is not read as noise either. Ties go to
+    the smallest weight.
+    """
+    scores = np.sum([[pb.loo(rel).sum() for rel in LOO_GRID] for pb in problems], axis=0)
+    tie = 1e-9 * float(np.abs(scores).max())
+    best = int(np.argmin(scores + tie * np.arange(LOO_GRID.size)))
+    return float(LOO_GRID[best])
+
+
+def _hybrid_relative(problems: Sequence[_PenalisedLstsq]) -> float:
+    """The leave-one-out weight (:func:`_loo_relative`) where it sees no noise (a weight
+    at most ``FAIRING_FLOOR_REL``), else GCV's (:func:`_gcv_relative`) where GCV can decide.
+
+    Both see noise on noisy points, and there GCV (with its ``GCV_GAMMA`` inflation) smooths
+    more than LOO and is closer to the truth (measured on the hull plates at sigma 1-3 mm).
+    On noise-free points GCV either ties and takes the smallest weight (a net through every
+    point, free to wiggle where one point alone holds it), cannot decide (as many control
+    points as points), or reads the misfit of a net too small for the plate as noise and
+    flattens it; the prediction error of the left-out points is not fooled by any of these.
+    """
+    rel = _loo_relative(problems)
+    if rel <= FAIRING_FLOOR_REL:
+        return rel
+    n = sum(pb.n for pb in problems)
+    if n - sum(pb.dof(GCV_GRID[0]) for pb in problems) >= GCV_MIN_SLACK:
+        return max(_gcv_relative(problems), rel)
+    return rel
+
+
+def _check_criterion(criterion: str) -> None:
+    if criterion not in FAIRING_CRITERIA:
+        raise FitError(f"fairing criterion must be one of {FAIRING_CRITERIA}, got {criterion!r}")
 
 
 def _noise_variance(problems: Sequence[_PenalisedLstsq], relative: float) -> float | None:

@@ -363,6 +363,7 @@ def hull_plate(
     max_tries: int = 40,
     shuffle: bool = True,
     name: str | None = None,
+    max_turn_deg: float = MAX_NORMAL_TURN_DEG,
 ) -> LabelledPlate:
     """Cut one plate of ``size_mm`` = (width, length) mm from a hull face and measure it.
 
@@ -372,6 +373,8 @@ def hull_plate(
     ``layout``: one of ``synthetic.LAYOUTS`` ("grid", "uneven", "lines", "near-edge").
     ``curved_edges``: move the corners (up to 6 %) and bow the edges (up to 4 %) in uv, so
     the plate is a curvilinear quadrilateral, not an iso-parametric rectangle.
+    ``max_turn_deg``: the largest angle between normals inside the plate (bilge plates
+    turning up to 85 deg need more than the default).
     Raises PlateReconError when no patch of that size fits in ``max_tries`` random places
     (patch outside the face or its trimming, pinched parametrisation, too much turning).
     """
@@ -447,7 +450,7 @@ def hull_plate(
             fail("corner angle outside 50-130 deg")
             continue
         probe = np.stack(np.meshgrid(*(np.linspace(0.05, 0.95, 5),) * 2), -1).reshape(-1, 2)
-        if _normals_turn_deg(raw, probe, np.array([1e-3, 1e-3])) > MAX_NORMAL_TURN_DEG:
+        if _normals_turn_deg(raw, probe, np.array([1e-3, 1e-3])) > max_turn_deg:
             fail("turns too much")
             continue
         try:
@@ -554,4 +557,90 @@ def hull_dataset(
             break
         else:
             raise PlateReconError(f"{hull}: could not cut plate {i}: {last_error}")
+    return plates
+
+
+#: Plate regimes of :func:`hull_regime_dataset` (issue 10): (width range mm, length / width
+#: range or length range mm, spacing range mm, largest normal turn deg, point-count range).
+HULL_REGIMES: dict[str, dict] = {
+    # 20-50 points 0.9-1.4 m apart: 1-3 points on a short edge.
+    "sparse": {"width": (1800.0, 3200.0), "length": (4500.0, 10000.0),
+               "spacing": (900.0, 1400.0), "turn": MAX_NORMAL_TURN_DEG, "points": (20, 50)},
+    # 4:1 to 8:1.
+    "long": {"width": (1200.0, 2200.0), "aspect": (4.0, 8.0), "spacing": (400.0, 1000.0),
+             "turn": MAX_NORMAL_TURN_DEG, "points": (20, 500)},
+    # Across the bilge: the normal turns at least 35 deg across the girth (up to 85).
+    "girth": {"width": (2500.0, 5000.0), "length": (4000.0, 9000.0),
+              "spacing": (400.0, 1200.0), "turn": 85.0, "points": (20, 500), "min_girth_deg": 35.0},
+}
+
+
+def girth_turn_deg(plate: LabelledPlate) -> float:
+    """Angle (deg) between the true normals at the two long edges' midpoints (v = 0 and
+    v = 1 at u = 0.5): how far the plate turns across its girth."""
+    uv = np.array([[0.5, 0.0], [0.5, 1.0]])
+    n = surface_normals(plate.surface, uv)
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    return float(np.degrees(np.arccos(np.clip(n[0] @ n[1], -1.0, 1.0))))
+
+
+def hull_regime_dataset(
+    hull_dir: str | os.PathLike,
+    *,
+    regime: str,
+    n_plates: int,
+    seed: int,
+    layouts: Sequence[str] = ("grid", "grid", "lines", "uneven", "near-edge"),
+    max_attempts: int = 40,
+) -> list[LabelledPlate]:
+    """``n_plates`` noise-free plates of one ``HULL_REGIMES`` regime cut from the hulls in
+    ``hull_dir`` (in turn), reproducible: sparse (20-50 points at 0.9-1.4 m), long (4:1 to
+    8:1) or strongly girth-curved (35-85 deg across the girth) plates, the regimes of issue
+    10 that :func:`hull_dataset` (70-500 points) does not give.
+
+    Names: ``"{regime}-{hull}-f{face}-{i:03d}"``; ``meta["regime"]`` is the regime.
+
+    Raises:
+        ValueError: unknown regime.
+        InputError: no hull files.
+        PlateReconError: fewer than ``n_plates`` plates in ``max_attempts * n_plates`` tries.
+    """
+    if regime not in HULL_REGIMES:
+        raise ValueError(f"unknown regime {regime!r}; expected one of {tuple(HULL_REGIMES)}")
+    spec = HULL_REGIMES[regime]
+    files = sorted(p for p in Path(hull_dir).glob("*.iges") if p.stem in HULL_SCALES)
+    if not files:
+        raise InputError("no hull IGES files", path=Path(hull_dir))
+    faces = {p.stem: usable_faces(load_hull(p)) for p in files}
+    stems = sorted(faces)
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), sorted(HULL_REGIMES).index(regime)]))
+    plates: list[LabelledPlate] = []
+    for _ in range(max_attempts * n_plates):
+        if len(plates) == n_plates:
+            break
+        hull = stems[len(plates) % len(stems)]
+        layout = str(rng.choice(list(layouts)))
+        width = rng.uniform(*spec["width"])
+        length = width * rng.uniform(*spec["aspect"]) if "aspect" in spec else rng.uniform(*spec["length"])
+        spacing = rng.uniform(*spec["spacing"])
+        big = [f for f in faces[hull] if f.area_mm2 >= 1.5 * width * length]
+        if not big:
+            continue
+        area = np.array([f.area_mm2 for f in big])
+        face = big[int(rng.choice(len(big), p=area / area.sum()))]
+        try:
+            plate = hull_plate(face, rng, size_mm=(width, length), spacing_mm=spacing,
+                               layout=layout, max_tries=10, max_turn_deg=spec["turn"])
+        except PlateReconError:
+            continue
+        lo, hi = spec["points"]
+        if not lo <= plate.n <= hi:
+            continue
+        if girth_turn_deg(plate) < spec.get("min_girth_deg", -1.0):
+            continue
+        plate.name = f"{regime}-{face.name}-{len(plates):03d}"
+        plate.meta["regime"] = regime
+        plates.append(plate)
+    if len(plates) < n_plates:
+        raise PlateReconError(f"only {len(plates)} of {n_plates} {regime} plates could be cut")
     return plates

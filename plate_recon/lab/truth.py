@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from plate_recon.errors import InputError
 from plate_recon.fitting import chord_length_params, surface_distances
@@ -31,7 +32,8 @@ from plate_recon.lab.hulls import true_patch_samples
 from plate_recon.lab.labelled import labelled_chains
 from plate_recon.lab.synthetic import edge_uv, surface_normals
 
-__all__ = ["TrueDeviation", "edge_inplane_floor", "polyline_offsets", "true_deviation"]
+__all__ = ["TrueDeviation", "deviation_summary", "edge_inplane_floor", "polyline_offsets",
+           "true_deviation"]
 
 #: Samples of each fitted boundary curve for the edge distances (the polyline's chord error
 #: on a 12 m edge bent at 2 m radius is 6e-4 mm).
@@ -61,18 +63,25 @@ class TrueDeviation:
 
 def polyline_offsets(points: np.ndarray, line: np.ndarray) -> np.ndarray:
     """Offsets ``(m, 3)`` from points ``(m, 3)`` to their nearest points on a polyline
-    ``(k, 3)`` (exact per segment), so ``norm(offsets, axis=1)`` is the distance."""
+    ``(k, 3)`` (exact per segment), so ``norm(offsets, axis=1)`` is the distance.
+
+    Only the segments that can hold the nearest point are tried: one with an end within
+    (distance to the nearest vertex + half the longest segment) of the point (every point
+    of a segment is within half its length of one of its ends)."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    a = np.asarray(line, dtype=float)[:-1]
-    ab = np.asarray(line, dtype=float)[1:] - a
+    line = np.asarray(line, dtype=float).reshape(-1, 3)
+    a, ab = line[:-1], np.diff(line, axis=0)
     ab2 = np.maximum(np.sum(ab * ab, -1), 1e-300)
     out = np.empty_like(pts)
-    for start in range(0, len(pts), 64):             # bounded memory: 64 x k x 3 at a time
-        p = pts[start:start + 64, None, :]
-        t = np.clip(np.sum((p - a) * ab, -1) / ab2, 0.0, 1.0)
-        off = a + t[..., None] * ab - p
-        best = np.argmin(np.sum(off * off, -1), axis=1)
-        out[start:start + 64] = off[np.arange(len(best)), best]
+    if not len(pts):
+        return out
+    tree = cKDTree(line)
+    radius = tree.query(pts)[0] + 0.5 * float(np.sqrt(ab2.max())) * (1 + 1e-9) + 1e-9
+    for i, verts in enumerate(tree.query_ball_point(pts, radius)):
+        seg = np.unique(np.clip(np.concatenate([np.asarray(verts) - 1, verts]), 0, len(a) - 1))
+        t = np.clip(np.sum((pts[i] - a[seg]) * ab[seg], -1) / ab2[seg], 0.0, 1.0)
+        off = a[seg] + t[:, None] * ab[seg] - pts[i]
+        out[i] = off[np.argmin(np.sum(off * off, -1))]
     return out
 
 
@@ -107,6 +116,14 @@ def true_deviation(fit, plate, *, grid: int = 41) -> TrueDeviation:
     off = offsets[nearest, np.arange(edge_pts.shape[0])]
     n_true = surface_normals(plate.surface, uv_edge)
     n_true /= np.linalg.norm(n_true, axis=1, keepdims=True)
+    return deviation_summary(dev, off, n_true)
+
+
+def deviation_summary(dev: np.ndarray, off: np.ndarray, n_true: np.ndarray) -> TrueDeviation:
+    """:class:`TrueDeviation` from the ``(grid, grid)`` surface-sample distances ``dev``, the
+    ``(m, 3)`` offsets ``off`` of the true edge samples to the face's edge and the true unit
+    normals ``(m, 3)`` there (mm): the one summary of :func:`true_deviation` and of
+    :func:`plate_recon.lab.peer.face_true_deviation`."""
     normal = np.einsum("ij,ij->i", off, n_true)
     dist = np.linalg.norm(off, axis=1)
     inplane = np.sqrt(np.maximum(dist ** 2 - normal ** 2, 0.0))
