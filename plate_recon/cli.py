@@ -11,11 +11,23 @@ import json
 import sys
 from pathlib import Path
 
-from .config import DEFAULT_METHOD
+from .config import CORNER_RULES, DEFAULT_CORNER_RULE, DEFAULT_METHOD, OUTLINES
 
 EXIT_OK = 0
-EXIT_ERROR = 1  # a plate failed (bad input, fit failure); the message says why
+EXIT_ERROR = 1  # a plate failed (bad input, fit failure, not one plate); the message says why
 EXIT_USAGE = 2  # argparse's own exit code for bad arguments
+EXIT_REVIEW = 3  # written, but a self-check says a face may be wrong (docs/statuses.md)
+
+
+def _columns(text: str) -> tuple[int, int, int]:
+    """``--columns``: 0-based (x, y, z); a bad value is a usage error (exit status 2)."""
+    from .errors import InputError
+    from .io import parse_columns
+
+    try:
+        return parse_columns(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -26,16 +38,23 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                                                  "(default: %(default)s)")
     p.add_argument("--delta", type=float, default=None, metavar="MM",
                    help="duplicate distance in mm (default: 1e-3 x point spacing)")
-    p.add_argument("--corner-rule", default="lowest-index", choices=["lowest-index", "turning"],
-                   help="corners: four lowest index (paper), or largest turn (concave corners too)")
+    p.add_argument("--corner-rule", default=DEFAULT_CORNER_RULE, choices=list(CORNER_RULES),
+                   help="corners: shape (where the outline turns, convex or concave, as many as it "
+                        "has), lowest-index (the paper's four), turning (four of largest |I - 0.5|) "
+                        "(default: %(default)s)")
+    p.add_argument("--corners", type=int, default=None, metavar="N",
+                   help="the outline has N corners (default: as many as it turns at)")
     p.add_argument("--seed", type=int, default=0, help="seed of the boundary tour")
+    p.add_argument("--columns", default=None, metavar="X,Y,Z", type=_columns,
+                   help="which columns of a text point file are x, y, z (from 1): 2,3,4 or "
+                        "x=2,y=3,z=4 (default: from the header, or the file's layout)")
 
 
 def _add_fit(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tau", type=float, default=None, metavar="MM",
                    help="stop iterating when the RMS distance is below this (mm)")
     p.add_argument("--control-points", type=int, default=None, metavar="M",
-                   help="control points per direction (default: the paper's eq. 4)")
+                   help="control points per direction (default: chosen by --sizing)")
     p.add_argument("--fit-tolerance", type=float, default=None, metavar="MM",
                    help="add control points until the RMS distance is below this (mm)")
     p.add_argument("--max-rmse", type=float, default=None, metavar="MM",
@@ -51,6 +70,26 @@ def _add_fit(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fairing-criterion", default=None, choices=["hybrid", "loo", "gcv"],
                    help="how the automatic fairing weight is chosen (default hybrid; gcv with "
                         "--sizing eq4 is the fit before issue 10)")
+    p.add_argument("--outline", default="auto", choices=list(OUTLINES),
+                   help="face: coons (four-sided, the paper's), trimmed (one surface trimmed by the "
+                        "outline and holes), auto (coons for four corners and no hole, else trimmed) "
+                        "(default: %(default)s)")
+    p.add_argument("--strict", action="store_true",
+                   help="a plate the self-checks put to review fails instead: nothing is written")
+    p.add_argument("--check-rms", type=float, default=None, metavar="MM",
+                   help="RMS error the self-checks allow a face (default: 2 mm)")
+    p.add_argument("--check-max", type=float, default=None, metavar="MM",
+                   help="largest single error the self-checks allow (default: 10 mm)")
+
+
+def _add_compare(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--tolerance", type=float, default=3.0, metavar="MM",
+                   help="a plate is within tolerance when every |deviation| <= this "
+                        "(default: %(default)s mm)")
+    p.add_argument("--align", default="boundary", choices=["boundary", "best-fit", "none"],
+                   help="boundary: edges and corners onto the design's (the plate is cut before "
+                        "it is formed); best-fit: least squares of all points to the face; none: "
+                        "the points are in the design's coordinates (default: %(default)s)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -84,7 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Convert every plate of INPUT into OUT_DIR/<name>.step (.igs), "
                                    "<name>.json (the report, written last: it marks the plate done) "
                                    "and OUT_DIR/summary.csv. Plates already done are skipped unless "
-                                   "--force. Exit status 0 only when every plate is converted.")
+                                   "--force. Exit status 0 when every plate is converted ok, 3 when "
+                                   "all are converted but some are to review, 1 when any failed.")
     p.add_argument("input", help="folder of point files, a glob pattern (quote it), or a text file "
                                  "listing point files one a line")
     p.add_argument("-o", "--output", type=Path, required=True, help="output folder")
@@ -101,6 +141,11 @@ def build_parser() -> argparse.ArgumentParser:
     dask.add_argument("--scheduler", default=None, metavar="ADDRESS",
                       help="run on the Dask scheduler at ADDRESS (tcp://host:8786); its workers "
                            "must see INPUT and OUT_DIR at the same paths")
+    p.add_argument("--design", default=None, metavar="DIR_OR_FILE",
+                   help="also compare every plate with its design: a folder of STEP/IGES files "
+                        "named like the plates, or one file (a shell) whose faces the plates are "
+                        "matched to by position (see compare; --tolerance, --align)")
+    _add_compare(p)
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None,
                      help="progress bar with ETA (default on a terminal)")
@@ -108,6 +153,27 @@ def build_parser() -> argparse.ArgumentParser:
                      help="one plain line per plate (default when not on a terminal)")
     _add_common(p)
     _add_fit(p)
+
+    p = sub.add_parser("compare", help="check a formed plate's points against its design face",
+                       description="Register the measured points of a formed plate on its design "
+                                   "face (STEP/IGES: one face, or a shell whose face the points "
+                                   "belong to is found) and write every point's deviation along "
+                                   "the design normal, the verdict and the transform to a JSON "
+                                   "report (docs/compare.md). Exit status 0 when the comparison "
+                                   "is done, whatever the verdict (it is in the report).")
+    p.add_argument("input", type=Path, help="point file (.xyz .txt .csv .ply .npy)")
+    p.add_argument("design", type=Path, help="design STEP or IGES file")
+    p.add_argument("-o", "--output", type=Path, required=True, help="JSON report to write")
+    _add_compare(p)
+    p.add_argument("--face", type=int, default=None, metavar="N",
+                   help="compare with face N of the design (0-based, file order; default: the "
+                        "face the points belong to)")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG",
+                   help="also draw the deviation map here")
+    p.add_argument("--units", default="mm", help="unit of the input coordinates: mm, cm, m, in "
+                                                 "(default: %(default)s)")
+    p.add_argument("--method", default=DEFAULT_METHOD, help="boundary classifier (default: "
+                                                            "%(default)s)")
 
     p = sub.add_parser("view", help="interactive 3D view (HTML) of a point file or STEP/IGES")
     p.add_argument("input", type=Path, help="point file (reconstructed first) or .step/.igs")
@@ -137,14 +203,23 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("make-dataset", help="write the held-out labelled plates for evaluate")
     p.add_argument("output", type=Path, help="folder to write labelled CSV plates into")
     p.add_argument("--seed", type=int, default=None, help="seed (default: the README's held-out seed)")
-    p.add_argument("--per-kind", type=int, default=30, help="plates per realistic kind")
+    p.add_argument("--per-kind", type=int, default=None,
+                   help="plates per kind (default: 30 per realistic kind; the independent sets' own counts)")
     p.add_argument("--hull-plates", type=int, default=60,
                    help="plates cut from the real hulls (needs --hulls)")
     p.add_argument("--hulls", type=Path, default=None,
                    help="folder of hull IGES files (default: $PLATE_RECON_HULLS or ../shared/hulls)")
+    p.add_argument("--generator", choices=("training", "independent"), default="training",
+                   help="training: the project's own held-out set (default); independent: the "
+                        "field-plate sets of docs/evaluation.md, with truth files")
+    p.add_argument("--split", choices=("heldout", "dev"), default="heldout",
+                   help="independent generator: heldout (report only) or dev (tune on it)")
+    p.add_argument("--sets", default=None,
+                   help="independent generator: comma-separated sets (default: analytic,hull,hard,outline)")
 
-    p = sub.add_parser("evaluate", help="compare classifiers on a folder of labelled plates")
-    p.add_argument("input", type=Path, help="folder of labelled plates (CSV x,y,z,label)")
+    p = sub.add_parser("evaluate", help="compare classifiers on folders of labelled plates")
+    p.add_argument("input", type=Path, nargs="+",
+                   help="folders of labelled plates (CSV x,y,z,label; searched recursively)")
     p.add_argument("--methods", default="topo,pointnet-topo,index,gap,bpd,pointnet,pointnet-xyz",
                    help="comma-separated methods (default: %(default)s)")
     p.add_argument("--markdown", type=Path, default=None, help="write the Markdown table here")
@@ -158,9 +233,15 @@ def _config(args: argparse.Namespace):
     changes = {"seed": args.seed, "delta_mm": args.delta}
     if getattr(args, "fixed_boundary", False):
         changes["joint_boundary"] = False
+    if getattr(args, "strict", False):
+        changes["strict"] = True
+    if getattr(args, "columns", None) is not None:
+        changes["columns"] = args.columns
     for attr, name in (("tau", "tau_mm"), ("control_points", "n_ctrl"),
                        ("fit_tolerance", "fit_tolerance_mm"), ("fairing", "fairing_weight"),
-                       ("max_rmse", "max_rmse_mm"), ("sizing", "sizing"),
+                       ("max_rmse", "max_rmse_mm"), ("corners", "n_corners"),
+                       ("outline", "outline"), ("check_rms", "check_rms_mm"),
+                       ("check_max", "check_max_mm"), ("sizing", "sizing"),
                        ("fairing_criterion", "fairing_criterion")):
         value = getattr(args, attr, None)
         if value is not None:
@@ -188,7 +269,11 @@ def _cmd_reconstruct(args: argparse.Namespace) -> int:
     print(f"{args.input}: {report['points']} points, "
           f"{sum(1 for lab in report['labels'] if lab != 'interior')} on the boundary; "
           f"surface {s['control_points'][0]}x{s['control_points'][1]} control points, "
-          f"RMS {s['rmse']:.3f} mm, max {s['max_error']:.3f} mm -> {', '.join(outputs)}")
+          f"RMS {s['rmse']:.3f} mm, max {s['max_error']:.3f} mm; status {result.status} "
+          f"-> {', '.join(outputs)}")
+    if result.status == "review":
+        print(f"plate-recon: review: {args.input}: {result.reason}", file=sys.stderr)
+        return EXIT_REVIEW
     return EXIT_OK
 
 
@@ -219,13 +304,22 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         print(f"plate-recon: error: --workers must be at least 1, got {args.workers}", file=sys.stderr)
         return EXIT_USAGE
     formats = tuple(f.strip().lower() for f in args.format.split(",") if f.strip())
+    compare = None
+    if args.design is not None:
+        from .asbuilt import CompareConfig
+
+        compare = CompareConfig(align=args.align, tolerance_mm=args.tolerance, units=args.units,
+                                method=args.method, recon=_config(args))
     summary = run_batch(args.input, args.output, method=args.method, config=_config(args),
                         units=args.units, formats=formats, force=args.force,
                         corner_rule=args.corner_rule, schema=args.schema, workers=args.workers,
-                        dask=args.dask, scheduler=args.scheduler, progress=args.progress)
+                        dask=args.dask, scheduler=args.scheduler, progress=args.progress,
+                        design=args.design, compare=compare)
     print(f"{summary.describe()} -> {summary.summary_path}")
     for outcome in summary.failed:
         print(f"failed: {outcome.name}: {outcome.error}", file=sys.stderr)
+    for outcome in summary.to_review:
+        print(f"review: {outcome.name}: {outcome.reason}", file=sys.stderr)
     if args.html:
         from .html_report import write_html_report
         from .plotting import plot_batch
@@ -233,7 +327,31 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         for name, error in plot_batch(args.output, force=args.force).items():
             print(f"no picture: {name}: {error}", file=sys.stderr)
         print(f"report -> {write_html_report(args.output)}")
-    return EXIT_OK if summary.all_ok else EXIT_ERROR
+    if not summary.all_ok:
+        return EXIT_ERROR
+    return EXIT_REVIEW if summary.to_review else EXIT_OK
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .asbuilt import CompareConfig, compare
+    from .io import write_text_atomic
+
+    config = CompareConfig(align=args.align, tolerance_mm=args.tolerance, face=args.face,
+                           units=args.units, method=args.method)
+    result = compare(args.input, args.design, config=config)
+    outputs = []
+    if args.plot is not None:
+        from .asbuilt.plotting import plot_deviation_map
+
+        outputs.append(str(plot_deviation_map(result, args.plot).path))
+    write_text_atomic(args.output, json.dumps(result.report(outputs=outputs), indent=1))
+    verdict = ("within" if result.within_tolerance else
+               f"OUT OF TOLERANCE ({result.outside.size} points outside)")
+    print(f"{args.input}: {len(result.points)} points against {args.design} face "
+          f"{result.face.index} ({args.align}): RMS {result.rms_mm:.2f} mm, max {result.max_mm:.2f} "
+          f"mm, p95 {result.p95_mm:.2f} mm; +-{args.tolerance:g} mm: {verdict} -> "
+          f"{', '.join([str(args.output), *outputs])}")
+    return EXIT_OK
 
 
 def _cmd_view(args: argparse.Namespace) -> int:
@@ -261,10 +379,20 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 def _cmd_make_dataset(args: argparse.Namespace) -> int:
-    from .lab.datasets import HELDOUT_SEED, write_dataset
+    from .lab.datasets import DEFAULT_HULL_DIR, HELDOUT_SEED, write_dataset
 
+    if args.generator == "independent":
+        from .lab.fieldplates import write_sets
+
+        sets = None if args.sets is None else [s.strip() for s in args.sets.split(",") if s.strip()]
+        paths = write_sets(args.output, split=args.split, sets=sets, per_kind=args.per_kind,
+                           hull_dir=DEFAULT_HULL_DIR if args.hulls is None else args.hulls,
+                           log=lambda msg: print(f"plate-recon: {msg}", file=sys.stderr))
+        print(f"{len(paths)} labelled plates ({args.split}) -> {args.output}")
+        return EXIT_OK
     paths = write_dataset(args.output, seed=HELDOUT_SEED if args.seed is None else args.seed,
-                          per_kind=args.per_kind, hull_plates=args.hull_plates, hull_dir=args.hulls)
+                          per_kind=30 if args.per_kind is None else args.per_kind,
+                          hull_plates=args.hull_plates, hull_dir=args.hulls)
     print(f"{len(paths)} labelled plates -> {args.output}")
     return EXIT_OK
 
@@ -272,10 +400,11 @@ def _cmd_make_dataset(args: argparse.Namespace) -> int:
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from .config import ReconConfig
     from .io import write_text_atomic
-    from .lab.evaluate import evaluate_folder
+    from .lab.evaluate import evaluate_folders
 
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    report = evaluate_folder(args.input, methods=methods, config=ReconConfig())
+    report = evaluate_folders(args.input, methods=methods, config=ReconConfig(),
+                              progress=lambda msg: print(msg, file=sys.stderr))
     markdown = report.to_markdown()
     print(markdown)
     if args.markdown is not None:
@@ -289,6 +418,7 @@ COMMANDS = {
     "reconstruct": _cmd_reconstruct,
     "classify": _cmd_classify,
     "batch": _cmd_batch,
+    "compare": _cmd_compare,
     "train": _cmd_train,
     "evaluate": _cmd_evaluate,
     "make-dataset": _cmd_make_dataset,

@@ -42,3 +42,27 @@ class FitError(PlateReconError):
 
 class ExportError(PlateReconError):
     """A STEP or IGES file could not be written or read back."""
+
+
+class DesignError(PlateReconError):
+    """A design file (STEP / IGES) that cannot be used: unreadable, no face, unknown units, or no
+    face the measured points belong to. The message names the file and the problem."""
+
+
+class RegistrationError(PlateReconError):
+    """The measured points could not be placed on the design face (no convergence, or a residual
+    too large for the points to be this plate)."""
+class CheckError(PlateReconError):
+    """The self-checks refuse the plate: the points are not one plate, or (``strict``) a
+    check says the face may be wrong. Nothing is written.
+
+    Attributes:
+        checks: the checks (:class:`plate_recon.checks.Check`), the failed ones among them.
+        path: the point file, or None.
+    """
+
+    def __init__(self, problem: str, *, path: str | Path | None = None, checks: tuple = ()):
+        self.problem = problem
+        self.path = None if path is None else str(path)
+        self.checks = tuple(checks)
+        super().__init__(f"{self.path}: {problem}" if self.path else problem)
