@@ -52,6 +52,7 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from plate_recon.config import DEFAULT_CONFIG, ReconConfig  # noqa: E402
 from plate_recon.errors import PlateReconError  # noqa: E402
 from plate_recon.fitting import surface_distances  # noqa: E402
 from plate_recon.lab.hulls import HULL_REGIMES, hull_dataset, hull_regime_dataset  # noqa: E402
@@ -163,7 +164,7 @@ def sample_deviation(distances: np.ndarray) -> TrueDeviation:
 
 
 def evaluate_independent(plates: list[IndependentPlate], source: str, *, pipeline: bool,
-                         peer: bool = True) -> list[Row]:
+                         peer: bool = True, config: ReconConfig = DEFAULT_CONFIG) -> list[Row]:
     """Ours (true boundary and pipeline) and make_surface against an independent plate's
     true samples: the same distance of each sample to each face."""
     rows = []
@@ -178,8 +179,8 @@ def evaluate_independent(plates: list[IndependentPlate], source: str, *, pipelin
         for path in ("labelled", "pipeline") if pipeline else ("labelled",):
             t0 = time.perf_counter()
             try:
-                fit = fit_labelled(plate) if path == "labelled" else \
-                    reconstruct(plate.points).world_surface()
+                fit = fit_labelled(plate, config=config) if path == "labelled" else \
+                    reconstruct(plate.points, config=config).world_surface()
             except PlateReconError as exc:
                 print(f"  {plate.name} {path}: FAILED {exc}", file=sys.stderr)
                 continue
@@ -203,7 +204,7 @@ def peer_deviation(plate: LabelledPlate) -> TrueDeviation | None:
 
 
 def evaluate(plates: list[tuple[str, LabelledPlate]], *, pipeline: bool,
-             peer: bool = True) -> list[Row]:
+             peer: bool = True, config: ReconConfig = DEFAULT_CONFIG) -> list[Row]:
     rows = []
     for k, (source, base) in enumerate(plates):
         floor = edge_inplane_floor(base)
@@ -216,9 +217,9 @@ def evaluate(plates: list[tuple[str, LabelledPlate]], *, pipeline: bool,
                 t0 = time.perf_counter()
                 try:
                     if path == "labelled":
-                        fit = fit_labelled(plate)
+                        fit = fit_labelled(plate, config=config)
                     else:
-                        fit = reconstruct(plate.points).world_surface()
+                        fit = reconstruct(plate.points, config=config).world_surface()
                 except PlateReconError as exc:
                     print(f"  {base.name} sigma {sigma} {path}: FAILED {exc}", file=sys.stderr)
                     continue
@@ -453,6 +454,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="also measure the noise-free four-corner plates of an independent set "
                          "folder (lab.fieldplates files with .truth.npz), e.g. "
                          "/work/data/independent/heldout/hull; repeatable")
+    ap.add_argument("--sizing", default=DEFAULT_CONFIG.sizing, choices=["cv", "eq4"],
+                    help="ReconConfig.sizing (default: %(default)s; eq4 with --fairing-criterion "
+                         "gcv is the fit before issue 10)")
+    ap.add_argument("--fairing-criterion", default=DEFAULT_CONFIG.fairing_criterion,
+                    choices=["hybrid", "loo", "gcv"],
+                    help="ReconConfig.fairing_criterion (default: %(default)s)")
     ap.add_argument("--markdown", type=Path, default=ROOT / "docs" / "accuracy.md")
     args = ap.parse_args(argv)
 
@@ -471,12 +478,13 @@ def main(argv: list[str] | None = None) -> int:
             plates.append(("analytic", realistic_plate(args.seed * 100 + i, kind=kind,
                                                        noise_mm=0.0)))
     t0 = time.perf_counter()
-    rows = evaluate(plates, pipeline=not args.no_pipeline, peer=not args.no_peer)
+    config = DEFAULT_CONFIG.with_(sizing=args.sizing, fairing_criterion=args.fairing_criterion)
+    rows = evaluate(plates, pipeline=not args.no_pipeline, peer=not args.no_peer, config=config)
     for folder in args.independent:
         source = f"indep-{folder.parent.name}-{folder.name}"
         chosen = [p for p in independent_plates(folder) if p.noise_mm == 0]
         rows += evaluate_independent(chosen, source, pipeline=not args.no_pipeline,
-                                     peer=not args.no_peer)
+                                     peer=not args.no_peer, config=config)
     summ = summary(rows)
     print(" ".join(f"{c[1]:>10s}" for c in COLUMNS))
     for s in summ:

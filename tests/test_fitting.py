@@ -655,6 +655,9 @@ def test_leave_one_out_residuals_are_exact_refits():
         x = np.linalg.solve(a[keep].T @ a[keep] + lam * g, a[keep].T @ r[keep] - lam * h)
         brute.append(np.sum((a[i] @ x - r[i]) ** 2))
     np.testing.assert_allclose(problem.loo(rel), brute, rtol=1e-7)
+    # The whole grid at once (net-size search, _loo_relative) is the same, weight by weight.
+    rels = np.array([1e-6, rel, 1.0])
+    np.testing.assert_allclose(problem.loo_grid(rels), [problem.loo(x) for x in rels], rtol=1e-10)
 
 
 def test_size_candidates_follow_the_plate_and_score_rows():

@@ -78,6 +78,7 @@ class _PenalisedLstsq:
         self.cr = self.t.T @ (a.T @ r)
         self.ch = self.t.T @ h
         self._at: np.ndarray | None = None
+        self._at2: np.ndarray | None = None
 
     def _denominator(self, relative: float) -> np.ndarray:
         return self.th + relative * self.scale * self.gs
@@ -110,6 +111,20 @@ class _PenalisedLstsq:
         res = self._residuals(relative)
         hat = (self._at ** 2) @ (1.0 / self._denominator(relative))
         return np.sum(res ** 2, axis=1) / np.maximum(1.0 - hat, 1e-12) ** 2
+
+    def loo_grid(self, relatives: np.ndarray) -> np.ndarray:
+        """``(R, n)``: :meth:`loo` at each of ``R`` relative weights, in a few products for
+        all of them (the net-size search and :func:`_loo_relative` score whole grids)."""
+        if self._at is None:
+            self._at = self.a @ self.t
+        if self._at2 is None:
+            self._at2 = self._at ** 2
+        rels = np.asarray(relatives, dtype=float).reshape(-1)
+        den = self.th[None, :] + rels[:, None] * self.scale * self.gs[None, :]          # (R, p)
+        coef = (self.cr[None] - rels[:, None, None] * self.scale * self.ch[None]) / den[..., None]
+        res = np.matmul(self._at[None], coef) - self.r[None]                           # (R, n, 3)
+        hat = (1.0 / den) @ self._at2.T                                                  # (R, n)
+        return np.sum(res ** 2, axis=2) / np.maximum(1.0 - hat, 1e-12) ** 2
 
     def residuals(self, relative: float) -> np.ndarray:
         """``(n, 3)`` residuals ``A x - r`` of the solution at a relative weight, mm."""
@@ -193,7 +208,7 @@ def _loo_relative(problems: Sequence[_PenalisedLstsq]) -> float:
     model error (a net too small for the plate) it is not read as noise either. Ties go to
     the smallest weight.
     """
-    scores = np.sum([[pb.loo(rel).sum() for rel in LOO_GRID] for pb in problems], axis=0)
+    scores = np.sum([pb.loo_grid(LOO_GRID).sum(axis=1) for pb in problems], axis=0)
     tie = 1e-9 * float(np.abs(scores).max())
     best = int(np.argmin(scores + tie * np.arange(LOO_GRID.size)))
     return float(LOO_GRID[best])

@@ -122,9 +122,9 @@ def loo_score(uv: np.ndarray, points: np.ndarray, rows: np.ndarray, nu: int, nv:
     control points unknown, minimum-jerk fairing at its best weight on ``LOO_GRID``)."""
     ku, kv = clamped_uniform_knots(nu), clamped_uniform_knots(nv)
     design = _interior_design(uv, ku, kv, nu, nv)[0]
-    g = surface_fairing_matrix(nu, nv, lengths=lengths).toarray()
+    g = surface_fairing_matrix(nu, nv, lengths=lengths, dense=True)
     problem = _PenalisedLstsq(design, points, g, np.zeros((nu * nv, 3)))
-    return float(min(problem.loo(rel)[rows].mean() for rel in LOO_GRID))
+    return float(problem.loo_grid(LOO_GRID)[:, rows].mean(axis=1).min())
 
 
 def choose_net_size(pilot: SurfaceFit, chain_sizes: Sequence[int],
