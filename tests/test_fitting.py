@@ -677,3 +677,23 @@ def test_size_candidates_follow_the_plate_and_score_rows():
     expect[14:24] = True
     expect[26:] = True
     np.testing.assert_array_equal(rows, expect)
+
+
+def test_curves_loo_weight_is_not_chosen_by_sparse_curved_short_edges():
+    """Two 5-point edges bent 0.9 m over 2.9 m (dev analytic-concave-011's) beside 15-point
+    long edges, noise-free: leaving one of a short edge's 3 inner points out misses it by
+    tens of mm at every weight, and scored with the long edges that chose a weight that
+    missed the points by 17 mm. Scored on the long edges only, every curve passes through its
+    points (curves.LOO_MIN_INNER)."""
+    from plate_recon.fitting import fit_boundary_curves
+
+    short = np.array([[0.0, 0.0, 0.0], [-40.2, 63.7, -683.5], [71.4, 124.7, -1465.0],
+                      [435.7, 166.2, -2160.4], [892.0, 188.1, -2713.5]])
+    t = np.linspace(0.0, 1.0, 15)[:, None]
+    long = short[-1] + t * np.array([0.0, 6000.0, 0.0]) + np.sin(np.pi * t) * [0.0, 0.0, 80.0]
+    top = long[-1] + short[::-1] - short[-1]
+    back = top[-1] + t * np.array([0.0, -6000.0, 0.0])
+    chains = [short, long, top, back]
+    fits = fit_boundary_curves(chains, n_ctrl=[6, 6, 6, 6], criterion="loo")
+    for fit, chain in zip(fits, chains, strict=True):
+        assert np.abs(fit.evaluate(fit.params) - chain).max() < 0.5          # mm (was 17)

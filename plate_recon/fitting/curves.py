@@ -28,6 +28,10 @@ from .fairing import (
     curve_fairing_matrix,
 )
 
+#: The curves' leave-one-out weight (``criterion="loo"`` / ``"hybrid"``) is scored on the
+#: chains with at least this many points between their ends (the weight is used for all).
+LOO_MIN_INNER = 4
+
 
 @dataclass(frozen=True)
 class CurveFit:
@@ -182,7 +186,13 @@ def _fit_curves(chains: Sequence[np.ndarray], *, n_ctrl: Sequence[int],
         # edge (measured: GCV's curves cost 2-10 mm on girth-curved plates, LOO's cost
         # 2-4 % on noisy ones). LOO needs no slack either: with as many control points
         # as points it still tells how well each point is predicted by the others.
-        fairing = _loo_relative(problems) if problems else FAIRING_FLOOR_REL
+        # Scored are the chains of at least LOO_MIN_INNER inner points (all where none is):
+        # a strongly curved short edge of 3 inner points is predicted 34-47 mm off when one
+        # is left out, and pooled with the long edges that error chose a weight that missed
+        # the noise-free boundary points by up to 9 mm (dev analytic-concave-011;
+        # docs/sizing.md).
+        scored = [pb for pb in problems if pb.n >= LOO_MIN_INNER] or problems
+        fairing = _loo_relative(scored) if problems else FAIRING_FLOOR_REL
         auto = False
     elif fairing is None:
         fairing = _gcv_relative(problems) if problems else FAIRING_FLOOR_REL
