@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -28,6 +29,17 @@ def _columns(text: str) -> tuple[int, int, int]:
         return parse_columns(text)
     except InputError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _point(text: str) -> tuple[float, float, float]:
+    """``--normal-towards``: ``X,Y,Z`` in mm; a bad value is a usage error (exit status 2)."""
+    try:
+        values = tuple(float(v) for v in text.replace(";", ",").split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(map(math.isfinite, values)):
+        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,Z (mm), got {text!r}")
+    return values  # type: ignore[return-value]
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
@@ -74,6 +86,9 @@ def _add_fit(p: argparse.ArgumentParser) -> None:
                    help="face: coons (four-sided, the paper's), trimmed (one surface trimmed by the "
                         "outline and holes), auto (coons for four corners and no hole, else trimmed) "
                         "(default: %(default)s)")
+    p.add_argument("--normal-towards", type=_point, default=None, metavar="X,Y,Z",
+                   help="the face normal points towards this point (ship coordinates, mm; "
+                        "default: away from the centre plane y = 0, down on flat bottoms)")
     p.add_argument("--strict", action="store_true",
                    help="a plate the self-checks put to review fails instead: nothing is written")
     p.add_argument("--check-rms", type=float, default=None, metavar="MM",
@@ -216,6 +231,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="independent generator: heldout (report only) or dev (tune on it)")
     p.add_argument("--sets", default=None,
                    help="independent generator: comma-separated sets (default: analytic,hull,hard,outline)")
+    p.add_argument("--kinds", default=None,
+                   help="independent generator: comma-separated kinds of those sets (default: all); "
+                        "other kinds' files are left as they are")
 
     p = sub.add_parser("evaluate", help="compare classifiers on folders of labelled plates")
     p.add_argument("input", type=Path, nargs="+",
@@ -241,8 +259,8 @@ def _config(args: argparse.Namespace):
                        ("fit_tolerance", "fit_tolerance_mm"), ("fairing", "fairing_weight"),
                        ("max_rmse", "max_rmse_mm"), ("corners", "n_corners"),
                        ("outline", "outline"), ("check_rms", "check_rms_mm"),
-                       ("check_max", "check_max_mm"), ("sizing", "sizing"),
-                       ("fairing_criterion", "fairing_criterion")):
+                       ("check_max", "check_max_mm"), ("normal_towards", "normal_towards"),
+                       ("sizing", "sizing"), ("fairing_criterion", "fairing_criterion")):
         value = getattr(args, attr, None)
         if value is not None:
             changes[name] = value
@@ -385,7 +403,8 @@ def _cmd_make_dataset(args: argparse.Namespace) -> int:
         from .lab.fieldplates import write_sets
 
         sets = None if args.sets is None else [s.strip() for s in args.sets.split(",") if s.strip()]
-        paths = write_sets(args.output, split=args.split, sets=sets, per_kind=args.per_kind,
+        kinds = None if args.kinds is None else [k.strip() for k in args.kinds.split(",") if k.strip()]
+        paths = write_sets(args.output, split=args.split, sets=sets, per_kind=args.per_kind, kinds=kinds,
                            hull_dir=DEFAULT_HULL_DIR if args.hulls is None else args.hulls,
                            log=lambda msg: print(f"plate-recon: {msg}", file=sys.stderr))
         print(f"{len(paths)} labelled plates ({args.split}) -> {args.output}")

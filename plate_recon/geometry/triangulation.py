@@ -11,7 +11,7 @@ import numpy as np
 
 from plate_recon.errors import ClassificationError
 
-from .loops import loop_turning, signed_area
+from .loops import loop_turning, points_in_polygon, signed_area
 
 
 def surface_triangles(
@@ -232,77 +232,51 @@ def triangle_components(mask: np.ndarray, nbrs: np.ndarray) -> list[np.ndarray]:
     return [ids[g] for g in np.split(order, splits)]
 
 
-#: A rim triangle cuts a concave corner off when its apex lies within this fraction of its rim
-#: edge's length of where the rim's neighbouring edges, extended, meet.
-CONCAVE_CORNER_TOL = 0.25
-#: ...and the rim turns concave by at least this (rad) at both ends of that edge (the cut
-#: corner's turn, split in two)...
-CONCAVE_CORNER_MIN_TURN = np.deg2rad(20.0)
-#: ...and the edge is at least this many times as long as its neighbours (it skips the corner)...
-CONCAVE_CORNER_CUT = 1.25
-#: ...and the rim would turn at the corner by at least this (rad).
-CONCAVE_CORNER_TURN = np.deg2rad(45.0)
-
-
-def _line_intersections(p1, p2, q1, q2) -> np.ndarray:
-    """``(m, 2)`` intersections of lines p1-p2 and q1-q2 (``(m, 2)`` each); nan if parallel."""
-    d1, d2 = p2 - p1, q2 - q1
-    den = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-    rel = q1 - p1
-    t = np.divide(rel[:, 0] * d2[:, 1] - rel[:, 1] * d2[:, 0], den,
-                  out=np.full(len(den), np.nan), where=np.abs(den) > 1e-12 * (
-                      np.linalg.norm(d1, axis=1) * np.linalg.norm(d2, axis=1)))
-    return p1 + t[:, None] * d1
-
-
-def _in_triangle(pts: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray,
-                 tol: float) -> np.ndarray:
-    """``(m,) bool``: points ``(m, 2)`` inside triangle a, b, c (``(2,)`` each), edges
-    included within ``tol`` (in units of twice the triangle's area)."""
-    def side(p, q, r):
-        return (q[0] - p[0]) * (r[:, 1] - p[1]) - (q[1] - p[1]) * (r[:, 0] - p[0])
-
-    area2 = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
-    s1, s2, s3 = side(a, b, pts), side(b, c, pts), side(c, a, pts)
-    if area2 < 0:
-        s1, s2, s3 = -s1, -s2, -s3
-    lim = -tol * abs(area2)
-    return (s1 >= lim) & (s2 >= lim) & (s3 >= lim)
-
-
-def _segment_distances(pts: np.ndarray, a: np.ndarray, c: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(m,)`` distance of points ``(m, 2)`` from the nearer of the segments a-c and c-b."""
-    def dist(p, q):
-        d = q - p
-        t = np.clip((pts - p) @ d / max(float(d @ d), 1e-300), 0.0, 1.0)
-        return np.linalg.norm(pts - (p + t[:, None] * d), axis=1)
-
-    return np.minimum(dist(a, c), dist(c, b))
+def _pocket_triangles(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, centroids: np.ndarray,
+                      pocket: np.ndarray) -> np.ndarray | None:
+    """``(m,) bool`` the alive triangles that make up the polygon ``uv[pocket]``, or None when
+    they do not cover it exactly (its sides are not all edges of the triangulation: peeling
+    by centroids would leave a ragged rim)."""
+    poly = uv[pocket]
+    lo, hi = poly.min(axis=0), poly.max(axis=0)
+    box = alive & np.all((centroids >= lo) & (centroids <= hi), axis=1)
+    ids = np.flatnonzero(box)
+    inside = ids[points_in_polygon(centroids[ids], poly)]
+    area = abs(signed_area(uv, pocket))
+    covered = 0.5 * float(np.abs(twice_signed_areas(uv, tris[inside])).sum())
+    if inside.size == 0 or abs(covered - area) > 1e-6 * area:
+        return None
+    mask = np.zeros(len(tris), dtype=bool)
+    mask[inside] = True
+    return mask
 
 
 def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
-                         *, flat: float, length_factor: float) -> np.ndarray:
+                         *, flat: float, length_factor: float,
+                         points: np.ndarray | None = None) -> np.ndarray:
     """Peel the rim triangles that hide a concave corner -> new ``alive`` ``(m,) bool``.
 
     At a concave corner (an L-shaped plate, a notch) the Delaunay triangles between the corner
     point and its neighbours lie outside the plate, but they are as well shaped as triangles
-    inside, so the peeling keeps them: the rim cuts the corner. The sign of a cut: the rim
-    turns concave at both ends of one edge (:data:`CONCAVE_CORNER_MIN_TURN`) and a point lies
-    where the rim's edges on either side, extended, meet (:data:`CONCAVE_CORNER_TOL` of the
-    cut's length), the cut is longer than the rim edges beside it (:data:`CONCAVE_CORNER_CUT`)
-    and the rim would turn sharply there (:data:`CONCAVE_CORNER_TURN`): the triangles between the
-    cut and that point are peeled. Points inside the
-    cut on its two edges (edge points before the corner) join the rim too; a cut with another
-    point inside is left alone.
+    inside, so the peeling keeps them: the rim cuts the corner. The rules of
+    :mod:`plate_recon.geometry.pockets` find such cuts and the pocket of outline behind each
+    (:func:`~plate_recon.geometry.pockets.corner_behind_cut_pockets`: a cut that turns concave
+    at both ends; :func:`~plate_recon.geometry.pockets.continued_edge_pockets`: a cut that
+    leaves an edge before its concave corner; :func:`~plate_recon.geometry.pockets.notch_pockets`:
+    a notch measured at its corners, given ``points``); the triangles that make up a pocket are
+    peeled (a pocket whose sides are not edges of the triangulation is left alone).
 
     After each round the ordinary peeling (``flat``, ``length_factor``, as
     :func:`surface_triangles`) goes on from the new rim; repeated until nothing changes.
 
     Args:
         uv: ``(N, 2)`` plane coordinates; tris, nbrs: ``(m, 3)`` Delaunay triangles and
-            neighbours; alive: ``(m,) bool`` the peeled triangles.
+            neighbours; alive: ``(m,) bool`` the peeled triangles; points: ``(N, 3)`` mm, the
+            points themselves (notches are looked for only when given).
     """
     from scipy.spatial import cKDTree
+
+    from .pockets import continued_edge_pockets, corner_behind_cut_pockets, notch_pockets
 
     alive = alive.copy()
     tree = cKDTree(uv)
@@ -314,33 +288,21 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
         outer, _ = rim_loops(uv, tris[ids])
         if len(outer) < 5:
             return alive
-        a, b = outer, np.roll(outer, -1)
-        prev, nxt = np.roll(outer, 1), np.roll(outer, -2)
-        turn = loop_turning(uv, outer)
         on_rim = np.zeros(len(uv), dtype=bool)
         on_rim[outer] = True
         peel = np.zeros(len(tris), dtype=bool)
-        # (1) a corner hidden behind a cut that turns concave at both ends
-        cut = (turn <= -CONCAVE_CORNER_MIN_TURN) & (np.roll(turn, -1) <= -CONCAVE_CORNER_MIN_TURN)
-        x = _line_intersections(uv[prev], uv[a], uv[b], uv[nxt])
-        cut &= np.all(np.isfinite(x), axis=1)
-        for e in np.flatnonzero(cut):
-            ab = float(np.linalg.norm(uv[b[e]] - uv[a[e]]))
-            beside = 0.5 * (np.linalg.norm(uv[a[e]] - uv[prev[e]]) + np.linalg.norm(uv[nxt[e]] - uv[b[e]]))
-            if ab < CONCAVE_CORNER_CUT * beside:
-                continue  # as long as its neighbours: a concave curve's chord, not a cut
-            dist, c = tree.query(x[e])
-            if dist > CONCAVE_CORNER_TOL * ab or on_rim[c]:
-                continue
-            if loop_turning(uv, np.array([a[e], c, b[e]]))[1] > -CONCAVE_CORNER_TURN:
-                continue  # the corner would be blunt: a curve, not a corner
-            pa, pb, pc = uv[a[e]], uv[b[e]], uv[c]
-            inside = _in_triangle(uv, pa, pb, pc, -1e-9)  # strictly inside
-            inside[[a[e], b[e], c]] = False
-            near = _segment_distances(uv[inside], pa, pc, pb)
-            if np.any(near > 0.5 * CONCAVE_CORNER_TOL * ab):
-                continue  # a point inside the cut that is not on its two edges
-            peel |= alive & _in_triangle(centroids, pa, pb, pc, 1e-9)
+        pockets = corner_behind_cut_pockets(uv, outer, on_rim, tree)
+        pockets += continued_edge_pockets(uv, outer, on_rim, tree)
+        if points is not None:
+            pockets += notch_pockets(uv, outer, on_rim, tree, points)
+        taken = np.zeros(len(uv), dtype=bool)
+        for pocket in pockets:
+            if taken[pocket].any():
+                continue  # overlaps a pocket already opened: looked at again on the new rim
+            mask = _pocket_triangles(uv, tris, alive, centroids, pocket)
+            if mask is not None:
+                peel |= mask
+                taken[pocket] = True
         if not peel.any():
             return alive
         alive, _ = surface_triangles(uv, tris, nbrs, flat, length_factor, alive=alive & ~peel)
@@ -376,6 +338,17 @@ HOLE_ROUNDNESS = 0.8
 #: ...whose rim turns one way (a cut-out is convex: circles, ellipses, rounded rectangles):
 #: the other way by at most this much (rad) at any point.
 HOLE_MAX_REVERSE_TURN = np.deg2rad(10.0)
+#: A small hole measured by 6-8 points is often split by short chords into a middle part
+#: and "ears": triangles of three neighbouring rim points, obtuse at the middle one (about
+#: 90-135 deg for 6-8 points unevenly spread round an ellipse). A candidate region takes in a
+#: neighbouring triangle with at least this angle (deg) at its third point; a plate point
+#: outside the rim would make the ring turn back, or leave it uneven or not round, which the
+#: tests that follow refuse (no false hole on the 624 four-sided and outline dev plates).
+HOLE_EAR_DEG = 85.0
+#: A region grown by ears must be ringed more evenly than other candidates (largest gap at
+#: most this many median gaps): four points of a square cell of a grid and two random points
+#: beside it can pass the other tests by chance (gaps up to 1.5 medians).
+HOLE_GROWN_EVENNESS = 1.3
 
 
 def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
@@ -425,10 +398,19 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     reaches = np.zeros(m, dtype=bool)
     reaches[np.unique(region[alive & np.any(alive[:, None] & ~inside, axis=1)])] = True
     sizes = np.bincount(region[alive], minlength=m)
-    for r in np.unique(region[alive & ~reaches[region]]):
-        if sizes[r] < HOLE_MIN_POINTS - 2:
-            continue  # a polygon of k points has k - 2 triangles
+    # regions of several triangles, largest first, each taking in its ears
+    taken = np.zeros(m, dtype=bool)
+    candidates = [r for r in np.unique(region[alive & ~reaches[region]]) if sizes[r] >= 2]
+    for r in sorted(candidates, key=lambda r: -sizes[r]):
         comp = np.flatnonzero(alive & (region == r))
+        if taken[comp].any():
+            continue
+        seed = len(comp)
+        comp = _grow_ears(uv, tris, nbrs, alive, comp, taken)
+        grown = len(comp) > seed
+        if len(comp) < HOLE_MIN_POINTS - 2:
+            continue  # a polygon of k points has k - 2 triangles
+        comp = _trim_ears(uv, tris, comp)
         ring, inner = rim_loops(uv, tris[comp])
         if inner or len(ring) < HOLE_MIN_POINTS:
             continue
@@ -446,10 +428,60 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         density = float(np.median(gaps) / np.median(spacing[beside]))
         measured = (len(ring) >= HOLE_EVEN_RING_POINTS and evenness <= HOLE_EVEN_RING_EVENNESS
                     and roundness >= HOLE_EVEN_RING_ROUNDNESS and density <= HOLE_EVEN_RING_SPACING)
-        if measured or (roundness >= HOLE_ROUNDNESS and evenness <= HOLE_RIM_EVENNESS
+        even_enough = evenness <= (HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS)
+        if measured or (roundness >= HOLE_ROUNDNESS and even_enough
                         and density <= HOLE_RING_SPACING):
             holes[comp] = True
+            taken[comp] = True
     return holes
+
+
+def _grow_ears(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
+               comp: np.ndarray, taken: np.ndarray, *, rounds: int = 3) -> np.ndarray:
+    """``comp`` with the neighbouring plate triangles obtuse (:data:`HOLE_EAR_DEG`) at the
+    vertex opposite their shared edge, not already ``taken`` by a larger region."""
+    cos_ear = np.cos(np.radians(HOLE_EAR_DEG))
+    member = np.zeros(len(tris), dtype=bool)
+    member[comp] = True
+    for _ in range(rounds):
+        added = False
+        for t in np.flatnonzero(member):
+            for j in range(3):
+                n = nbrs[t, j]
+                if n < 0 or member[n] or not alive[n] or taken[n]:
+                    continue
+                shared = {int(tris[t, (j + 1) % 3]), int(tris[t, (j + 2) % 3])}
+                c = next(int(v) for v in tris[n] if int(v) not in shared)
+                a, b = (uv[v] - uv[c] for v in shared)
+                cos = float(a @ b) / max(float(np.linalg.norm(a) * np.linalg.norm(b)), 1e-300)
+                if cos <= cos_ear:
+                    member[n] = added = True
+        if not added:
+            break
+    return np.flatnonzero(member)
+
+
+def _trim_ears(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, *, rounds: int = 3) -> np.ndarray:
+    """A candidate hole region less the triangles that bulge out of it: a plate point beside
+    the hole joined to it across a long chord makes the region's rim turn back at both its
+    neighbours; its ear triangle (the point and those two neighbours) is dropped."""
+    for _ in range(rounds):
+        ring, inner = rim_loops(uv, tris[comp])
+        if inner or len(ring) < HOLE_MIN_POINTS + 1:
+            return comp
+        turn = loop_turning(uv, ring)
+        back = turn < -HOLE_MAX_REVERSE_TURN
+        ears = np.flatnonzero(np.roll(back, 1) & np.roll(back, -1) & ~back)
+        if not ears.size:
+            return comp
+        drop = np.zeros(len(comp), dtype=bool)
+        for i in ears:
+            corner = {int(ring[i - 1]), int(ring[i]), int(ring[(i + 1) % len(ring)])}
+            drop |= np.array([set(map(int, t)) == corner for t in tris[comp]])
+        if not drop.any() or drop.all():
+            return comp
+        comp = comp[~drop]
+    return comp
 
 
 #: Sliver angle and long-edge factor of the peeling that decides which triangles are the plate
@@ -544,7 +576,7 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
                 alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad,
                                              PLATE_LENGTH_FACTOR)
     alive = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
-                                 length_factor=PLATE_LENGTH_FACTOR)
+                                 length_factor=PLATE_LENGTH_FACTOR, points=p)
     hole = hole_triangles(uv, tri.simplices, tri.neighbors, alive)
     surface = alive & ~hole
     outer, holes = rim_loops(uv, tri.simplices[surface])
