@@ -66,7 +66,7 @@ def _add_fit(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tau", type=float, default=None, metavar="MM",
                    help="stop iterating when the RMS distance is below this (mm)")
     p.add_argument("--control-points", type=int, default=None, metavar="M",
-                   help="control points per direction (default: the paper's eq. 4)")
+                   help="control points per direction (default: chosen by --sizing)")
     p.add_argument("--fit-tolerance", type=float, default=None, metavar="MM",
                    help="add control points until the RMS distance is below this (mm)")
     p.add_argument("--max-rmse", type=float, default=None, metavar="MM",
@@ -76,6 +76,12 @@ def _add_fit(p: argparse.ArgumentParser) -> None:
                    help="the paper's fit: boundary curves fixed, no final joint round")
     p.add_argument("--fairing", type=float, default=None, metavar="W",
                    help="fairing weight (default: chosen automatically)")
+    p.add_argument("--sizing", default=None, choices=["cv", "eq4"],
+                   help="control points when --control-points is not given: cv = the net that "
+                        "best predicts left-out points (default), eq4 = the paper's eq. 4")
+    p.add_argument("--fairing-criterion", default=None, choices=["hybrid", "loo", "gcv"],
+                   help="how the automatic fairing weight is chosen (default hybrid; gcv with "
+                        "--sizing eq4 is the fit before issue 10)")
     p.add_argument("--outline", default="auto", choices=list(OUTLINES),
                    help="face: coons (four-sided, the paper's), trimmed (one surface trimmed by the "
                         "outline and holes), auto (coons for four corners and no hole, else trimmed) "
@@ -253,7 +259,8 @@ def _config(args: argparse.Namespace):
                        ("fit_tolerance", "fit_tolerance_mm"), ("fairing", "fairing_weight"),
                        ("max_rmse", "max_rmse_mm"), ("corners", "n_corners"),
                        ("outline", "outline"), ("check_rms", "check_rms_mm"),
-                       ("check_max", "check_max_mm"), ("normal_towards", "normal_towards")):
+                       ("check_max", "check_max_mm"), ("normal_towards", "normal_towards"),
+                       ("sizing", "sizing"), ("fairing_criterion", "fairing_criterion")):
         value = getattr(args, attr, None)
         if value is not None:
             changes[name] = value

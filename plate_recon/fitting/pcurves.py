@@ -162,8 +162,10 @@ def fit_pcurves(chains_uv: Sequence[np.ndarray], holes_uv: Sequence[np.ndarray],
     for i, c in enumerate(chains):
         if c.shape[0] < 2:
             raise FitError(f"outline edge {i} has fewer than 2 points")
+    # GCV, not the four-sided path's leave-one-out (issue 10): a smooth edge through a missed
+    # corner must cut that corner for the rim offsets to show it (LOO follows the corner).
     curves, sigma2, lams = _fit_curves(chains, n_ctrl=[open_ctrl_count(len(c)) for c in chains],
-                                       fairing=fairing)
+                                       fairing=fairing, criterion="gcv")
     rel = _relative_of(curves, chains, lams, fairing)
     outer = tuple(PCurve(control_points=c.control_points[:, :2] / scale, knots=c.knots,
                          params=c.params, closed=False) for c in curves)

@@ -36,8 +36,8 @@ from plate_recon.lab.hulls import true_patch_samples
 from plate_recon.lab.labelled import labelled_chains
 from plate_recon.lab.synthetic import edge_uv, surface_normals
 
-__all__ = ["FaceDeviation", "FaceTruth", "TrueDeviation", "edge_inplane_floor", "face_deviation",
-           "face_loops", "polyline_offsets", "true_deviation"]
+__all__ = ["FaceDeviation", "FaceTruth", "TrueDeviation", "deviation_summary", "edge_inplane_floor",
+           "face_deviation", "face_loops", "polyline_offsets", "true_deviation"]
 
 #: Samples of each fitted boundary curve for the edge distances (the polyline's chord error
 #: on a 12 m edge bent at 2 m radius is 6e-4 mm).
@@ -96,6 +96,14 @@ def true_deviation(fit, plate, *, grid: int = 41) -> TrueDeviation:
     off = offsets[nearest, np.arange(edge_pts.shape[0])]
     n_true = surface_normals(plate.surface, uv_edge)
     n_true /= np.linalg.norm(n_true, axis=1, keepdims=True)
+    return deviation_summary(dev, off, n_true)
+
+
+def deviation_summary(dev: np.ndarray, off: np.ndarray, n_true: np.ndarray) -> TrueDeviation:
+    """:class:`TrueDeviation` from the ``(grid, grid)`` surface-sample distances ``dev``, the
+    ``(m, 3)`` offsets ``off`` of the true edge samples to the face's edge and the true unit
+    normals ``(m, 3)`` there (mm): the one summary of :func:`true_deviation` and of
+    :func:`plate_recon.lab.peer.face_true_deviation`."""
     normal = np.einsum("ij,ij->i", off, n_true)
     dist = np.linalg.norm(off, axis=1)
     inplane = np.sqrt(np.maximum(dist ** 2 - normal ** 2, 0.0))
