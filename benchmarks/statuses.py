@@ -317,20 +317,29 @@ def intro() -> list[str]:
         f"| `rim_loop` | longest step of the rim loop / spacing (and the loop must not cross "
         f"itself) | <= {lim.RIM_MAX_STEP_SPACINGS:g} | the loop jumps over part of the outline | "
         "review |",
-        f"| `corner_angles` | interior angles at the corners (deg) | {lim.CORNER_MIN_DEG:g} to "
-        f"{lim.CORNER_MAX_DEG:g} | a corner on a straight edge, or a spike | review |",
-        f"| `face_folds` | smallest area element of the face / its median | >= "
-        f"{lim.FACE_MIN_JACOBIAN:g} | a fold, or a pinched (180 deg) corner | review |",
-        f"| `face_turn` | largest angle of the face normal to its mean (deg) | <= "
-        f"{lim.FACE_MAX_TURN_DEG:g} | the face bends back on itself | review |",
+        f"| `corner_angles` | interior angles at the corners (deg); on a trimmed face a concave "
+        f"corner's exterior angle | {lim.CORNER_MIN_DEG:g} to {lim.CORNER_MAX_DEG:g} | a corner "
+        "on a straight edge, or a spike | review |",
+        f"| `face_folds` | smallest area element of the face / its median (on a trimmed face: "
+        f"inside its trim loops) | >= {lim.FACE_MIN_JACOBIAN:g} | a fold, or a pinched (180 deg) "
+        "corner | review |",
+        f"| `face_turn` | largest angle of the face normal to its mean (deg; trimmed: inside the "
+        f"loops) | <= {lim.FACE_MAX_TURN_DEG:g} | the face bends back on itself | review |",
+        f"| `rim_curves` (trimmed faces) | largest distance of an outline or hole-rim point's foot "
+        "point from its trim curve (`TrimmedSurfaceFit.rim_offsets`) | <= check_max_mm + "
+        f"{lim.EDGE_NOISE_FACTOR:g} x noise | the loop is not the one the points draw (a corner "
+        "missed: a smooth edge cuts a concave corner) | review |",
         "",
         "*noise*: the noise sigma the face's own smoother sees in its residuals "
         "(RSS / (n - trace H)), or where it has fewer than 3 residual degrees of freedom the "
         "points' RMS distance. *spacing*: median nearest-neighbour distance. The two checks that "
         "depend on how the face is bounded (`inside_margins`, `edge_deviation` in "
-        "`plate_recon/checks/measures.py`) dispatch on the fit's type, so a trimmed or "
-        "n-sided face can register its own; the others read only `poles`, `knots_u`, `knots_v`, "
-        "`uv` and the point distances, and take any number of corners and chains.",
+        "`plate_recon/checks/measures.py`) dispatch on the fit's type: a trimmed face's margins "
+        "are measured to its trim loops (in the near-isometric parameters of its flattening), "
+        "its edges are its outline curves matched to the chains by their corners, and its "
+        "leave-one-out errors come from the hat matrix of its whole-net fit (nothing held); the "
+        "others read only `poles`, `knots_u`, `knots_v`, `uv` and the point distances, and take "
+        "any number of corners and chains.",
         "",
         "## How the limits were set, and what they cannot see",
         "",

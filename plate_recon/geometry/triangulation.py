@@ -446,8 +446,9 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
 def _rim_gap(uv: np.ndarray, tris: np.ndarray) -> float:
     """Median length of the edges that bound a set of triangles (used by one triangle only)."""
     edges = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1)
-    unique, count = np.unique(edges, axis=0, return_counts=True)
-    rim = unique[count == 1]
+    key = edges[:, 0].astype(np.int64) * (int(edges.max()) + 1) + edges[:, 1]
+    _, first, count = np.unique(key, return_index=True, return_counts=True)
+    rim = edges[first[count == 1]]
     return float(np.median(np.linalg.norm(uv[rim[:, 0]] - uv[rim[:, 1]], axis=1)))
 
 
