@@ -70,6 +70,18 @@ def basis_matrices(t: np.ndarray, knots: np.ndarray, *, degree: int = DEGREE,
     last = int(np.nonzero(knots[1:] > knots[:-1])[0][-1])
     span = np.searchsorted(knots, t, side="right") - 1
     span = np.minimum(span, last)
+    n_ctrl = n_spans - degree
+    if t.size and degree >= 1 and span.min() >= degree and span.max() < n_ctrl:
+        # Only degree + 1 functions are non-zero on a span: evaluate those (The NURBS Book,
+        # A2.3, on all parameters at once) and place them; the dense recursion below does the
+        # same arithmetic on every function and is kept for knot vectors that are not clamped.
+        local = _span_basis(t, span, knots, degree, derivatives)
+        out = np.zeros((derivatives + 1, t.size, n_ctrl))
+        cols = span[:, None] - degree + np.arange(degree + 1)
+        rows = np.arange(t.size)[:, None]
+        for k in range(derivatives + 1):
+            out[k, rows, cols] = local[k].T
+        return out
     levels = [np.zeros((t.size, n_spans))]
     levels[0][np.arange(t.size), span] = 1.0
     inv_left, inv_right = _inverse_differences(knots.tobytes(), degree)
@@ -93,6 +105,55 @@ def basis_matrices(t: np.ndarray, knots: np.ndarray, *, degree: int = DEGREE,
         ders = new
         out.append(ders[degree])
     return np.stack(out)
+
+
+def _span_basis(t: np.ndarray, span: np.ndarray, knots: np.ndarray, p: int, nd: int) -> np.ndarray:
+    """``(nd + 1, p + 1, n)``: the ``p + 1`` basis functions non-zero on each parameter's span
+    (``N_{span-p..span, p}``) and their derivatives up to order ``nd`` (``nd`` above ``p`` are
+    zero), vectorised over the parameters. Every division is by a knot difference that holds
+    the span, so positive."""
+    n = t.size
+    left = np.empty((p + 1, n))
+    right = np.empty((p + 1, n))
+    ndu = np.empty((p + 1, p + 1, n))
+    ndu[0, 0] = 1.0
+    for j in range(1, p + 1):
+        left[j] = t - knots[span + 1 - j]
+        right[j] = knots[span + j] - t
+        saved = np.zeros(n)
+        for r in range(j):
+            ndu[j, r] = right[r + 1] + left[j - r]
+            temp = ndu[r, j - 1] / ndu[j, r]
+            ndu[r, j] = saved + right[r + 1] * temp
+            saved = left[j - r] * temp
+        ndu[j, j] = saved
+    ders = np.zeros((nd + 1, p + 1, n))
+    ders[0] = ndu[:, p]
+    a = np.zeros((2, p + 1, n))
+    for r in range(p + 1):
+        s1, s2 = 0, 1
+        a[0, 0] = 1.0
+        for k in range(1, min(nd, p) + 1):
+            d = np.zeros(n)
+            rk, pk = r - k, p - k
+            if r >= k:
+                a[s2, 0] = a[s1, 0] / ndu[pk + 1, rk]
+                d = a[s2, 0] * ndu[rk, pk]
+            j1 = 1 if rk >= -1 else -rk
+            j2 = k - 1 if r - 1 <= pk else p - r
+            for j in range(j1, j2 + 1):
+                a[s2, j] = (a[s1, j] - a[s1, j - 1]) / ndu[pk + 1, rk + j]
+                d = d + a[s2, j] * ndu[rk + j, pk]
+            if r <= pk:
+                a[s2, k] = -a[s1, k - 1] / ndu[pk + 1, r]
+                d = d + a[s2, k] * ndu[r, pk]
+            ders[k, r] = d
+            s1, s2 = s2, s1
+    factor = float(p)
+    for k in range(1, min(nd, p) + 1):
+        ders[k] *= factor
+        factor *= p - k
+    return ders
 
 
 @lru_cache(maxsize=64)
