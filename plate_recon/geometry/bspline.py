@@ -45,6 +45,11 @@ def greville_abscissae(knots: np.ndarray, *, degree: int = DEGREE) -> np.ndarray
     return knots[idx].mean(axis=1)
 
 
+#: From this many parameters on, :func:`basis_matrices` evaluates only the functions non-zero
+#: on each span (measured: slower below about 100 parameters, 2.7 x faster at 500).
+LOCAL_BASIS_MIN = 100
+
+
 def basis_matrices(t: np.ndarray, knots: np.ndarray, *, degree: int = DEGREE,
                    derivatives: int = 0) -> np.ndarray:
     """Dense B-spline basis values and derivatives at parameters ``t``.
@@ -71,10 +76,11 @@ def basis_matrices(t: np.ndarray, knots: np.ndarray, *, degree: int = DEGREE,
     span = np.searchsorted(knots, t, side="right") - 1
     span = np.minimum(span, last)
     n_ctrl = n_spans - degree
-    if t.size and degree >= 1 and span.min() >= degree and span.max() < n_ctrl:
+    if t.size >= LOCAL_BASIS_MIN and degree >= 1 and span.min() >= degree and span.max() < n_ctrl:
         # Only degree + 1 functions are non-zero on a span: evaluate those (The NURBS Book,
         # A2.3, on all parameters at once) and place them; the dense recursion below does the
-        # same arithmetic on every function and is kept for knot vectors that are not clamped.
+        # same arithmetic on every function, which is cheaper for a few parameters (fewer
+        # array operations) and serves knot vectors that are not clamped.
         local = _span_basis(t, span, knots, degree, derivatives)
         out = np.zeros((derivatives + 1, t.size, n_ctrl))
         cols = span[:, None] - degree + np.arange(degree + 1)
