@@ -285,8 +285,9 @@ def _cmd_reconstruct(args: argparse.Namespace) -> int:
         write_text_atomic(args.report, json.dumps(report, indent=1))
     s = report["surface"]
     print(f"{args.input}: {report['points']} points, "
-          f"{sum(1 for lab in report['labels'] if lab != 'interior')} on the boundary; "
-          f"surface {s['control_points'][0]}x{s['control_points'][1]} control points, "
+          f"{sum(1 for lab in report['labels'] if lab != 'interior')} on the boundary, "
+          f"{len(report['corners'])} corners, {len(report['holes'])} hole(s); "
+          f"{s['kind']} surface {s['control_points'][0]}x{s['control_points'][1]} control points, "
           f"RMS {s['rmse']:.3f} mm, max {s['max_error']:.3f} mm; status {result.status} "
           f"-> {', '.join(outputs)}")
     if result.status == "review":
