@@ -13,6 +13,8 @@ on any smooth plate, developable or not, whatever its outline (concave edges, ho
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.sparse
 import scipy.sparse.linalg
@@ -106,7 +108,10 @@ def lscm_uv(points: np.ndarray, tris: np.ndarray, *, start: np.ndarray) -> np.nd
     a_free = mat[:, free]
     rhs = -(mat[:, pinned] @ values)
     # normal equations: 2 (n - 2) unknowns at most ~1,000 for a plate, sparse and well posed
-    sol = scipy.sparse.linalg.spsolve((a_free.T @ a_free).tocsc(), a_free.T @ rhs)
+    with warnings.catch_warnings():
+        # a singular system (degenerate triangles) gives non-finite values, handled below
+        warnings.simplefilter("ignore", scipy.sparse.linalg.MatrixRankWarning)
+        sol = scipy.sparse.linalg.spsolve((a_free.T @ a_free).tocsc(), a_free.T @ rhs)
     uv = np.asarray(start, dtype=float).copy()
     flat = np.concatenate([uv[:, 0], uv[:, 1]])
     flat[free] = sol
