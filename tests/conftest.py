@@ -73,7 +73,7 @@ def lattice_outline_plate(corners, *, spacing: float = 650.0, shift=(0.0, 0.0),
 
     Returns ``(points (n, 3) mm, labels (n,) int8)``: 0 interior, 1 edge, 2 corner, 3 hole.
     """
-    from plate_recon.geometry.loops import points_in_polygon
+    from plate_recon.geometry.polygons import points_in_polygon
 
     corners = np.asarray(corners, dtype=float)
     pts, labels = [], []

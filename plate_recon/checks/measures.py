@@ -29,7 +29,7 @@ from plate_recon.fitting.surface import _interior_design
 from plate_recon.fitting.trimmed import face_uv_sample
 from plate_recon.geometry.bspline import surface_derivatives
 from plate_recon.geometry.frames import knn, local_frames, plate_frame
-from plate_recon.geometry.polygons import point_polyline_distances
+from plate_recon.geometry.polygons import point_polyline_distances, points_in_polygon
 
 __all__ = [
     "LeaveOneOut",
@@ -142,12 +142,18 @@ def inside_margins(fit, points: np.ndarray, uv: np.ndarray | None = None) -> np.
     raise TypeError(f"no inside test for a face of type {type(fit).__name__}")
 
 
-@inside_margins.register
-def _(fit: SurfaceFit, points: np.ndarray, uv: np.ndarray | None = None) -> np.ndarray:
+def _feet(fit, points: np.ndarray, uv: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """``(points (n, 3), uv (n, 2))``: the points and their foot-point parameters on the face
+    (projected when not given)."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     if uv is None:
         _, uv = surface_distances(fit, pts)
-    uv = np.asarray(uv, dtype=float)
+    return pts, np.asarray(uv, dtype=float)
+
+
+@inside_margins.register
+def _(fit: SurfaceFit, points: np.ndarray, uv: np.ndarray | None = None) -> np.ndarray:
+    pts, uv = _feet(fit, points, uv)
     d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
     lu = np.linalg.norm(d["Su"], axis=1)
     lv = np.linalg.norm(d["Sv"], axis=1)
@@ -177,10 +183,7 @@ def _(fit: TrimmedSurfaceFit, points: np.ndarray, uv: np.ndarray | None = None) 
     # The trim loops in mm-scaled parameters (the domain is a near-isometric flattening of
     # the plate, fit.lengths mm across): the distance of a foot point to the nearest loop,
     # positive inside the face, negative outside the outline or inside a hole.
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    if uv is None:
-        _, uv = surface_distances(fit, pts)
-    uv = np.asarray(uv, dtype=float)
+    pts, uv = _feet(fit, points, uv)
     scale = np.asarray(fit.lengths, dtype=float)
     dist = np.min([point_polyline_distances(uv * scale, loop * scale)
                    for loop in fit.loops_uv()], axis=0)
@@ -515,7 +518,7 @@ def widest_gaps(points: np.ndarray, loop: np.ndarray) -> float:
     except Exception:  # noqa: BLE001 - degenerate projection
         return 0.0
     a, b, c = (xy[tri.simplices[:, j]] for j in range(3))
-    inside = _inside_polygon((a + b + c) / 3.0, xy[loop])
+    inside = points_in_polygon((a + b + c) / 3.0, xy[loop])
     if not inside.any():
         return 0.0
     a, b, c = a[inside], b[inside], c[inside]
@@ -524,13 +527,3 @@ def widest_gaps(points: np.ndarray, loop: np.ndarray) -> float:
     radius = np.minimum(la * lb * lc / np.maximum(2.0 * area2, 1e-300),
                         0.5 * np.maximum.reduce([la, lb, lc]))
     return float(2.0 * np.percentile(radius, 90))
-
-
-def _inside_polygon(xy: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Even-odd rule: ``(m,) bool``, points ``(m, 2)`` inside the closed polygon ``(k, 2)``."""
-    a, b = poly, np.roll(poly, -1, axis=0)
-    x, y = xy[:, 0:1], xy[:, 1:2]
-    crosses = (a[:, 1] > y) != (b[:, 1] > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xs = a[:, 0] + (y - a[:, 1]) * (b[:, 0] - a[:, 0]) / (b[:, 1] - a[:, 1])
-    return (np.sum(crosses & (x < xs), axis=1) % 2) == 1

@@ -17,7 +17,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, Delaunay, QhullError
 
 from plate_recon.geometry.flatten import lscm_uv, pca_uv
-from plate_recon.geometry.polygons import points_in_polygon, signed_area
+from plate_recon.geometry.polygons import points_in_region, signed_area
 from plate_recon.geometry.triangulation import twice_signed_areas
 
 
@@ -29,10 +29,7 @@ def plate_triangles(proj: np.ndarray, outer: np.ndarray, holes: list[np.ndarray]
     except QhullError:
         return np.zeros((0, 3), dtype=int)
     cent = proj[tris].mean(axis=1)
-    keep = points_in_polygon(cent, proj[outer])
-    for h in holes:
-        keep &= ~points_in_polygon(cent, proj[h])
-    return tris[keep]
+    return tris[points_in_region(cent, proj[outer], [proj[h] for h in holes])]
 
 
 def min_area_rotation(uv: np.ndarray) -> np.ndarray:

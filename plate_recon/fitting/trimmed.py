@@ -54,6 +54,7 @@ from plate_recon.geometry.bspline import (
 from plate_recon.geometry.polygons import (
     crossing_pairs,
     points_in_polygon,
+    points_in_region,
     polygon_gap,
     signed_area,
 )
@@ -185,11 +186,8 @@ class TrimmedSurfaceFit(FittedSurface):
     def contains_uv(self, uv: np.ndarray) -> np.ndarray:
         """``(n,) bool``: which parameters ``(n, 2)`` lie inside the outline and outside every
         hole (the trimmed face's region in its parameter square)."""
-        loops = self.loops_uv()
-        inside = points_in_polygon(uv, loops[0])
-        for hole in loops[1:]:
-            inside &= ~points_in_polygon(uv, hole)
-        return inside
+        outline, *holes = self.loops_uv()
+        return points_in_region(uv, outline, holes)
 
     def occ_face(self):
         """The trimmed face as an OCCT ``TopoDS_Face`` (:func:`~.occ_trimmed.occ_trimmed_face`);
@@ -322,9 +320,7 @@ def _check_fold(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, outline_uv: n
     trimmed region."""
     g = (np.arange(FOLD_GRID) + 0.5) / FOLD_GRID
     uv = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
-    inside = points_in_polygon(uv, outline_uv)
-    for h in holes_uv:
-        inside &= ~points_in_polygon(uv, h)
+    inside = points_in_region(uv, outline_uv, holes_uv)
     uv = np.vstack([uv[inside], outline_uv])
     d = surface_derivatives(poles, ku, kv, uv)
     n = np.cross(d["Su"], d["Sv"])

@@ -34,19 +34,6 @@ def signed_area(uv: np.ndarray, loop: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
-def points_in_polygon(pts: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """``(m,) bool``: points ``(m, 2)`` strictly inside the polygon ``(q, 2)`` (even-odd rule;
-    points on its sides may go either way)."""
-    p0 = np.asarray(polygon, dtype=float)
-    p1 = np.roll(p0, -1, axis=0)
-    x, y = pts[:, 0, None], pts[:, 1, None]
-    crosses = (p0[None, :, 1] > y) != (p1[None, :, 1] > y)
-    dy = p1[:, 1] - p0[:, 1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xi = p0[None, :, 0] + (y - p0[None, :, 1]) * ((p1[:, 0] - p0[:, 0]) / dy)[None, :]
-    return np.sum(crosses & (x < xi), axis=1) % 2 == 1
-
-
 def loop_turning(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
     """``(k,)`` signed turning angle (rad) at every point of a counter-clockwise loop of
     ``(N, 2)`` points: positive where the loop turns left (a convex corner), ~0 on a straight

@@ -21,7 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .loops import loop_turning, points_in_polygon
+from .loops import loop_turning
+from .polygons import points_in_polygon
 
 #: A rim triangle cuts a concave corner off when its apex lies within this fraction of its rim
 #: edge's length of where the rim's neighbouring edges, extended, meet.

@@ -45,6 +45,15 @@ def points_in_polygon(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     return (hits % 2) == 1
 
 
+def points_in_region(points: np.ndarray, outer: np.ndarray, holes=()) -> np.ndarray:
+    """``(m,) bool``: which of ``points`` ``(m, 2)`` lie inside the polygon ``outer`` and
+    outside every polygon of ``holes`` (:func:`points_in_polygon` each)."""
+    inside = points_in_polygon(points, outer)
+    for hole in holes:
+        inside &= ~points_in_polygon(points, hole)
+    return inside
+
+
 def _segments(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     p = np.asarray(poly, dtype=float)
     return p, np.roll(p, -1, axis=0)

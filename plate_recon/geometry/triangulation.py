@@ -11,7 +11,8 @@ import numpy as np
 
 from plate_recon.errors import ClassificationError
 
-from .loops import loop_turning, points_in_polygon, signed_area
+from .loops import loop_turning, signed_area
+from .polygons import points_in_polygon
 
 
 def surface_triangles(

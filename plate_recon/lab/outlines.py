@@ -29,7 +29,7 @@ import numpy as np
 from scipy.spatial import Delaunay, cKDTree
 
 from ..errors import PlateReconError
-from ..geometry.polygons import points_in_polygon, signed_area
+from ..geometry.polygons import points_in_region, signed_area
 from ..labels import BOUNDARY, CORNER, HOLE, INTERIOR
 
 SurfaceFn = Callable[[np.ndarray], np.ndarray]
@@ -107,7 +107,7 @@ class OutlinePlate:
 
         g = np.linspace(0.0, 1.0, grid)
         uv = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
-        uv = uv[_inside_plate(uv, self.outline_uv, list(self.holes_uv))]
+        uv = uv[points_in_region(uv, self.outline_uv, list(self.holes_uv))]
         return FaceTruth(surface_points=self.surface(uv), outline=self.surface(self.outline_uv),
                          holes=tuple(self.surface(h) for h in self.holes_uv),
                          area_mm2=self.true_area)
@@ -244,20 +244,13 @@ def _true_area(surface: SurfaceFn, size: tuple[float, float], outline: np.ndarra
     loops = [outline, *holes]
     # Grid points closer than half a step to a loop would make slivers: leave them out.
     near = cKDTree(np.vstack(loops)).query(g)[0] < 0.5 * step
-    inside = _inside_plate(g[~near], outline, holes)
+    inside = points_in_region(g[~near], outline, holes)
     verts = np.vstack([g[~near][inside], *loops])
     tris = Delaunay(verts).simplices
-    tris = tris[_inside_plate(verts[tris].mean(axis=1), outline, holes)]
+    tris = tris[points_in_region(verts[tris].mean(axis=1), outline, holes)]
     xyz = surface(verts / scale)
     a, b, c = xyz[tris[:, 0]], xyz[tris[:, 1]], xyz[tris[:, 2]]
     return float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
-
-
-def _inside_plate(xy: np.ndarray, outline: np.ndarray, holes: list[np.ndarray]) -> np.ndarray:
-    keep = points_in_polygon(xy, outline)
-    for h in holes:
-        keep[keep] &= ~points_in_polygon(xy[keep], h)
-    return keep
 
 
 def outline_plate(rng: np.random.Generator | int | None, *, kind: str, surface: SurfaceFn,
@@ -309,7 +302,7 @@ def outline_plate(rng: np.random.Generator | int | None, *, kind: str, surface: 
     gy = np.arange(lo[1] + 0.5 * d, hi[1], d)
     g = np.stack(np.meshgrid(gx, gy, indexing="ij"), axis=-1).reshape(-1, 2)
     g = g + rng.uniform(-0.2, 0.2, g.shape) * d
-    g = g[_inside_plate(g, outline, holes_dense)]
+    g = g[points_in_region(g, outline, holes_dense)]
     if len(g):
         g = g[cKDTree(np.vstack([outline, *holes_dense])).query(g)[0] > 0.45 * d]
     xy = np.vstack([loop_xy, *hole_xy, g])
