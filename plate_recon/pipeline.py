@@ -468,12 +468,13 @@ def _fit_face(cls: Classification, config: ReconConfig) -> tuple[SurfaceFit, np.
     from .fitting import fit_coons_surface, fit_trimmed_surface, orient_fit
 
     local = cls.dedup.points - cls.origin
+    trimmed = _use_trimmed(cls, config)
     chains = list(cls.ordering.chains)
-    holes = list(cls.ordering.holes) if _use_trimmed(cls, config) else []
+    holes = list(cls.ordering.holes) if trimmed else []
     rim = np.concatenate(chains + holes)
     interior_u = np.flatnonzero(~np.isin(np.arange(len(local)), rim))
     chains_xyz = [local[c] for c in chains]
-    if _use_trimmed(cls, config):
+    if trimmed:
         fit = fit_trimmed_surface(chains_xyz, [local[h] for h in holes], local[interior_u],
                                   config=config)
     else:
