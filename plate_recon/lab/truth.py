@@ -201,13 +201,11 @@ def face_loops(fit) -> list[np.ndarray]:
     """The loops of a fitted face as closed 3-D polylines (first point not repeated): a
     trimmed fit's outline and holes, or a four-sided fit's four boundary iso-curves."""
     from plate_recon.fitting import TrimmedSurfaceFit, trimmed_outline
+    from plate_recon.fitting.trimmed import face_edge_curves
 
     if isinstance(fit, TrimmedSurfaceFit):
         return trimmed_outline(fit)
-    t = np.linspace(0.0, 1.0, CURVE_SAMPLES)[:-1]
-    z, o = np.zeros_like(t), np.ones_like(t)
-    return [np.vstack([fit.evaluate(np.stack(c, 1))
-                       for c in ((t, z), (o, t), (1 - t, o), (z, 1 - t))])]
+    return [np.vstack([edge[:-1] for edge in face_edge_curves(fit, CURVE_SAMPLES)])]
 
 
 def face_deviation(fit, face, truth: FaceTruth) -> FaceDeviation:
