@@ -37,7 +37,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from trimmed import analytic_plates, hull_plates, independent_plates  # noqa: E402
+from trimmed import (  # noqa: E402
+    analytic_plates,
+    hull_plates,
+    independent_plates,
+    write_between_markers,
+)
 
 from plate_recon.errors import CheckError, PlateReconError  # noqa: E402
 from plate_recon.lab.truth import face_deviation  # noqa: E402
@@ -175,14 +180,7 @@ def main(argv: list[str] | None = None) -> int:
                      time.perf_counter() - t0)
     print(block)
     if args.markdown is not None:
-        from plate_recon.io import write_text_atomic
-
-        text = args.markdown.read_text() if args.markdown.exists() else ""
-        if START in text and END in text:
-            text = text[:text.index(START)] + block.rstrip("\n") + text[text.index(END) + len(END):]
-        else:
-            text = (text.rstrip("\n") + "\n\n" if text else "") + block
-        write_text_atomic(args.markdown, text)
+        write_between_markers(args.markdown, block, start=START, end=END)
     return 0
 
 

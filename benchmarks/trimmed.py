@@ -275,12 +275,14 @@ def markdown(rows: list[Row], args, wall: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_between_markers(path: Path, block: str) -> None:
+def write_between_markers(path: Path, block: str, *, start: str = START, end: str = END) -> None:
+    """Replace the part of ``path`` from ``start`` to ``end`` (both in ``block``) by ``block``,
+    or append ``block`` when the file has no such part (atomically)."""
     from plate_recon.io import write_text_atomic
 
     text = path.read_text() if path.exists() else ""
-    if START in text and END in text:
-        text = text[:text.index(START)] + block.rstrip("\n") + text[text.index(END) + len(END):]
+    if start in text and end in text:
+        text = text[:text.index(start)] + block.rstrip("\n") + text[text.index(end) + len(end):]
     else:
         text = (text.rstrip("\n") + "\n\n" if text else "") + block
     write_text_atomic(path, text)
