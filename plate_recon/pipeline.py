@@ -161,7 +161,7 @@ class ReconstructionResult(Classification):
             return float(self.surface.area)
         from .fitting.surface import patch_area
 
-        return patch_area(self.surface)
+        return patch_area(self.surface, gauss=6)
 
     @property
     def rmse(self) -> float:

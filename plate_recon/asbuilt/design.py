@@ -29,11 +29,12 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import DesignError, ExportError
+from ..fitting.surface import patch_area
 from ..geometry.bspline import basis_matrices, surface_grid
 from ..geometry.frames import principal_frame
 
 __all__ = ["DESIGN_SUFFIXES", "Design", "DesignFace", "Outline", "Projection", "check_units",
-           "read_design", "surface_area"]
+           "read_design"]
 
 DESIGN_SUFFIXES = (".step", ".stp", ".igs", ".iges")
 #: IGES global section, parameter 14 (units flag) -> unit; flag 3 names the unit in
@@ -452,7 +453,7 @@ class DesignFace:
     @cached_property
     def area_mm2(self) -> float:
         if self.natural:
-            return surface_area(self.surface)
+            return patch_area(self.surface)
         from OCP.BRepGProp import BRepGProp
         from OCP.GProp import GProp_GProps
 
@@ -521,29 +522,6 @@ class DesignFace:
             raise DesignError(f"{self.where}: the face's outer wire has no edge")
         starts = np.cumsum([0] + [len(p) for p in parts[:-1]])
         return np.clip(np.vstack(parts), 0.0, 1.0), starts
-
-
-def surface_area(surface) -> float:
-    """Area (mm^2) of a B-spline surface (``poles``, ``knots_u``, ``knots_v``, ``degree``) by
-    Gauss-Legendre quadrature, ``degree + 1`` points per knot span and direction (on a plate
-    the integrand |Su x Sv| is nearly polynomial: relative error below 1e-9)."""
-    degree = int(getattr(surface, "degree", 3))
-    x, w = np.polynomial.legendre.leggauss(degree + 1)
-
-    def nodes(knots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        b = np.unique(knots)
-        lo, hi = b[:-1, None], b[1:, None]
-        return ((0.5 * (hi - lo) * x + 0.5 * (hi + lo)).ravel(), (0.5 * (hi - lo) * w).ravel())
-
-    tu, wu = nodes(np.asarray(surface.knots_u, dtype=float))
-    tv, wv = nodes(np.asarray(surface.knots_v, dtype=float))
-    bu = basis_matrices(tu, surface.knots_u, degree=degree, derivatives=1)
-    bv = basis_matrices(tv, surface.knots_v, degree=degree, derivatives=1)
-    poles = np.asarray(surface.poles, dtype=float)
-    su = np.einsum("ai,ijk,bj->abk", bu[1], poles, bv[0], optimize=True)
-    sv = np.einsum("ai,ijk,bj->abk", bu[0], poles, bv[1], optimize=True)
-    jac = np.linalg.norm(np.cross(su, sv), axis=2)
-    return float(np.sum(jac * np.outer(wu, wv)))
 
 
 def _corner_samples(pts: np.ndarray, vertex_idx: np.ndarray, spacing: float) -> np.ndarray | None:

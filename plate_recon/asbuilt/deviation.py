@@ -7,7 +7,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .design import DesignFace, surface_area
+from ..fitting.surface import patch_area
+from .design import DesignFace
 
 __all__ = ["FaceDifference", "face_difference"]
 
@@ -85,7 +86,7 @@ def face_difference(reconstruction, rotation: np.ndarray, translation: np.ndarra
     along = np.einsum("ij,ij->i", offset, normal)
     inplane = np.sqrt(np.maximum(dist**2 - along**2, 0.0))
     per_edge = dist.reshape(len(edges), EDGE_SAMPLES).max(axis=1)
-    area = placed.area if isinstance(placed, TrimmedSurfaceFit) else surface_area(placed)
+    area = placed.area if isinstance(placed, TrimmedSurfaceFit) else patch_area(placed)
 
     def rms(a: np.ndarray) -> float:
         return float(np.sqrt(np.mean(a**2)))

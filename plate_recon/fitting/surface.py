@@ -120,22 +120,25 @@ def _interior_design(uv: np.ndarray, ku: np.ndarray, kv: np.ndarray, nu: int,
     return full, inner, ~inner
 
 
-def patch_area(fit: SurfaceFit, *, gauss: int = 6) -> float:
-    """Area of the whole parameter square of a four-sided face, mm^2: ``|Su x Sv|`` integrated
-    by ``gauss``-point Gauss-Legendre quadrature on every knot span (smooth there)."""
-    from plate_recon.geometry.bspline import surface_derivatives
-
-    x, w = np.polynomial.legendre.leggauss(gauss)
+def patch_area(surface, *, gauss: int | None = None) -> float:
+    """Area (mm^2) of the whole parameter square of a B-spline surface (``poles``,
+    ``knots_u``, ``knots_v``, ``degree``): ``|Su x Sv|`` by ``gauss``-point Gauss-Legendre
+    quadrature per knot span and direction (default ``degree + 1``; on a plate the integrand is
+    nearly polynomial: relative error below 1e-9)."""
+    degree = int(getattr(surface, "degree", DEGREE))
+    x, w = np.polynomial.legendre.leggauss(degree + 1 if gauss is None else gauss)
 
     def nodes(knots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        k = np.unique(knots)
-        a, b = k[:-1, None], k[1:, None]
-        t = (a + b) / 2 + (b - a) / 2 * x
-        return t.ravel(), ((b - a) / 2 * w).ravel()
+        b = np.unique(knots)
+        lo, hi = b[:-1, None], b[1:, None]
+        return ((0.5 * (hi - lo) * x + 0.5 * (hi + lo)).ravel(), (0.5 * (hi - lo) * w).ravel())
 
-    tu, wu = nodes(fit.knots_u)
-    tv, wv = nodes(fit.knots_v)
-    uv = np.stack(np.meshgrid(tu, tv, indexing="ij"), axis=-1).reshape(-1, 2)
-    d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
-    jac = np.linalg.norm(np.cross(d["Su"], d["Sv"]), axis=1)
-    return float(jac @ np.outer(wu, wv).ravel())
+    tu, wu = nodes(np.asarray(surface.knots_u, dtype=float))
+    tv, wv = nodes(np.asarray(surface.knots_v, dtype=float))
+    bu = basis_matrices(tu, surface.knots_u, degree=degree, derivatives=1)
+    bv = basis_matrices(tv, surface.knots_v, degree=degree, derivatives=1)
+    poles = np.asarray(surface.poles, dtype=float)
+    su = np.einsum("ai,ijk,bj->abk", bu[1], poles, bv[0], optimize=True)
+    sv = np.einsum("ai,ijk,bj->abk", bu[0], poles, bv[1], optimize=True)
+    jac = np.linalg.norm(np.cross(su, sv), axis=2)
+    return float(np.sum(jac * np.outer(wu, wv)))
