@@ -70,7 +70,9 @@ class _PenalisedLstsq:
         mu = 1e-2 * self.scale
         k_mat = ata + mu * g + (1e-12 * tr_a / p if tr_a > 0 else 1e-12) * np.eye(p)
         try:
-            th, self.t = scipy.linalg.eigh(ata, k_mat)
+            # Divide and conquer (LAPACK sygvd): about twice as fast as the default sygv on
+            # nets of 100-250 control points.
+            th, self.t = scipy.linalg.eigh(ata, k_mat, driver="gvd")
         except np.linalg.LinAlgError as exc:
             raise FitError(f"the penalised least-squares system is singular: {exc}") from exc
         self.th = np.clip(th, 0.0, 1.0)

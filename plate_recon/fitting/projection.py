@@ -10,6 +10,9 @@ from plate_recon.geometry.bspline import surface_derivatives, surface_grid, surf
 
 from .surface import SurfaceFit
 
+#: A Newton step that moves the foot point less than this (mm) is the last one.
+PROJECT_TOL_MM = 1e-7
+
 
 def _project(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, points: np.ndarray,
              uv0: np.ndarray | None = None, *, iterations: int = 30) -> np.ndarray:
@@ -19,7 +22,8 @@ def _project(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, points: np.ndarr
     vectorised, bound-constrained Newton iteration on ``|S(u,v) - p|^2 / 2`` with the full
     Hessian where it is positive definite, Gauss-Newton elsewhere, a coordinate fixed while
     it sits on a domain edge and the gradient pushes outward, and step halving when the
-    distance does not decrease.
+    distance does not decrease. The derivatives evaluated at an accepted step serve the next
+    Newton step (one surface evaluation a round, not two).
     """
     n = points.shape[0]
     if n == 0:
@@ -33,28 +37,29 @@ def _project(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, points: np.ndarr
         uv = guv[idx]
     else:
         uv = np.clip(np.asarray(uv0, dtype=float).copy(), 0.0, 1.0)
+    d = surface_derivatives(poles, ku, kv, uv)          # kept for every point's current uv
     active = np.ones(n, dtype=bool)
+    tiny = 1e-300
     for _ in range(iterations):
         ids = np.nonzero(active)[0]
         if ids.size == 0:
             break
-        d = surface_derivatives(poles, ku, kv, uv[ids])
-        r = d["S"] - points[ids]
-        su, sv = d["Su"], d["Sv"]
+        p = points[ids]
+        r = d["S"][ids] - p
+        su, sv = d["Su"][ids], d["Sv"][ids]
         grad = np.stack([np.einsum("ij,ij->i", su, r), np.einsum("ij,ij->i", sv, r)], axis=1)
         a = np.einsum("ij,ij->i", su, su)
         b = np.einsum("ij,ij->i", su, sv)
         c = np.einsum("ij,ij->i", sv, sv)
-        ha = a + np.einsum("ij,ij->i", d["Suu"], r)
-        hb = b + np.einsum("ij,ij->i", d["Suv"], r)
-        hc = c + np.einsum("ij,ij->i", d["Svv"], r)
+        ha = a + np.einsum("ij,ij->i", d["Suu"][ids], r)
+        hb = b + np.einsum("ij,ij->i", d["Suv"][ids], r)
+        hc = c + np.einsum("ij,ij->i", d["Svv"][ids], r)
         full_ok = (ha > 0) & (ha * hc - hb * hb > 0)
         ha, hb, hc = np.where(full_ok, ha, a), np.where(full_ok, hb, b), np.where(full_ok, hc, c)
         # Coordinates held on an edge: at 0 with grad > 0 or at 1 with grad < 0.
         cur = uv[ids]
         hold = ((cur <= 0.0) & (grad > 0)) | ((cur >= 1.0) & (grad < 0))
         det = ha * hc - hb * hb
-        tiny = 1e-300
         step = np.empty_like(grad)
         step[:, 0] = -(hc * grad[:, 0] - hb * grad[:, 1]) / np.where(np.abs(det) > tiny, det, 1)
         step[:, 1] = -(ha * grad[:, 1] - hb * grad[:, 0]) / np.where(np.abs(det) > tiny, det, 1)
@@ -64,24 +69,57 @@ def _project(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, points: np.ndarr
         step[only_v, 1] = -grad[only_v, 1] / np.where(hc[only_v] > tiny, hc[only_v], 1)
         step[only_u, 1] = 0.0
         step[only_u, 0] = -grad[only_u, 0] / np.where(ha[only_u] > tiny, ha[only_u], 1)
-        both = hold[:, 0] & hold[:, 1]
-        step[both] = 0.0
-        step = np.clip(step, -0.5, 0.5)
-        f0 = np.einsum("ij,ij->i", r, r)
-        scale = np.ones(ids.size)
-        new = np.clip(cur + step, 0.0, 1.0)
-        for _halve in range(6):
-            rn = surface_points(poles, ku, kv, new) - points[ids]
-            worse = np.einsum("ij,ij->i", rn, rn) > f0 * (1 + 1e-12) + 1e-24
-            if not worse.any():
+        step[hold[:, 0] & hold[:, 1]] = 0.0
+        step = np.clip(cur + np.clip(step, -0.5, 0.5), 0.0, 1.0) - cur
+        # A step that moves the foot point less than PROJECT_TOL_MM is the last one: taken
+        # without a look at the distance (it would only compare rounding, and start step
+        # halving on it). The foot point stays accurate to about the square of it: the
+        # leave-one-out check divides the distances of an interpolating fit (1e-9 mm) by
+        # 1 - leverage, so a foot point left 1e-7 mm off along the face would show there.
+        shift = su * step[:, :1] + sv * step[:, 1:]
+        done = np.einsum("ij,ij->i", shift, shift) < PROJECT_TOL_MM ** 2
+        if done.any():
+            uv[ids[done]] = cur[done] + step[done]
+            active[ids[done]] = False
+            keep_on = ~done
+            ids, p, r, cur, step = ids[keep_on], p[keep_on], r[keep_on], cur[keep_on], step[keep_on]
+            if ids.size == 0:
                 break
-            scale[worse] *= 0.5
-            new[worse] = np.clip(cur[worse] + scale[worse, None] * step[worse], 0.0, 1.0)
-        worse_final = np.einsum("ij,ij->i", rn, rn) > f0 * (1 + 1e-12) + 1e-24
-        new[worse_final] = cur[worse_final]
+        limit = np.einsum("ij,ij->i", r, r) * (1 + 1e-12) + 1e-24
+        new = cur + step
+        dn = surface_derivatives(poles, ku, kv, new)
+        rn = dn["S"] - p
+        worse = np.flatnonzero(np.einsum("ij,ij->i", rn, rn) > limit)
+        if worse.size:
+            # Halve the steps that did not decrease the distance, up to 5 times; what still
+            # does not decrease keeps its parameters and stops.
+            scale = np.ones(ids.size)
+            halved, failed = worse, worse
+            for _halve in range(5):
+                scale[failed] *= 0.5
+                new[failed] = np.clip(cur[failed] + scale[failed, None] * step[failed], 0.0, 1.0)
+                rf = surface_points(poles, ku, kv, new[failed]) - p[failed]
+                failed = failed[np.einsum("ij,ij->i", rf, rf) > limit[failed]]
+                if not failed.size:
+                    break
+            new[failed] = cur[failed]
+            again = np.setdiff1d(halved, failed)
+            if again.size:
+                da = surface_derivatives(poles, ku, kv, new[again])
+                for key in dn:
+                    dn[key][again] = da[key]
+            keep = np.ones(ids.size, dtype=bool)
+            keep[failed] = False
+        else:
+            failed = worse
+            keep = slice(None)
+        for key in d:
+            d[key][ids[keep]] = dn[key][keep]
         moved = np.abs(new - cur).max(axis=1)
         uv[ids] = new
-        active[ids[(moved < 1e-13) | worse_final]] = False
+        stop = moved < 1e-13
+        stop[failed] = True
+        active[ids[stop]] = False
     return uv
 
 
@@ -157,8 +195,17 @@ def _project_on_edges(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, points:
         gauss = np.einsum("ij,ij->i", tan, tan)
         hess = gauss + np.einsum("ij,ij->i", curv, r)
         hess = np.where(hess > 0, hess, gauss)
-        step = np.clip(-grad / np.where(hess > tiny, hess, 1.0), -0.5, 0.5)
         cur = s[ids]
+        step = np.clip(cur + np.clip(-grad / np.where(hess > tiny, hess, 1.0), -0.5, 0.5),
+                       0.0, 1.0) - cur
+        done = gauss * step ** 2 < PROJECT_TOL_MM ** 2       # the last step, as in _project
+        if done.any():
+            s[ids[done]] = cur[done] + step[done]
+            active[ids[done]] = False
+            keep_on = ~done
+            ids, cur, step, r = ids[keep_on], cur[keep_on], step[keep_on], r[keep_on]
+            if ids.size == 0:
+                break
         f0 = np.einsum("ij,ij->i", r, r)
         scale = np.ones(ids.size)
         new = np.clip(cur + step, 0.0, 1.0)

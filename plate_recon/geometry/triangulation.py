@@ -405,14 +405,19 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     sizes = np.bincount(region[alive], minlength=m)
     # regions of several triangles, largest first, each taking in its ears
     taken = np.zeros(m, dtype=bool)
-    candidates = [r for r in np.unique(region[alive & ~reaches[region]]) if sizes[r] >= 2]
     plate_spacing = float(np.median(spacing[np.unique(tris[alive])]))
+    # A region too small to be a hole that may not grow either is no candidate: on a densely
+    # gridded plate every cell split by its diagonal is such a region (hundreds a plate).
+    region_gap = _region_rim_gaps(lengths, nbrs, region, alive, m)
+    candidates = [r for r in np.unique(region[alive & ~reaches[region]])
+                  if sizes[r] >= HOLE_MIN_POINTS - 2
+                  or (sizes[r] >= 2 and region_gap[r] <= HOLE_SEED_SPACING * plate_spacing)]
     for r in sorted(candidates, key=lambda r: -sizes[r]):
         comp = np.flatnonzero(alive & (region == r))
         if taken[comp].any():
             continue
         seed = len(comp)
-        if seed >= HOLE_MIN_POINTS - 2 or _rim_gap(uv, tris[comp]) <= HOLE_SEED_SPACING * plate_spacing:
+        if seed >= HOLE_MIN_POINTS - 2 or region_gap[r] <= HOLE_SEED_SPACING * plate_spacing:
             # only a seed ringed more densely than the plate grows (not every grid cell)
             comp = _grow_ears(uv, tris, nbrs, alive, comp, taken)
         grown = len(comp) > seed
@@ -444,13 +449,26 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     return holes
 
 
-def _rim_gap(uv: np.ndarray, tris: np.ndarray) -> float:
-    """Median length of the edges that bound a set of triangles (used by one triangle only)."""
-    edges = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1)
-    key = edges[:, 0].astype(np.int64) * (int(edges.max()) + 1) + edges[:, 1]
-    _, first, count = np.unique(key, return_index=True, return_counts=True)
-    rim = edges[first[count == 1]]
-    return float(np.median(np.linalg.norm(uv[rim[:, 0]] - uv[rim[:, 1]], axis=1)))
+def _region_rim_gaps(lengths: np.ndarray, nbrs: np.ndarray, region: np.ndarray,
+                     alive: np.ndarray, m: int) -> np.ndarray:
+    """``(m,)`` median length of the edges that bound each region's alive triangles (an edge
+    with no alive triangle of the same region beyond it), by region label; NaN for a region
+    without alive triangles."""
+    safe = np.where(nbrs >= 0, nbrs, 0)
+    own = region[:, None]
+    bound = alive[:, None] & ~((nbrs >= 0) & alive[safe] & (region[safe] == own))
+    labels = np.broadcast_to(own, nbrs.shape)[bound]
+    values = lengths[bound]
+    order = np.lexsort((values, labels))
+    labels, values = labels[order], values[order]
+    gaps = np.full(m, np.nan)
+    if not labels.size:
+        return gaps
+    first = np.flatnonzero(np.r_[True, labels[1:] != labels[:-1]])
+    count = np.diff(np.r_[first, labels.size])
+    lo, hi = first + (count - 1) // 2, first + count // 2
+    gaps[labels[first]] = 0.5 * (values[lo] + values[hi])
+    return gaps
 
 
 def _grow_ears(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
