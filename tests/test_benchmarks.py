@@ -69,6 +69,22 @@ def test_compare_benchmark_writes_its_section(tmp_path, capsys):
     cells = [c.strip() for c in row.split("|")[1:-1]]
     assert cells[1] == "2" and cells[2] == "0" and cells[3] == "2/2 (100 %)"
     assert float(cells[4]) < 0.35                              # median RMS error, mm
+
+
+def test_compare_benchmark_reports_the_batch_command_per_plate():
+    """The batch command's row: wall time over plates (start-up included) against 0.5 s."""
+    compare = _load("compare")
+    timing = [(150, "ok", 0.4, 0.4), (300, "ok", 0.6, 0.6)]
+    fast = compare.BatchRun(plates=2, workers=2, exit_code=0, wall=0.9, summary="2 converted")
+    slow = compare.BatchRun(plates=2, workers=2, exit_code=0, wall=1.2, summary="2 converted")
+    for run, per_plate, verdict in ((fast, "0.450", "met"), (slow, "0.600", "not met")):
+        text = compare.markdown([], timing, seed=1, n_pairs=2, command="c", load=(0, 0, 0),
+                                picture=None, batch_run=run)
+        row = next(line for line in text.splitlines() if line.startswith("| 2 | 2 | 0 |"))
+        assert [c.strip() for c in row.split("|")[4:7]] == [f"{run.wall:.1f}", per_plate, verdict]
+        assert "Its last line: `2 converted`" in text
+
+
 def test_statuses_benchmark_measures_faces_against_truth_files(tmp_path):
     """A plate whose truth file matches its points is a right face; the same points with a
     truth 30 mm away are a wrong face reported ok, and the table says so."""

@@ -183,3 +183,33 @@ def test_notch_measured_only_at_its_four_corners_is_opened():
     notch = [rim.index((1500.0, 0.0)), len(rim), len(rim) + 1, rim.index((2000.0, 0.0))]
     assert set(notch) <= set(mesh.outer.tolist())
     assert len(mesh.outer) == len(rim) + 2
+
+
+def test_region_rim_gaps_is_the_median_bounding_edge_of_each_region():
+    """The vectorised per-region median equals the median of the edges used by one triangle
+    of the region only, found edge by edge."""
+    from scipy.spatial import Delaunay
+
+    from plate_recon.geometry.triangulation import _edge_lengths, _region_rim_gaps
+
+    rng = np.random.default_rng(7)
+    uv = rng.uniform(0.0, 100.0, (60, 2))
+    tri = Delaunay(uv)
+    tris, nbrs = tri.simplices, tri.neighbors
+    m = len(tris)
+    region = rng.integers(0, 12, m)
+    alive = rng.random(m) > 0.2
+    gaps = _region_rim_gaps(_edge_lengths(uv, tris), nbrs, region, alive, m)
+    for r in range(12):
+        members = np.flatnonzero(alive & (region == r))
+        if not members.size:
+            assert np.isnan(gaps[r])
+            continue
+        count: dict[tuple[int, int], int] = {}
+        for t in tris[members]:
+            for j in range(3):
+                edge = tuple(sorted((int(t[j]), int(t[(j + 1) % 3]))))
+                count[edge] = count.get(edge, 0) + 1
+        lengths = [np.linalg.norm(uv[a] - uv[b]) for (a, b), k in count.items() if k == 1]
+        assert gaps[r] == pytest.approx(np.median(lengths), rel=1e-12)
+    assert np.isnan(gaps[12:]).all()
