@@ -9,7 +9,6 @@ trimmed face can register its own. Lengths in mm.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from functools import singledispatch
 
 import numpy as np
@@ -20,12 +19,7 @@ from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from scipy.spatial import Delaunay, cKDTree
 
 from plate_recon.fitting import SurfaceFit, TrimmedSurfaceFit, surface_distances
-from plate_recon.fitting.fairing import (
-    FAIRING_FLOOR_REL,
-    hat_diagonal,
-    surface_fairing_matrix,
-)
-from plate_recon.fitting.surface import _interior_design
+from plate_recon.fitting.loo import LeaveOneOut, interior_loo
 from plate_recon.fitting.trimmed import face_uv_sample
 from plate_recon.geometry.bspline import surface_derivatives
 from plate_recon.geometry.frames import knn, local_frames, plate_frame
@@ -263,91 +257,7 @@ def _is_simple(xy: np.ndarray) -> bool:
 
 # ------------------------------------------------------------------ error between points
 
-
-#: Leverage is capped here only to keep ``1 / (1 - h)`` finite: with any fairing the
-#: leverage of a point is below 1, and ``r / (1 - h)`` of a point the fit nearly
-#: interpolates is still its exact leave-one-out error (both factors are accurate).
-LOO_MAX_LEVERAGE = 1.0 - 1e-9
-
-
-@dataclass(frozen=True)
-class LeaveOneOut:
-    """Closed-form leave-one-out errors of a face's points (mm).
-
-    Attributes:
-        errors: ``(n,)`` how far the face, fitted without point ``k``, would pass from it.
-        leverage: ``(n,)`` the points' hat-matrix diagonal.
-        noise: the noise (standard deviation, mm, per coordinate) the same smoother sees in
-            its residuals, ``sqrt(RSS / (n - trace H))``; None when the smoother has fewer
-            than 3 residual degrees of freedom (it cannot tell noise from shape).
-    """
-
-    errors: np.ndarray
-    leverage: np.ndarray
-    noise: float | None
-
-    def rms(self) -> float:
-        return float(np.sqrt(np.mean(self.errors ** 2))) if self.errors.size else 0.0
-
-    def max(self) -> float:
-        return float(np.max(np.abs(self.errors))) if self.errors.size else 0.0
-
-
-def _loo(residuals: np.ndarray, leverage: np.ndarray, dims: int) -> LeaveOneOut:
-    h = np.minimum(leverage, LOO_MAX_LEVERAGE)
-    norm = np.linalg.norm(residuals.reshape(len(h), -1), axis=1)
-    slack = len(h) - float(np.sum(leverage))
-    noise = float(np.sqrt(np.sum(norm ** 2) / (dims * slack))) if slack >= 3 else None
-    return LeaveOneOut(errors=norm / (1.0 - h), leverage=h, noise=noise)
-
-
-def _mid_lengths(fit) -> tuple[float, float]:
-    """Lengths (mm) of the face's iso-lines ``v = 0.5`` and ``u = 0.5``."""
-    t = np.linspace(0.0, 1.0, 17)
-    half = np.full_like(t, 0.5)
-    along_u = fit.evaluate(np.column_stack([t, half]))
-    along_v = fit.evaluate(np.column_stack([half, t]))
-    return (float(np.linalg.norm(np.diff(along_u, axis=0), axis=1).sum()),
-            float(np.linalg.norm(np.diff(along_v, axis=0), axis=1).sum()))
-
-
-def interior_loo(fit) -> LeaveOneOut:
-    """Leave-one-out errors of the interior points along the face normal.
-
-    The face is, about its converged state, the penalised least squares of its interior
-    points with the boundary rows held (the paper's eq. 10-15 and this fit's own jerk
-    fairing at its relative weight ``fit.fairing_weight``): with the points' parameters
-    ``fit.uv`` the hat matrix ``H`` of that smoother gives the exact leave-one-out error
-    ``d_k / (1 - H_kk)`` of each interior point from its distance ``d_k``.
-    """
-    if isinstance(fit, TrimmedSurfaceFit):
-        return _trimmed_interior_loo(fit)
-    nb = fit.n_boundary
-    uv, d = fit.uv[nb:], fit.distances[nb:]
-    if len(d) == 0:
-        return LeaveOneOut(np.zeros(0), np.zeros(0), None)
-    nu, nv = fit.poles.shape[:2]
-    full, inner, _ = _interior_design(uv, fit.knots_u, fit.knots_v, nu, nv)
-    g = surface_fairing_matrix(nu, nv, lengths=_mid_lengths(fit), dense=True)
-    g_in = g[np.ix_(inner, inner)]
-    rel = fit.fairing_weight if fit.fairing_weight > 0 else FAIRING_FLOOR_REL
-    return _loo(d, hat_diagonal(full[:, inner], g_in, rel), 1)
-
-
-def _trimmed_interior_loo(fit: TrimmedSurfaceFit) -> LeaveOneOut:
-    """:func:`interior_loo` of a trimmed face: its net is the penalised least squares of ALL
-    its points (rims and interior, nothing held), so the hat matrix is that of the whole
-    fit; the errors are those of the interior points."""
-    start = fit.n_outline + sum(fit.hole_sizes)
-    if len(fit.distances) <= start:
-        return LeaveOneOut(np.zeros(0), np.zeros(0), None)
-    nu, nv = fit.poles.shape[:2]
-    full = _interior_design(np.asarray(fit.uv, dtype=float), fit.knots_u, fit.knots_v, nu, nv)[0]
-    g = surface_fairing_matrix(nu, nv, lengths=tuple(fit.lengths), dense=True)
-    rel = fit.fairing_weight if fit.fairing_weight > 0 else FAIRING_FLOOR_REL
-    h = hat_diagonal(full, g, rel)
-    loo = _loo(np.asarray(fit.distances, dtype=float), h, 1)
-    return LeaveOneOut(errors=loo.errors[start:], leverage=loo.leverage[start:], noise=loo.noise)
+# (the leave-one-out errors live in plate_recon.fitting.loo: the fit uses them too)
 
 
 # ------------------------------------------------------------------ references between points

@@ -30,6 +30,7 @@ from .fairing import (
     surface_fairing_matrix,
 )
 from .joint import _joint_rounds
+from .loo import interior_loo
 from .projection import _project, _signed_distances, _unit_normals
 from .sizing import choose_net_size
 from .surface import (
@@ -301,6 +302,54 @@ def _fit_fixed_size(chains: list[np.ndarray], interior: np.ndarray, pts: np.ndar
     return replace(best, rms_history=tuple(history))
 
 
+#: Net-size refinement (:func:`_refine_size`): a face whose interior leave-one-out error is
+#: above ``tau_mm`` and this many times the noise its own smoother measures is refitted with
+#: square nets of REFINE_STEPS more control points per direction (than its larger count)...
+REFINE_NOISE_FACTOR = 1.5
+REFINE_STEPS = (2, 4)
+#: ...and a refit is taken when its leave-one-out error is this factor below the best so far.
+REFINE_GAIN = 1.1
+
+
+def _refine_size(fit: SurfaceFit, chains: list[np.ndarray], interior: np.ndarray,
+                 pts: np.ndarray, n_boundary: int, uv_boundary: np.ndarray,
+                 config: ReconConfig) -> SurfaceFit:
+    """A larger net where the real fit's own leave-one-out error says the chosen one is too
+    coarse.
+
+    The size search (:func:`.sizing.choose_net_size`) scores nets by a surrogate on the pilot
+    fit's parameters; on a strongly twisted plate (a bow plate with S-shaped butts) those
+    parameters are poor, and the surrogate prefers the eq. 4 net although a finer one, fitted
+    for real, is 2-4 times truer (dev hull-bow-twisted-005: 1.54 -> 0.39 mm true RMS). Here the
+    fitted face's closed-form interior leave-one-out error (:func:`.loo.interior_loo`) decides.
+    Only faces whose error is above ``tau_mm`` and ``REFINE_NOISE_FACTOR`` times the noise
+    (known: at least 3 residual degrees of freedom; a sparse plate's leave-one-out error is
+    too unstable to compare nets by) are refitted, so the rest cost one hat-matrix diagonal.
+    Measured on the independent dev plates (four corners, true boundary, noise-free): the net
+    grew on 5 of 60 hull, 1 of 72 hard and 2 of 96 analytic plates; 6 of those 8 came out
+    truer by more than 10 % (hull-bow-twisted-006: 0.21 -> 0.05 mm), 2 less true
+    (hull-side-007 0.109 -> 0.163 mm, hard-rows-009 0.080 -> 0.091 mm); hull plates within
+    1.25 x make_surface + 0.1 mm went from 55 to 57 of 60.
+    """
+    if not interior.shape[0]:
+        return fit
+    loo = interior_loo(fit)
+    best_error = loo.rms()
+    if loo.noise is None or best_error <= max(config.tau_mm, REFINE_NOISE_FACTOR * loo.noise):
+        return fit
+    best = fit
+    top = max(fit.n_ctrl)
+    for step in REFINE_STEPS:
+        m = min(top + step, config.max_ctrl)
+        if m <= top:
+            break
+        trial = _fit_fixed_size(chains, interior, pts, n_boundary, uv_boundary, m, m, config)
+        error = interior_loo(trial).rms()
+        if error * REFINE_GAIN < best_error:
+            best, best_error = trial, error
+    return best
+
+
 def fit_coons_surface(chains_xyz: Sequence[np.ndarray], interior: np.ndarray, *,
                       config: ReconConfig = DEFAULT_CONFIG) -> SurfaceFit:
     """Fit a bicubic B-spline surface to classified plate points (paper section 2.4).
@@ -358,6 +407,7 @@ def fit_coons_surface(chains_xyz: Sequence[np.ndarray], interior: np.ndarray, *,
         if (size.nu, size.nv) != fit.n_ctrl:
             fit = _fit_fixed_size(chains, inner, pts, n_boundary, uv_boundary, size.nu,
                                   size.nv, config)
+        fit = _refine_size(fit, chains, inner, pts, n_boundary, uv_boundary, config)
     if tol is not None:
         best = fit
         # Larger nets keep the fairing weight chosen at the starting size (the noise is the
