@@ -14,7 +14,10 @@ edges meeting at corners, around the plate and around each hole.
    (:func:`plate_recon.geometry.triangulation.surface_triangles`), with a lower sliver angle
    (``flat_angle_deg``, 145 deg against the index's 160 deg), so that boundary points of
    concave edges (which turn by up to ~25 deg per point on hull plates) are always on the rim,
-   and the triangles spanning a hole are left out (the mesh's ``hole``). The rims of what is
+   and the triangles spanning a hole are left out (the mesh's ``hole``); where an edge bends
+   too sharply for that angle at a measured point (the knee of an S-shaped butt), the rim
+   triangle across the knee is peeled too
+   (:func:`plate_recon.geometry.triangulation.open_knees`). The rims of what is
    left are walked into closed loops (:func:`plate_recon.geometry.triangulation.rim_loops`):
    the outline and one loop per hole.
 2. **Corners.** The outline's points that turn most, convex or concave
@@ -30,7 +33,9 @@ edges meeting at corners, around the plate and around each hole.
    own surface roughness (:func:`plate_recon.geometry.frames.noise_sigma`); the gap factor
    (:func:`_gap_factor`) makes a point whose neighbours are two typical gaps apart (a true
    point of an evenly sampled edge) harder to call a dent than one that splits a gap. Dents
-   are taken off one at a time, the one whose removal leaves its chain smoothest first, and
+   are taken off one at a time, the one whose removal leaves its chain smoothest first (a
+   knee, a point about one gap from each neighbour, which are two gaps apart, is never one:
+   :func:`plate_recon.geometry.loops.knee_like`), and
    the test repeated; two neighbouring dents, which hide each other, are tested as a pair
    once no single point is left.
 4. The corners are picked again on the cleaned loop and step 3 repeated if they moved.
@@ -52,12 +57,13 @@ import numpy as np
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import ClassificationError
 from plate_recon.geometry.frames import as_points, noise_sigma
-from plate_recon.geometry.loops import pick_corners
+from plate_recon.geometry.loops import knee_like, pick_corners
 from plate_recon.geometry.triangulation import (
     PLATE_FLAT_DEG,
     PLATE_LENGTH_FACTOR,
     PlateMesh,
     open_concave_corners,
+    open_knees,
     plate_mesh,
     rim_loops,
     surface_triangles,
@@ -159,6 +165,8 @@ def topo_boundary(
         alive, _ = surface_triangles(
             uv, mesh.simplices, mesh.neighbors, np.deg2rad(flat_angle_deg), length_factor
         )
+        alive = open_knees(uv, mesh.simplices, mesh.neighbors, alive,
+                           flat=np.deg2rad(flat_angle_deg), length_factor=length_factor)
         surface = open_concave_corners(
             uv, mesh.simplices, mesh.neighbors, alive, flat=np.deg2rad(flat_angle_deg),
             length_factor=length_factor, points=p,
@@ -313,6 +321,7 @@ def chain_dent_scores(
     dent_sigma: float = DENT_SIGMA,
     dent_rel: float = DENT_REL,
     pair_support: float = 0.4,
+    knee_ref: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Dent scores of the points of one corner-to-corner chain (> 1: a dent).
 
@@ -325,9 +334,16 @@ def chain_dent_scores(
     says the same of the two, and each alone has at least ``pair_support`` of its tolerance
     (two dents side by side hide each other, but not completely).
 
+    A knee (:func:`plate_recon.geometry.loops.knee_like` on the outline's typical gap
+    ``knee_ref``: about one gap from each neighbour, which are two gaps apart) is the edge's
+    own point where it bends sharply, not an interior point splitting a gap: it never scores
+    as a dent alone, however far the circle of its neighbours misses it (an S-shaped butt
+    measured by three to five points bends too sharply for a circle).
+
     Args:
         uv: ``(N, 2)`` mm; chain: ``(m,) int`` point indices, corner to corner.
         sigma: noise standard deviation (mm).
+        knee_ref: the outline's typical gap (mm); None tests no knee.
 
     Returns:
         ``(raw (m,), single (m,), pair (m - 1,))`` float: raw residual / tolerance of every
@@ -358,6 +374,11 @@ def chain_dent_scores(
         drop[1:-1] = np.minimum(turn[:-2], turn[2:]) - turn[1:-1]
     half = np.where(gap1 > 0, 0.5 * gap1, 1.0)
     single = np.where(drop > tol / half, raw, np.minimum(raw, 0.0))
+    if knee_ref is not None and m >= 3:
+        knee = np.zeros(m, dtype=bool)
+        knee[1:-1] = knee_like(uv, chain[:-2], chain[1:-1], chain[2:],
+                               _edge_gaps(pts, knee_ref))
+        single = np.where(knee, np.minimum(single, 0.0), single)
     s2 = np.zeros(max(m - 1, 0))
     if m >= 5:
         gap2 = np.zeros(m - 1)
@@ -371,6 +392,23 @@ def chain_dent_scores(
         half2 = np.where(gap2 > 0, 0.5 * gap2, 1.0)
         s2 = np.where(drop2 > tol2.max(axis=1) / half2, s2, 0.0)
     return raw, single, s2
+
+
+def _edge_gaps(pts: np.ndarray, fallback: float) -> np.ndarray:
+    """``(m - 2,)`` typical gap (mm) of the edge at each inner point of a chain ``pts``
+    ``(m, 2)``: the longer of the two gaps beyond its neighbours (the two beside it are what
+    the knee test measures; an edge is measured about evenly, butts and seams each at their
+    own spacing), ``fallback`` (the outline's median gap) where the chain has neither. Not a
+    median of the chain: interior points exposed along an edge split its gaps, as many as
+    half of them on a near-edge plate."""
+    gaps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    m = len(pts)
+    out = np.full(max(m - 2, 0), -np.inf)
+    if m >= 4:
+        # inner point i + 1 has neighbours i, i + 2; beyond them: gaps i - 1 and i + 2
+        out[1:] = np.maximum(out[1:], gaps[:-2])
+        out[:-1] = np.maximum(out[:-1], gaps[2:])
+    return np.where(np.isfinite(out), out, float(fallback))
 
 
 def _loop_spans(loop: np.ndarray, corners: np.ndarray) -> list[tuple[np.ndarray, int, int]]:
@@ -419,7 +457,10 @@ def remove_dents(
     loop = np.asarray(loop, dtype=np.int64)
     corners = np.asarray(corners, dtype=np.int64)
     removed: list[int] = []
-    opts = dict(sigma=sigma, dent_sigma=dent_sigma, dent_rel=dent_rel)
+    # the outline's typical gap for the knee test: taken once, before any dent is removed
+    gap = float(np.median(np.linalg.norm(uv[loop] - uv[np.roll(loop, -1)], axis=1)))
+    opts = dict(sigma=sigma, dent_sigma=dent_sigma, dent_rel=dent_rel,
+                knee_ref=gap if len(corners) else None)
 
     def roughness(chain: np.ndarray) -> float:
         raw = chain_dent_scores(uv, chain, **opts)[0]

@@ -124,3 +124,41 @@ def pick_corners(
             break
         sep -= 1
     return loop[np.sort(np.asarray(chosen[:want]))]
+
+
+KNEE_ANGLE_DEG = 130.0
+"""An edge bends at a measured point by at most this much less than straight (deg, the angle
+between its two neighbours seen from it): the knee of an S-shaped butt of a twisted bow plate
+turns the loop by up to ~45 deg at one point where the butt is measured by three to five
+points (apex angles 137-145 deg on the dev hull plates); an interior point a gap's depth
+inside the rim is seen under 100-125 deg."""
+
+KNEE_CHORD = 1.55
+"""Boundary points are measured about evenly along an edge: a point that splits one gap (an
+interior point near the rim) has neighbours about one typical gap apart; a knee point, the
+edge's own next point, has neighbours two gaps apart (1.7-2.0 typical gaps at a 40 deg knee).
+A knee's neighbours are at least this many typical gaps apart..."""
+
+KNEE_SIDE = 0.6
+"""...and it is at least this many typical gaps from each (a point near one end of a long gap
+splits it unevenly: it is no knee)."""
+
+
+def knee_like(uv: np.ndarray, before: np.ndarray, at: np.ndarray, after: np.ndarray,
+              ref: float | np.ndarray) -> np.ndarray:
+    """``(m,) bool``: point ``at`` is a knee between ``before`` and ``after`` (``(m,) int``
+    indices into ``uv`` ``(N, 2)`` mm), an edge's own point where the edge bends sharply, on an
+    edge whose typical gap between measured points is ``ref`` (mm, a float or ``(m,)``).
+
+    A knee is about one typical gap from each neighbour (at least :data:`KNEE_SIDE` x ref),
+    its neighbours are two gaps apart (at least :data:`KNEE_CHORD` x ref), and the edge
+    bends there no more than an edge does (the neighbours are seen from it under at least
+    :data:`KNEE_ANGLE_DEG`). An interior point exposed on the rim splits one gap instead
+    (:data:`KNEE_CHORD`); a sharper bend is a corner's (or an interior point's)."""
+    ref = np.broadcast_to(np.asarray(ref, dtype=float), np.shape(at))
+    e1, e2 = uv[before] - uv[at], uv[after] - uv[at]
+    l1, l2 = np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)
+    chord = np.linalg.norm(uv[after] - uv[before], axis=1)
+    cos = np.einsum("ij,ij->i", e1, e2) / np.maximum(l1 * l2, 1e-300)
+    return ((ref > 0) & (np.minimum(l1, l2) >= KNEE_SIDE * ref) & (chord >= KNEE_CHORD * ref)
+            & (cos <= np.cos(np.deg2rad(KNEE_ANGLE_DEG))))

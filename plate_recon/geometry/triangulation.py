@@ -11,7 +11,7 @@ import numpy as np
 
 from plate_recon.errors import ClassificationError
 
-from .loops import loop_turning, signed_area
+from .loops import knee_like, loop_turning, signed_area
 from .polygons import points_in_polygon
 
 
@@ -310,6 +310,59 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
     return alive
 
 
+def open_knees(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
+               *, flat: float, length_factor: float) -> np.ndarray:
+    """Peel the rim triangles whose apex is a knee of the outline -> new ``alive`` ``(m,) bool``.
+
+    Where an edge bends sharply at a measured point (the knee of an S-shaped butt of a twisted
+    bow plate turns it by up to ~45 deg), the rim triangle from that point to its two
+    neighbours along the edge is too well shaped for the sliver angle (``flat``, 145 deg on the
+    plate), so the rim cuts straight across and the point is left inside. Such a triangle is
+    told from the slivers of interior points near the rim by its sides
+    (:func:`plate_recon.geometry.loops.knee_like`): its rim edge spans two of the edge's
+    typical gaps (the longer of the rim gaps beyond its two ends) and its apex is about one
+    gap from each end, where an interior point splits one gap. It is peeled and the ordinary peeling
+    (``flat``, ``length_factor``, as :func:`surface_triangles`) goes on from the new rim;
+    repeated until nothing changes.
+
+    Args:
+        uv: ``(N, 2)`` plane coordinates (mm); tris, nbrs: ``(m, 3)`` Delaunay triangles and
+            neighbours; alive: ``(m,) bool`` the peeled triangles (no hole left out yet).
+    """
+    alive = alive.copy()
+    has_nb = nbrs >= 0
+    safe_nb = np.where(has_nb, nbrs, 0)
+    for _ in range(len(tris)):
+        ids = np.flatnonzero(alive)
+        if ids.size < 2:
+            return alive
+        outer, _ = rim_loops(uv, tris[ids])
+        k = len(outer)
+        if k < 4:
+            return alive
+        pos = np.full(len(uv), -1)
+        pos[outer] = np.arange(k)
+        gap = np.linalg.norm(uv[np.roll(outer, -1)] - uv[outer], axis=1)  # gap[i]: i -> i + 1
+        open_edge = alive[:, None] & ~(has_nb & alive[safe_nb])
+        t, j = np.nonzero(open_edge & (open_edge.sum(axis=1) == 1)[:, None])
+        apex, a, b = tris[t, j], tris[t, (j + 1) % 3], tris[t, (j + 2) % 3]
+        # an apex already on the rim would pinch it; an open edge off the outer rim is no edge
+        cand = (pos[apex] < 0) & (pos[a] >= 0) & (pos[b] >= 0)
+        t, apex, a, b = t[cand], apex[cand], a[cand], b[cand]
+        # the rim runs a -> b counter-clockwise or b -> a: order each cut along it
+        fwd = pos[b] == (pos[a] + 1) % k
+        a, b = np.where(fwd, a, b), np.where(fwd, b, a)
+        # the edge's typical gap: the longer rim gap beyond the cut's ends (as the dent test's)
+        ref = np.maximum(gap[(pos[a] - 1) % k], gap[(pos[b]) % k])
+        take = knee_like(uv, a, apex, b, ref)
+        if not take.any():
+            return alive
+        peel = np.zeros(len(tris), dtype=bool)
+        peel[t[take]] = True
+        alive, _ = surface_triangles(uv, tris, nbrs, flat, length_factor, alive=alive & ~peel)
+    return alive
+
+
 #: Inside a hole every Delaunay edge is a chord between rim points, longer than this many of
 #: its end points' own spacings (a chord skipping one rim point is about 1.8-2 rim gaps), while
 #: the rim's own edges and the edges between plate points are about one spacing long...
@@ -545,7 +598,7 @@ class PlateMesh:
         hole: ``(m,) bool`` triangles spanning a hole (:func:`hole_triangles`); the steps
             leave them out of the plate however they peel its outer rim.
         surface: ``(m,) bool`` the plate's triangles: peeled with :data:`PLATE_FLAT_DEG`,
-            :data:`PLATE_LENGTH_FACTOR`, concave corners opened
+            :data:`PLATE_LENGTH_FACTOR`, knees (:func:`open_knees`) and concave corners opened
             (:func:`open_concave_corners`), holes removed.
         outer: ``(k,) int`` the rim loop of ``surface``, counter-clockwise
             (:func:`rim_loops`).
@@ -610,6 +663,8 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
                 uv, tri, unrolled = flat, _delaunay(flat), True
                 alive, _ = surface_triangles(uv, tri.simplices, tri.neighbors, flat_rad,
                                              PLATE_LENGTH_FACTOR)
+    alive = open_knees(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
+                       length_factor=PLATE_LENGTH_FACTOR)
     alive = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
                                  length_factor=PLATE_LENGTH_FACTOR, points=p)
     hole = hole_triangles(uv, tri.simplices, tri.neighbors, alive)
