@@ -28,6 +28,45 @@ with a neighbour turning back by less than this share of it is a concave corner 
 corner of a step) instead."""
 
 
+S_BEND_SHARE = 0.5
+"""An edge with an inflection (an S-shaped butt) turns one way at one knee and back at the
+other: a turn short of :data:`CORNER_SHARP_DEG` that the loop gives back (turns the other
+way by at least this share of it) within :data:`S_BEND_REACH` points, no sharp turn between,
+is the S of an edge, not a corner (a chamfer's corners turn one way between straight edges;
+a step's or notch's concave corners turn sharply)..."""
+
+S_BEND_REACH = 2
+"""...points on either side (a butt measured by three to five points has its two knees one
+or two steps apart)."""
+
+
+def loop_knees(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
+    """``(k,) bool``: the knees of a closed loop (:func:`knee_like`), each measured against the
+    longer of the two gaps beyond its neighbours (its edge's own spacing; the gaps beside it
+    are what is tested)."""
+    if len(loop) < 5:
+        return np.zeros(len(loop), dtype=bool)
+    gap = np.linalg.norm(uv[np.roll(loop, -1)] - uv[loop], axis=1)  # gap[i]: i -> i + 1
+    ref = np.maximum(np.roll(gap, 2), np.roll(gap, -1))  # gaps i - 2 -> i - 1, i + 1 -> i + 2
+    return knee_like(uv, np.roll(loop, 1), loop, np.roll(loop, -1), ref)
+
+
+def s_bends(signed: np.ndarray) -> np.ndarray:
+    """``(k,) bool``: loop points whose turning (``(k,)`` rad, signed as
+    :func:`loop_turning`, dents set to 0) is the bend of an S-shaped edge
+    (:data:`S_BEND_SHARE`, :data:`S_BEND_REACH`)."""
+    size = np.abs(signed)
+    sharp = size >= np.deg2rad(CORNER_SHARP_DEG)
+    bend = np.zeros(len(signed), dtype=bool)
+    for step in (1, -1):
+        blocked = np.zeros(len(signed), dtype=bool)
+        for r in range(1, S_BEND_REACH + 1):
+            other = np.roll(signed, -step * r)
+            blocked |= np.roll(sharp, -step * r)
+            bend |= ~blocked & (other * signed < 0) & (np.abs(other) >= S_BEND_SHARE * size)
+    return bend & ~sharp
+
+
 def signed_area(uv: np.ndarray, loop: np.ndarray) -> float:
     """Signed area (positive counter-clockwise) of the polygon ``uv[loop]``, in uv units^2."""
     x, y = uv[loop, 0], uv[loop, 1]
@@ -82,7 +121,9 @@ def pick_corners(
     is one gap between two corners. A point that turns inwards while its two
     neighbours turn it back (the three turns sum to less than half its own) is a dent, an
     interior point on the rim, not a concave corner: it is never taken (a sharp turn only where
-    each neighbour turns it back by :data:`DENT_SHARE` of it).
+    each neighbour turns it back by :data:`DENT_SHARE` of it), unless it is a knee
+    (:func:`loop_knees`). The knees of an S-shaped edge (:func:`s_bends`) do not turn like
+    corners.
     """
     k = len(loop)
     want = MIN_CORNERS if n is None else int(n)
@@ -100,8 +141,11 @@ def pick_corners(
     shared = np.minimum(before, after) > DENT_SHARE * np.abs(signed)
     dent = ((signed < 0) & (np.abs(back) < 0.5 * np.abs(signed))
             & (shared | (np.abs(signed) < np.deg2rad(CORNER_SHARP_DEG))))
+    # ...but a knee, spaced along its edge as the edge's points are, is the edge's own point
+    dent &= ~loop_knees(uv, loop)
     turn = np.where(dent, 0.0, np.abs(signed))
-    like = corner_like(turn, signed > 0)
+    # the knees of an S-shaped edge turn like a chamfer's corners, but both ways
+    like = corner_like(turn, signed > 0) & ~s_bends(np.where(dent, 0.0, signed))
     # points that turn like corners first, each group by the size of its turn
     ranking = np.lexsort((-turn, ~like))
     if n is None:
