@@ -213,3 +213,36 @@ def test_region_rim_gaps_is_the_median_bounding_edge_of_each_region():
         lengths = [np.linalg.norm(uv[a] - uv[b]) for (a, b), k in count.items() if k == 1]
         assert gaps[r] == pytest.approx(np.median(lengths), rel=1e-12)
     assert np.isnan(gaps[12:]).all()
+
+
+def test_knees_of_an_s_shaped_butt_stay_on_the_rim_and_are_no_corners():
+    # a 6 x 4 m plate whose right butt is an S measured by three points (knees turning
+    # 44 deg each way), edges and interior at 1 m: every butt point is on the outline, and
+    # the corners are the plate's four (the old rim cut across the knees)
+    from plate_recon.classifiers.topological import topo_boundary
+
+    length, width, s = 6000.0, 4000.0, 1000.0
+    edge = [(x, 0.0) for x in np.arange(0, length + 1, s)]
+    edge += [(x, width) for x in np.arange(0, length + 1, s)]
+    edge += [(0.0, y) for y in np.arange(s, width, s)]
+    butt = [(length - 400.0, 1000.0), (length, 2000.0), (length + 400.0, 3000.0)]
+    inner = [(x + 500.0 * (j % 2), y) for j, y in enumerate(np.arange(700.0, width - 500, 900.0))
+             for x in np.arange(700.0, length - 700, s)]
+    uv = np.array(edge + butt + inner)
+    tb = topo_boundary(lift(uv))
+    n_edge = len(edge) + len(butt)
+    assert np.array_equal(tb.is_boundary, np.arange(len(uv)) < n_edge)
+    corners = {tuple(c) for c in uv[tb.corners]}
+    assert corners == {(0.0, 0.0), (length, 0.0), (length, width), (0.0, width)}
+
+
+def test_s_bends_are_the_knees_turning_both_ways_not_a_chamfer():
+    from plate_recon.geometry.loops import s_bends
+
+    deg = np.deg2rad
+    # corner, S knee (-44), inflection, knee (+44), corner, straight edges
+    s_edge = deg(np.array([90.0, 0, 0, 112, -44, 0, 44, 68, 0, 0]))
+    assert np.flatnonzero(s_bends(s_edge)).tolist() == [4, 6]
+    # a chamfer: two corners of 45 deg between straight edges, turning one way
+    chamfer = deg(np.array([90.0, 0, 0, 45, 45, 0, 0, 90, 0, 0, 90, 0]))
+    assert not s_bends(chamfer).any()
