@@ -34,8 +34,8 @@ edges meeting at corners, around the plate and around each hole.
    (:func:`_gap_factor`) makes a point whose neighbours are two typical gaps apart (a true
    point of an evenly sampled edge) harder to call a dent than one that splits a gap. Dents
    are taken off one at a time, the one whose removal leaves its chain smoothest first (a
-   knee, a point about one gap from each neighbour, which are two gaps apart, is never one:
-   :func:`plate_recon.geometry.loops.knee_like`), and
+   knee next to a corner, a point about one gap from each neighbour, which are two gaps
+   apart, is never one: :func:`plate_recon.geometry.loops.knee_like`), and
    the test repeated; two neighbouring dents, which hide each other, are tested as a pair
    once no single point is left.
 4. The corners are picked again on the cleaned loop and step 3 repeated if they moved.
@@ -335,10 +335,12 @@ def chain_dent_scores(
     (two dents side by side hide each other, but not completely).
 
     A knee (:func:`plate_recon.geometry.loops.knee_like` on the outline's typical gap
-    ``knee_ref``: about one gap from each neighbour, which are two gaps apart) is the edge's
-    own point where it bends sharply, not an interior point splitting a gap: it never scores
-    as a dent alone, however far the circle of its neighbours misses it (an S-shaped butt
-    measured by three to five points bends too sharply for a circle).
+    ``knee_ref``: about one gap from each neighbour, which are two gaps apart) next to a
+    corner is the edge's own point where it bends sharply, not an interior point splitting a
+    gap: it never scores as a dent alone, however far the circle of its neighbours misses it
+    (an S-shaped butt measured by three to five points bends too sharply for a circle). Only
+    next to a corner: along an edge, interior points measured close to it look like knees
+    (the own generator's near-edge plates: 5 of 30 lost when every knee was exempt).
 
     Args:
         uv: ``(N, 2)`` mm; chain: ``(m,) int`` point indices, corner to corner.
@@ -378,6 +380,9 @@ def chain_dent_scores(
         knee = np.zeros(m, dtype=bool)
         knee[1:-1] = knee_like(uv, chain[:-2], chain[1:-1], chain[2:],
                                _edge_gaps(pts, knee_ref))
+        # ...next to a corner only: the butt's first point; elsewhere an interior point near
+        # the edge (own near-edge plates, 0.15 spacing inside) looks the same and is a dent
+        knee[2:-2] = False
         single = np.where(knee, np.minimum(single, 0.0), single)
     s2 = np.zeros(max(m - 1, 0))
     if m >= 5:

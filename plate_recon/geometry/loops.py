@@ -170,12 +170,13 @@ def pick_corners(
     return loop[np.sort(np.asarray(chosen[:want]))]
 
 
-KNEE_ANGLE_DEG = 130.0
+KNEE_ANGLE_DEG = 134.0
 """An edge bends at a measured point by at most this much less than straight (deg, the angle
 between its two neighbours seen from it): the knee of an S-shaped butt of a twisted bow plate
 turns the loop by up to ~45 deg at one point where the butt is measured by three to five
 points (apex angles 137-145 deg on the dev hull plates); an interior point a gap's depth
-inside the rim is seen under 100-125 deg."""
+inside the rim is seen under 100-125 deg, and up to 130 deg beside a long rim gap (the bundled
+sample kcs_l_plate, point 13: 130.2 deg, so 130 was too low)."""
 
 KNEE_CHORD = 1.55
 """Boundary points are measured about evenly along an edge: a point that splits one gap (an
