@@ -304,9 +304,10 @@ def _fit_fixed_size(chains: list[np.ndarray], interior: np.ndarray, pts: np.ndar
 
 #: Net-size refinement (:func:`_refine_size`): a face whose interior leave-one-out error is
 #: above ``tau_mm`` and this many times the noise its own smoother measures is refitted with
-#: square nets of REFINE_STEPS more control points per direction (than its larger count)...
+#: square nets of REFINE_STEPS more control points per direction (than its larger count;
+#: trying +2 as well gained one dev plate, lost another and cost a second fit)...
 REFINE_NOISE_FACTOR = 1.5
-REFINE_STEPS = (2, 4)
+REFINE_STEPS = (4,)
 #: ...and a refit is taken when its leave-one-out error is this factor below the best so far.
 REFINE_GAIN = 1.1
 
@@ -326,10 +327,10 @@ def _refine_size(fit: SurfaceFit, chains: list[np.ndarray], interior: np.ndarray
     (known: at least 3 residual degrees of freedom; a sparse plate's leave-one-out error is
     too unstable to compare nets by) are refitted, so the rest cost one hat-matrix diagonal.
     Measured on the independent dev plates (four corners, true boundary, noise-free): the net
-    grew on 5 of 60 hull, 1 of 72 hard and 2 of 96 analytic plates; 6 of those 8 came out
-    truer by more than 10 % (hull-bow-twisted-006: 0.21 -> 0.05 mm), 2 less true
-    (hull-side-007 0.109 -> 0.163 mm, hard-rows-009 0.080 -> 0.091 mm); hull plates within
-    1.25 x make_surface + 0.1 mm went from 55 to 57 of 60.
+    grew on 3 of 60 hull, 1 of 72 hard and 2 of 96 analytic plates; 5 of those 6 came out
+    truer by more than 10 % (hull-bow-twisted-006: 0.21 -> 0.05 mm), one less true
+    (hard-rows-009 0.080 -> 0.099 mm); hull plates within 1.25 x make_surface + 0.1 mm went
+    from 55 to 57 of 60.
     """
     if not interior.shape[0]:
         return fit
