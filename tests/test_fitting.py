@@ -697,3 +697,43 @@ def test_curves_loo_weight_is_not_chosen_by_sparse_curved_short_edges():
     fits = fit_boundary_curves(chains, n_ctrl=[6, 6, 6, 6], criterion="loo")
     for fit, chain in zip(fits, chains, strict=True):
         assert np.abs(fit.evaluate(fit.params) - chain).max() < 0.5          # mm (was 17)
+
+
+def test_net_refinement_grows_the_net_of_a_twisted_bow_plate():
+    """A bow plate with S-shaped butts (independent generator, dev split; 84 points, true
+    boundary): the size search keeps eq. 4's 7 x 7 net, whose own leave-one-out error says it
+    is too coarse; the refined 11 x 11 face predicts its points better and is about 4 times
+    truer to the true surface (300 of its true samples bundled)."""
+    from dataclasses import dataclass
+    from pathlib import Path
+
+    from plate_recon.config import DEFAULT_CONFIG
+    from plate_recon.fitting import surface_distances
+    from plate_recon.fitting.coons import REFINE_STEPS
+    from plate_recon.fitting.loo import interior_loo
+    from plate_recon.io import read_points
+    from plate_recon.lab.labelled import fit_labelled
+
+    data = Path(__file__).parent / "data"
+    cloud = read_points(data / "dev_bow_twisted_005.csv")
+
+    @dataclass
+    class Plate:
+        points: np.ndarray
+        loop: np.ndarray
+        corners: np.ndarray
+
+    plate = Plate(cloud.points, np.array([int(v) for v in cloud.meta["loop"].split(",")]),
+                  np.array([int(v) for v in cloud.meta["corners"].split(",")]))
+    truth = np.load(data / "dev_bow_twisted_005_truth.npz")["surface_points"]
+    coarse = fit_labelled(plate, config=DEFAULT_CONFIG.with_(n_ctrl=7))
+    refined = fit_labelled(plate)
+    assert coarse.n_ctrl == (7, 7)
+    assert refined.n_ctrl == (7 + REFINE_STEPS[-1],) * 2
+    assert interior_loo(refined).rms() < interior_loo(coarse).rms() / 1.1
+
+    def true_rms(fit):
+        return float(np.sqrt(np.mean(surface_distances(fit, truth)[0] ** 2)))
+
+    assert true_rms(coarse) > 1.0
+    assert true_rms(refined) < 0.5
