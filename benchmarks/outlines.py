@@ -37,12 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from trimmed import (  # noqa: E402
-    analytic_plates,
-    hull_plates,
-    independent_plates,
-    write_between_markers,
-)
+from trimmed import add_plate_arguments, plate_sources, write_between_markers  # noqa: E402
 
 from plate_recon.errors import CheckError, PlateReconError  # noqa: E402
 from plate_recon.lab.truth import face_deviation  # noqa: E402
@@ -157,25 +152,11 @@ def markdown(rows: list[Row], argv: list[str], wall: float) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--analytic", type=int, default=0, help="analytic plates per shape")
-    ap.add_argument("--noise", default="0", help="noise sigmas (mm) of the generated plates")
-    ap.add_argument("--hulls", type=Path, default=Path(os.environ.get(
-        "PLATE_RECON_HULLS", ROOT.parent / "shared" / "hulls")))
-    ap.add_argument("--hull-plates", type=int, default=0, help="hull-cut plates per shape")
-    ap.add_argument("--independent", type=Path, action="append", default=[],
-                    help="a folder of the independent outline set (may repeat)")
-    ap.add_argument("--seed", type=int, default=29)
+    add_plate_arguments(ap, analytic=0, noise="0", hull_plates=0, seed=29)
     ap.add_argument("--markdown", type=Path, default=None)
     args = ap.parse_args(argv)
-    sigmas = [float(s) for s in args.noise.split(",") if s.strip()]
-    sources = []
-    if args.analytic > 0:
-        sources.append(analytic_plates(args.analytic, sigmas, args.seed))
-    if args.hull_plates > 0 and args.hulls.is_dir():
-        sources.append(hull_plates(args.hulls, args.hull_plates, sigmas, args.seed))
-    sources += [independent_plates(folder) for folder in args.independent]
     t0 = time.perf_counter()
-    rows = [run_plate(*item) for source in sources for item in source]
+    rows = [run_plate(*item) for source in plate_sources(args) for item in source]
     block = markdown(rows, list(argv if argv is not None else sys.argv[1:]),
                      time.perf_counter() - t0)
     print(block)

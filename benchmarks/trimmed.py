@@ -288,31 +288,43 @@ def write_between_markers(path: Path, block: str, *, start: str = START, end: st
     write_text_atomic(path, text)
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--analytic", type=int, default=6, help="analytic plates per shape")
-    ap.add_argument("--noise", default="0,1", help="noise sigmas (mm), comma-separated")
+def add_plate_arguments(ap: argparse.ArgumentParser, *, analytic: int, noise: str,
+                        hull_plates: int, seed: int) -> None:
+    """The options that choose the plates (this benchmark's and ``outlines.py``'s)."""
+    ap.add_argument("--analytic", type=int, default=analytic, help="analytic plates per shape")
+    ap.add_argument("--noise", default=noise, help="noise sigmas (mm), comma-separated")
     ap.add_argument("--hulls", type=Path, default=Path(os.environ.get(
         "PLATE_RECON_HULLS", ROOT.parent / "shared" / "hulls")))
-    ap.add_argument("--hull-plates", type=int, default=3, help="hull-cut plates per shape")
+    ap.add_argument("--hull-plates", type=int, default=hull_plates,
+                    help="hull-cut plates per shape")
     ap.add_argument("--independent", type=Path, action="append", default=[],
                     help="a folder of the independent outline set (may repeat)")
-    ap.add_argument("--seed", type=int, default=12)
+    ap.add_argument("--seed", type=int, default=seed)
+
+
+def plate_sources(args: argparse.Namespace) -> list:
+    """The plate generators the options of :func:`add_plate_arguments` ask for: analytic,
+    hull-cut (when ``--hulls`` is a folder) and each independent folder, in that order."""
+    sigmas = [float(s) for s in args.noise.split(",") if s.strip()]
+    sources = []
+    if args.analytic > 0:
+        sources.append(analytic_plates(args.analytic, sigmas, args.seed))
+    if args.hull_plates > 0 and args.hulls.is_dir():
+        sources.append(hull_plates(args.hulls, args.hull_plates, sigmas, args.seed))
+    return sources + [independent_plates(folder) for folder in args.independent]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_plate_arguments(ap, analytic=6, noise="0,1", hull_plates=3, seed=12)
     ap.add_argument("--markdown", type=Path, default=ROOT / "docs" / "trimmed.md")
     ap.add_argument("--no-coons", action="store_true")
     args = ap.parse_args(argv)
     args.argv = list(argv if argv is not None else sys.argv[1:])
-    sigmas = [float(s) for s in args.noise.split(",") if s.strip()]
+    if args.hull_plates > 0 and not args.hulls.is_dir():
+        print(f"no hulls at {args.hulls}: analytic plates only", file=sys.stderr)
     t0 = time.perf_counter()
-    rows = evaluate(analytic_plates(args.analytic, sigmas, args.seed), coons=not args.no_coons)
-    if args.hull_plates > 0:
-        if args.hulls.is_dir():
-            rows += evaluate(hull_plates(args.hulls, args.hull_plates, sigmas, args.seed),
-                             coons=not args.no_coons)
-        else:
-            print(f"no hulls at {args.hulls}: analytic plates only", file=sys.stderr)
-    for folder in args.independent:
-        rows += evaluate(independent_plates(folder), coons=not args.no_coons)
+    rows = [row for source in plate_sources(args) for row in evaluate(source, coons=not args.no_coons)]
     block = markdown(rows, args, time.perf_counter() - t0)
     print(block)
     write_between_markers(args.markdown, block)
