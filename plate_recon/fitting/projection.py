@@ -90,11 +90,11 @@ def _project(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, points: np.ndarr
         dn = surface_derivatives(poles, ku, kv, new)
         rn = dn["S"] - p
         worse = np.flatnonzero(np.einsum("ij,ij->i", rn, rn) > limit)
+        failed = worse
         if worse.size:
             # Halve the steps that did not decrease the distance, up to 5 times; what still
             # does not decrease keeps its parameters and stops.
             scale = np.ones(ids.size)
-            halved, failed = worse, worse
             for _halve in range(5):
                 scale[failed] *= 0.5
                 new[failed] = np.clip(cur[failed] + scale[failed, None] * step[failed], 0.0, 1.0)
@@ -103,16 +103,13 @@ def _project(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, points: np.ndarr
                 if not failed.size:
                     break
             new[failed] = cur[failed]
-            again = np.setdiff1d(halved, failed)
+            again = np.setdiff1d(worse, failed)
             if again.size:
                 da = surface_derivatives(poles, ku, kv, new[again])
                 for key in dn:
                     dn[key][again] = da[key]
-            keep = np.ones(ids.size, dtype=bool)
-            keep[failed] = False
-        else:
-            failed = worse
-            keep = slice(None)
+        keep = np.ones(ids.size, dtype=bool)
+        keep[failed] = False
         for key in d:
             d[key][ids[keep]] = dn[key][keep]
         moved = np.abs(new - cur).max(axis=1)
