@@ -377,12 +377,13 @@ def chain_dent_scores(
     half = np.where(gap1 > 0, 0.5 * gap1, 1.0)
     single = np.where(drop > tol / half, raw, np.minimum(raw, 0.0))
     if knee_ref is not None and m >= 3:
+        # Only the points next to a corner (the butt's first ones) can be knees; elsewhere
+        # an interior point near the edge (own near-edge plates, 0.15 spacing inside) looks
+        # the same and is a dent.
+        at = np.unique([1, m - 2])
         knee = np.zeros(m, dtype=bool)
-        knee[1:-1] = knee_like(uv, chain[:-2], chain[1:-1], chain[2:],
-                               _edge_gaps(pts, knee_ref))
-        # ...next to a corner only: the butt's first point; elsewhere an interior point near
-        # the edge (own near-edge plates, 0.15 spacing inside) looks the same and is a dent
-        knee[2:-2] = False
+        knee[at] = knee_like(uv, chain[at - 1], chain[at], chain[at + 1],
+                             _edge_gaps(pts, knee_ref)[at - 1])
         single = np.where(knee, np.minimum(single, 0.0), single)
     s2 = np.zeros(max(m - 1, 0))
     if m >= 5:
