@@ -19,7 +19,7 @@ from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from scipy.spatial import Delaunay, cKDTree
 
 from plate_recon.fitting import SurfaceFit, TrimmedSurfaceFit, surface_distances
-from plate_recon.fitting.loo import LeaveOneOut, interior_loo
+from plate_recon.fitting.loo import LeaveOneOut, interior_loo  # with the fit: it sizes nets by them
 from plate_recon.fitting.trimmed import face_uv_sample
 from plate_recon.geometry.bspline import surface_derivatives
 from plate_recon.geometry.frames import knn, local_frames, plate_frame
@@ -253,11 +253,6 @@ def _is_simple(xy: np.ndarray) -> bool:
     o3 = orient(a[j], b[j], a[i])
     o4 = orient(a[j], b[j], b[i])
     return not bool(np.any((o1 * o2 < 0) & (o3 * o4 < 0)))
-
-
-# ------------------------------------------------------------------ error between points
-
-# (the leave-one-out errors live in plate_recon.fitting.loo: the fit uses them too)
 
 
 # ------------------------------------------------------------------ references between points
