@@ -314,6 +314,10 @@ def intro() -> list[str]:
         f"| `edge_sampling` | {lim.EDGE_BOW_FRACTION:g} x the largest bow of that spline from the "
         f"chord between two neighbouring boundary points | <= check_max_mm ({c.check_max_mm:g}) "
         "| too few points on an edge: a blunt corner missed, or a curve unpinned | review |",
+        f"| `bare_edges` | L^2 / (8 x {lim.BARE_EDGE_RADIUS_MM / 1000:g} m): how far the longest "
+        "edge measured only at its two corners (length L) may bow from the straight edge the "
+        f"face gives it, were it cut at that radius | <= check_max_mm ({c.check_max_mm:g}) | "
+        "an edge whose course between its corners the points do not show | review |",
         f"| `rim_loop` | longest step of the rim loop / spacing (and the loop must not cross "
         f"itself) | <= {lim.RIM_MAX_STEP_SPACINGS:g} | the loop jumps over part of the outline | "
         "review |",

@@ -58,7 +58,8 @@ def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
     assert result.status == OK and result.reason == "" and result.repairs == ()
     names = [c.name for c in result.checks]
     assert names == ["single_cloud", "one_sided", "interior_inside", "points_rms", "points_max",
-                     "between_points", "sampling", "edges_between_points", "edge_sampling", "rim_loop",
+                     "between_points", "sampling", "edges_between_points", "edge_sampling", "bare_edges",
+                     "rim_loop",
                      "corner_angles", "face_folds", "face_turn"]
     assert all(c.passed for c in result.checks)
     report = result.report()
@@ -276,6 +277,35 @@ def test_batch_writes_review_plates_and_counts_them_apart(tmp_path, capsys):
     assert "review: b_outlier: points_max" in capsys.readouterr().err
     assert main(["batch", str(folder), "-o", str(out), "--strict", "--force"]) == EXIT_ERROR
     assert not (out / "b_outlier.step").exists()
+
+
+def test_bare_edges_asks_for_a_point_on_a_long_edge_measured_only_at_its_corners():
+    from plate_recon.checks.face import FaceEvidence, bare_edges
+    from plate_recon.checks.limits import BARE_EDGE_RADIUS_MM
+
+    def evidence(cut_mm):
+        # a five-sided plate: a 4 x 2 m rectangle with one corner cut off by cut_mm along
+        # both edges, the cut measured only at its two ends
+        corners = np.array([[0.0, 0, 0], [4000, 0, 0], [4000, 2000 - cut_mm, 0],
+                            [4000 - cut_mm, 2000, 0], [0, 2000, 0]])
+        chains, points = [], [corners[0]]
+        for a, b in zip(corners, np.roll(corners, -1, axis=0)):
+            n = 2 if np.allclose(b - a, [-cut_mm, cut_mm, 0]) else 5
+            start = len(points) - 1
+            points += list(a + (b - a) * t for t in np.linspace(0, 1, n)[1:])
+            chains.append(np.arange(start, start + n))
+        chains[-1][-1] = 0
+        pts = np.array(points[:-1])
+        return FaceEvidence(points=pts, labels=None, loop=None, corners=None,
+                            chains=tuple(chains), fit=None, distances=None, input_index=None,
+                            spacing=1000.0)
+
+    cut = 1300.0 / np.sqrt(2.0)          # a bare edge 1.3 m long: may bow 11.7 mm
+    failing = bare_edges(evidence(cut), ReconConfig())
+    assert not failing.passed and "edge 3" in failing.message
+    assert failing.value == pytest.approx(1300.0 ** 2 / (8 * BARE_EDGE_RADIUS_MM))
+    assert bare_edges(evidence(cut), ReconConfig(check_max_mm=12.0)).passed
+    assert bare_edges(evidence(800.0 / np.sqrt(2.0)), ReconConfig()).passed   # 0.8 m: 4.4 mm
 
 
 def test_edge_sagitta_sees_a_sparse_edge_that_could_hide_a_corner():

@@ -3,6 +3,8 @@ picture, unrolling, holes, rim loops, corners."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -10,6 +12,7 @@ from scipy.spatial.transform import Rotation
 from plate_recon.geometry.flatten import lscm_uv
 from plate_recon.geometry.loops import loop_turning, pick_corners, signed_area
 from plate_recon.geometry.triangulation import plate_mesh, rim_loops
+from plate_recon.io import read_points
 
 
 def grid(length=8000.0, width=3000.0, spacing=600.0):
@@ -77,6 +80,18 @@ def test_plate_mesh_sees_no_hole_between_measuring_lines_or_in_a_gap():
     # an ordinary grid with one point missing
     uv = grid()
     assert plate_mesh(lift(np.delete(uv, len(uv) // 2, axis=0))).holes == ()
+
+
+def test_plate_mesh_finds_a_small_hole_ringed_densely_but_unevenly():
+    # An independent-generator dev plate (lab.fieldplates, outline-holes-004): a hawse pipe
+    # ringed by 6 points at about half the plate's spacing, split by the triangulation into a
+    # middle part and ears, its ring uneven (largest gap 1.36 medians) and not very round
+    # (0.78): the ring's density says it is measured (HOLE_DENSE_RING_SPACING).
+    cloud = read_points(Path(__file__).parent / "data" / "dev_holes_004.csv")
+    truth = sorted(sorted(int(i) for i in h.split(",")) for h in cloud.meta["holes"].split(";"))
+    mesh = plate_mesh(cloud.points - cloud.points.mean(axis=0))
+    assert sorted(sorted(h.tolist()) for h in mesh.holes) == truth
+    assert len(truth[0]) == 6
 
 
 def bilge(turn_deg=85.0, radius=2500.0, length=8000.0, spacing=600.0):

@@ -13,6 +13,7 @@ from plate_recon.fitting import TrimmedSurfaceFit
 
 from .base import Check, check
 from .limits import (
+    BARE_EDGE_RADIUS_MM,
     BEND_FRACTION,
     CORNER_MAX_DEG,
     CORNER_MIN_DEG,
@@ -27,6 +28,7 @@ from .limits import (
 )
 from .measures import (
     LeaveOneOut,
+    bare_edge,
     bend_between_points,
     edge_deviation,
     edge_sagitta,
@@ -211,6 +213,25 @@ def edge_sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
     return check("edge_sampling", value, config.check_max_mm, ok=ok, message=message)
 
 
+def bare_edges(ev: FaceEvidence, config: ReconConfig) -> Check:
+    """Every edge pinned between its corners: an edge measured only at its two corners, of
+    length L (:func:`~plate_recon.checks.measures.bare_edge`), may bow up to
+    ``L^2 / (8 BARE_EDGE_RADIUS_MM)`` from the straight edge the face gives it, within
+    ``check_max_mm``. A longer bare edge needs a point between its corners."""
+    length, chain = bare_edge(ev.chains_xyz())
+    value = length * length / (8.0 * BARE_EDGE_RADIUS_MM)
+    ok = value <= config.check_max_mm
+    if chain < 0:
+        message = "every edge has a point between its corners"
+    else:
+        message = (f"edge {chain + 1} is measured only at its corners, {length / 1000:.2g} m "
+                   f"apart: cut along a curve it may bow {value:.1f} mm from the straight edge "
+                   "of the face")
+        if not ok:
+            message += " (measure a point on it)"
+    return check("bare_edges", value, config.check_max_mm, ok=ok, message=message)
+
+
 def rim_loop(ev: FaceEvidence) -> tuple[Check, Check]:
     """One closed rim loop that does not cross itself and takes no step longer than
     ``RIM_MAX_STEP_SPACINGS`` spacings; corners with plausible interior angles
@@ -293,7 +314,8 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
     inside, offenders = interior_inside(ev, noise)
     checks = (inside, points_rms(ev, noise, config), points_max(ev, noise, config),
               between_points(loo, noise, config), sampling(ev, config),
-              edges_between_points(ev, noise, config), edge_sampling(ev, config), *rim_loop(ev),
+              edges_between_points(ev, noise, config), edge_sampling(ev, config),
+              bare_edges(ev, config), *rim_loop(ev),
               *face_shape(ev))
     if isinstance(ev.fit, TrimmedSurfaceFit):
         checks = (*checks, hole_rims(ev, noise, config))

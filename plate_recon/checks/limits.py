@@ -57,6 +57,13 @@ EDGE_NOISE_FACTOR = 4.0
 #: 0.22 x 45.5 mm = check_max_mm (a thin margin: see docs/statuses.md).
 EDGE_BOW_FRACTION = 0.22
 
+#: An edge measured only at its two corners may run straight or curved between them; an edge
+#: cut along a curve of this radius (mm, in the plate's plane) bows ``L^2 / (8 R)`` from the
+#: chord over its length L, and the check allows that bow up to check_max_mm (10 mm: L up to
+#: 1.2 m). On the independent dev plates the bare edges of right faces were 0.5-1.25 m long,
+#: those of faces 20-65 mm past a curved true edge 1.2-1.45 m (docs/statuses.md).
+BARE_EDGE_RADIUS_MM = 18_000.0
+
 #: The rim loop's longest step, in spacings: a longer one jumps over part of the outline.
 RIM_MAX_STEP_SPACINGS = 4.5
 #: Interior angle at a corner (deg): flatter than this is no corner (a point of an edge),

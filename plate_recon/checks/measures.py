@@ -37,6 +37,7 @@ __all__ = [
     "loop_geometry",
     "normal_spread_deg",
     "widest_gaps",
+    "bare_edge",
 ]
 
 
@@ -407,6 +408,20 @@ def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> t
         bow = float(np.linalg.norm(spline(s) - chord, axis=1).max())
         if bow > worst:
             worst, where = bow, i
+    return worst, where
+
+
+def bare_edge(chains_xyz: Sequence[np.ndarray]) -> tuple[float, int]:
+    """The longest edge measured only at its two corners: ``(length_mm, chain)``, ``(0.0, -1)``
+    when every edge has a point between its corners. Between the two the points say nothing
+    of the edge's course: the face takes it straight."""
+    worst, where = 0.0, -1
+    for i, chain in enumerate(chains_xyz):
+        pts = np.asarray(chain, dtype=float)
+        if len(pts) == 2:
+            length = float(np.linalg.norm(pts[1] - pts[0]))
+            if length > worst:
+                worst, where = length, i
     return worst, where
 
 

@@ -407,6 +407,13 @@ HOLE_GROWN_EVENNESS = 1.3
 #: median spacings of the plate (a rim is measured more densely than the plate; the test that
 #: follows asks 0.68 of the points beside it).
 HOLE_SEED_SPACING = 0.85
+#: A ring at most this many spacings of the plate points beside it is a measured rim even
+#: when grown by ears or a little uneven and less round (up to HOLE_RIM_EVENNESS, at least
+#: HOLE_DENSE_RING_ROUNDNESS): a small cut-out ringed by 6-8 points at about half the plate's
+#: spacing; chance rings of uneven sampling are about as widely spaced as their neighbours
+#: (0.9-1.2), and the cells of a grid exactly so.
+HOLE_DENSE_RING_SPACING = 0.6
+HOLE_DENSE_RING_ROUNDNESS = 0.75
 
 
 def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
@@ -495,7 +502,9 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         measured = (len(ring) >= HOLE_EVEN_RING_POINTS and evenness <= HOLE_EVEN_RING_EVENNESS
                     and roundness >= HOLE_EVEN_RING_ROUNDNESS and density <= HOLE_EVEN_RING_SPACING)
         even_enough = evenness <= (HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS)
-        if measured or (roundness >= HOLE_ROUNDNESS and even_enough
+        dense = (density <= HOLE_DENSE_RING_SPACING and evenness <= HOLE_RIM_EVENNESS
+                 and roundness >= HOLE_DENSE_RING_ROUNDNESS)
+        if measured or dense or (roundness >= HOLE_ROUNDNESS and even_enough
                         and density <= HOLE_RING_SPACING):
             holes[comp] = True
             taken[comp] = True
