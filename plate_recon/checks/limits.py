@@ -60,8 +60,8 @@ EDGE_BOW_FRACTION = 0.22
 #: An edge measured only at its two corners may run straight or curved between them; an edge
 #: cut along a curve of this radius (mm, in the plate's plane) bows ``L^2 / (8 R)`` from the
 #: chord over its length L, and the check allows that bow up to check_max_mm (10 mm: L up to
-#: 1.2 m). On the independent dev plates the bare edges of right faces were 0.5-1.25 m long,
-#: those of faces 20-65 mm past a curved true edge 1.2-1.45 m (docs/statuses.md).
+#: 1.2 m). On the independent dev plates the bare edges of right faces were 0.46-1.25 m long,
+#: those of faces 23-65 mm past a curved true edge 1.2-1.45 m (docs/statuses.md).
 BARE_EDGE_RADIUS_MM = 18_000.0
 
 #: The rim loop's longest step, in spacings: a longer one jumps over part of the outline.
