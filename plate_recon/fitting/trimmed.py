@@ -248,17 +248,21 @@ def trimmed_area(fit: TrimmedSurfaceFit) -> float:
         wt = (0.5 * (hi - lo) * w).ravel()
         pts, der = curve.evaluate(t, derivatives=1)
         u, v = np.clip(pts[:, 0], 0.0, 1.0), np.clip(pts[:, 1], 0.0, 1.0)
-        # F(u, v): Gauss on every surface span [k_i, k_i+1] cut at u.
+        # F(u, v): Gauss on every surface span [k_i, k_i+1] cut at u; the spans beyond u
+        # (empty after the cut, about half of them) are left out.
         a = np.minimum(ku[:-1][None, :], u[:, None])
         c = np.minimum(ku[1:][None, :], u[:, None])
-        s = (0.5 * (c - a)[..., None] * x + 0.5 * (c + a)[..., None])       # (n, spans, g)
-        ws = 0.5 * (c - a)[..., None] * w
+        keep = c > a
+        sample = np.nonzero(keep)[0]
+        a, c = a[keep], c[keep]
+        s = 0.5 * (c - a)[:, None] * x + 0.5 * (c + a)[:, None]               # (m, g)
+        ws = 0.5 * (c - a)[:, None] * w
         bu = basis_matrices(s.ravel(), fit.knots_u, derivatives=1)
-        bv = basis_matrices(np.repeat(v, s.shape[1] * s.shape[2]), fit.knots_v, derivatives=1)
+        bv = basis_matrices(np.repeat(v[sample], len(x)), fit.knots_v, derivatives=1)
         su = _contract(bu[1], fit.poles, bv[0])
         sv = _contract(bu[0], fit.poles, bv[1])
         jac = np.linalg.norm(np.cross(su, sv), axis=1).reshape(s.shape)
-        f = np.sum(jac * ws, axis=(1, 2))
+        f = np.bincount(sample, weights=np.sum(jac * ws, axis=1), minlength=len(u))
         total += float(np.sum(f * der[:, 1] * wt))
     return total
 
