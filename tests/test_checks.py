@@ -58,9 +58,8 @@ def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
     assert result.status == OK and result.reason == "" and result.repairs == ()
     names = [c.name for c in result.checks]
     assert names == ["single_cloud", "one_sided", "interior_inside", "points_rms", "points_max",
-                     "between_points", "sampling", "edges_between_points", "edge_sampling", "bare_edges",
-                     "rim_loop",
-                     "corner_angles", "face_folds", "face_turn"]
+                     "between_points", "sampling", "edges_between_points", "edge_sampling",
+                     "bare_edges", "rim_loop", "corner_angles", "face_folds", "face_turn"]
     assert all(c.passed for c in result.checks)
     report = result.report()
     assert report["status"] == "ok" and report["reason"] == ""
@@ -288,17 +287,14 @@ def test_bare_edges_asks_for_a_point_on_a_long_edge_measured_only_at_its_corners
         # both edges, the cut measured only at its two ends
         corners = np.array([[0.0, 0, 0], [4000, 0, 0], [4000, 2000 - cut_mm, 0],
                             [4000 - cut_mm, 2000, 0], [0, 2000, 0]])
-        chains, points = [], [corners[0]]
-        for a, b in zip(corners, np.roll(corners, -1, axis=0)):
-            n = 2 if np.allclose(b - a, [-cut_mm, cut_mm, 0]) else 5
-            start = len(points) - 1
-            points += list(a + (b - a) * t for t in np.linspace(0, 1, n)[1:])
-            chains.append(np.arange(start, start + n))
-        chains[-1][-1] = 0
-        pts = np.array(points[:-1])
-        return FaceEvidence(points=pts, labels=None, loop=None, corners=None,
-                            chains=tuple(chains), fit=None, distances=None, input_index=None,
-                            spacing=1000.0)
+        points, chains = [], []
+        for i, (a, b) in enumerate(zip(corners, np.roll(corners, -1, axis=0))):
+            n = 2 if i == 2 else 5            # the cut (edge 3): its two ends only
+            chains.append(len(points) + np.arange(n))
+            points += [a + (b - a) * t for t in np.linspace(0, 1, n)[:-1]]
+        return FaceEvidence(points=np.array(points), labels=None, loop=None, corners=None,
+                            chains=tuple(c % len(points) for c in chains), fit=None,
+                            distances=None, input_index=None, spacing=1000.0)
 
     cut = 1300.0 / np.sqrt(2.0)          # a bare edge 1.3 m long: may bow 11.7 mm
     failing = bare_edges(evidence(cut), ReconConfig())

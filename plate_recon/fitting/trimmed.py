@@ -239,7 +239,6 @@ def trimmed_area(fit: TrimmedSurfaceFit) -> float:
     """
     x, w = np.polynomial.legendre.leggauss(AREA_GAUSS)
     ku = np.unique(fit.knots_u)
-    nu, nv, _ = fit.poles.shape
     total = 0.0
     for curve in (*fit.outer, *fit.holes):
         b = curve.breakpoints()
