@@ -18,6 +18,7 @@ the night:
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import csv
 import glob
@@ -501,8 +502,24 @@ def warm_up(options: BatchOptions) -> None:
         pass
 
 
+def _exit_now() -> None:
+    """A worker's last act: flush its streams and leave without the interpreter's clean-up.
+
+    Tearing down the OCCT bindings' thousands of Python types takes 0.3-0.6 s a process, which
+    the parent waits for at the end of every batch. Nothing is lost: a worker's results went
+    back through a synchronous pipe and every file it wrote is complete and closed before its
+    plate is reported.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(0)
+
+
 def _init_worker(options: BatchOptions, do_warm_up: bool) -> None:
-    """ProcessPoolExecutor initializer: signals, one thread, the model loaded once."""
+    """ProcessPoolExecutor initializer: signals, one thread, the model loaded once, a quick
+    exit (:func:`_exit_now`)."""
+    atexit.register(_exit_now)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _on_worker_signal)
     os.environ.update(SINGLE_THREAD_ENV)

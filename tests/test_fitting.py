@@ -660,6 +660,28 @@ def test_leave_one_out_residuals_are_exact_refits():
     np.testing.assert_allclose(problem.loo_grid(rels), [problem.loo(x) for x in rels], rtol=1e-10)
 
 
+
+def test_weight_grids_and_the_direct_solve_match_the_one_weight_forms():
+    from plate_recon.fitting.fairing import _PenalisedLstsq, penalised_solve
+
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(30, 12))
+    r = rng.normal(size=(30, 3))
+    g = np.diag(np.arange(1.0, 13.0) ** 2)
+    problem = _PenalisedLstsq(a, r, g, np.zeros((12, 3)))
+    rels = np.logspace(-8, 1, 7)
+    # The searches (GCV, unbiased risk) score whole grids: the same figures, weight by weight.
+    np.testing.assert_allclose(problem.dof_grid(rels), [problem.dof(x) for x in rels], rtol=1e-12)
+    np.testing.assert_allclose(problem.rss_grid(rels), [problem.rss(x) for x in rels], rtol=1e-10)
+    # At a known weight one Cholesky solve gives the eigen-decomposition's solution and weight,
+    # which is the plain normal-equation solution.
+    x, lam = penalised_solve(a, r, g, 3e-2)
+    assert lam == pytest.approx(3e-2 * problem.scale, rel=1e-12)
+    np.testing.assert_allclose(x, problem.solve(3e-2), rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(x, np.linalg.solve(a.T @ a + lam * g, a.T @ r), rtol=1e-8)
+    # Not positive definite (a negative "fairing"): no answer, the caller decides.
+    assert penalised_solve(a, r, -1e3 * np.eye(12), 1.0) is None
+
 def test_size_candidates_follow_the_plate_and_score_rows():
     from plate_recon.fitting.sizing import MAX_UNKNOWNS, scored_rows, size_candidates
 

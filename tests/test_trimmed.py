@@ -338,6 +338,12 @@ def test_orientation_of_trimmed_fit_with_holes(hole_fit):
     face = occ_trimmed_face(flipped)
     assert wire_counts(face) == (1, 2)
     assert occ_area(face) == pytest.approx(hole_fit.area, rel=1e-4)
+    # The trim loops are computed once per fit (read-only) and afresh for the reversed fit,
+    # whose parameter square is mirrored: its loops are not the original's.
+    loops = hole_fit.loops_uv()
+    assert all(a is b for a, b in zip(loops, hole_fit.loops_uv(), strict=True))
+    assert not any(loop.flags.writeable for loop in loops)
+    assert not np.allclose(flipped.loops_uv()[0], loops[0])
 
 
 def test_orientation_rule_cases():

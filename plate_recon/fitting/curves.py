@@ -206,8 +206,8 @@ def _fit_curves(chains: Sequence[np.ndarray], *, n_ctrl: Sequence[int],
         small = [pb for pb in small if pb is not None]
         sigma2 = _noise_variance(small, FAIRING_FLOOR_REL) if small else None
         if sigma2 is not None:
-            scores = [sum(pb.rss(rel) + 6.0 * sigma2 * pb.dof(rel) for pb in problems)
-                      for rel in GCV_GRID]
+            scores = np.sum([pb.rss_grid(GCV_GRID) + 6.0 * sigma2 * pb.dof_grid(GCV_GRID)
+                             for pb in problems], axis=0)
             fairing = float(GCV_GRID[int(np.argmin(scores))])
     curves = [_curve_from(pts, t, knots, pb, fairing) for pts, t, knots, pb in prepared]
     lams = [0.0 if pb is None else float(fairing) * pb.scale for *_, pb in prepared]

@@ -100,6 +100,23 @@ class _PenalisedLstsq:
         """Residual sum of squares (all coordinates), mm^2."""
         return float(np.sum(self._residuals(relative) ** 2))
 
+    def dof_grid(self, relatives: np.ndarray) -> np.ndarray:
+        """``(R,)``: :meth:`dof` at each of ``R`` relative weights, in one product (the weight
+        searches score whole grids)."""
+        rels = np.asarray(relatives, dtype=float).reshape(-1)
+        den = self.th[None, :] + rels[:, None] * self.scale * self.gs[None, :]          # (R, p)
+        return np.sum(self.th[None, :] / den, axis=1)
+
+    def rss_grid(self, relatives: np.ndarray) -> np.ndarray:
+        """``(R,)``: :meth:`rss` at each of ``R`` relative weights, in one product."""
+        if self._at is None:
+            self._at = self.a @ self.t
+        rels = np.asarray(relatives, dtype=float).reshape(-1)
+        den = self.th[None, :] + rels[:, None] * self.scale * self.gs[None, :]          # (R, p)
+        coef = (self.cr[None] - rels[:, None, None] * self.scale * self.ch[None]) / den[..., None]
+        res = np.matmul(self._at[None], coef) - self.r[None]                           # (R, n, 3)
+        return np.sum(res.reshape(rels.size, -1) ** 2, axis=1)
+
     def _residuals(self, relative: float) -> np.ndarray:
         if self._at is None:
             self._at = self.a @ self.t
@@ -167,6 +184,30 @@ def hat_diagonal(a: np.ndarray, g: np.ndarray, relative: float) -> np.ndarray:
     return np.einsum("ij,ij->j", z, z)
 
 
+def penalised_solve(a: np.ndarray, r: np.ndarray, g: np.ndarray, relative: float
+                    ) -> tuple[np.ndarray, float] | None:
+    """``(x (p, 3), lam)`` minimising ``|A x - r|^2 + lam x^T G x`` at a known relative
+    weight (``lam = relative * trace(A^T A) / trace(G)``, as :class:`_PenalisedLstsq`) by
+    one Cholesky factorisation, the cheap route when no weight is searched for; None when
+    the system is not positive definite (then :class:`_PenalisedLstsq` decides).
+
+    Args:
+        a: ``(n, p)`` design matrix; r: ``(n, 3)`` right-hand side, mm;
+        g: ``(p, p)`` symmetric positive semi-definite fairing matrix; relative: ``> 0``.
+    """
+    ata = a.T @ a
+    tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
+    lam = relative * (tr_a / tr_g if tr_a > 0 and tr_g > 0 else 1.0)
+    k_mat = ata + lam * g
+    k_mat[np.diag_indices_from(k_mat)] += 1e-12 * (tr_a / max(a.shape[1], 1) if tr_a > 0 else 1.0)
+    try:
+        factor = scipy.linalg.cho_factor(k_mat, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+    x = scipy.linalg.cho_solve(factor, a.T @ r, check_finite=False)
+    return (x, lam) if np.all(np.isfinite(x)) else None
+
+
 def _gcv_relative(problems: Sequence[_PenalisedLstsq]) -> float:
     """The relative fairing weight that minimises the pooled generalised cross-validation
     score ``GCV = N sum RSS / (N - gamma sum trace H)^2`` of one or more penalised fits
@@ -183,13 +224,13 @@ def _gcv_relative(problems: Sequence[_PenalisedLstsq]) -> float:
     """
     rels = GCV_GRID
     n = sum(pb.n for pb in problems)
-    dofs = np.array([sum(pb.dof(rel) for pb in problems) for rel in rels])
+    dofs = np.sum([pb.dof_grid(rels) for pb in problems], axis=0)
     if n - dofs[0] < GCV_MIN_SLACK:
         return FAIRING_FLOOR_REL
     # Weights leaving (gamma-inflated) no residual degrees of freedom are not candidates.
-    scores = np.array([n * sum(pb.rss(rel) for pb in problems) / (n - GCV_GAMMA * dof) ** 2
-                       if n - GCV_GAMMA * dof >= 1.0 else np.inf
-                       for rel, dof in zip(rels, dofs, strict=True)])
+    rss = np.sum([pb.rss_grid(rels) for pb in problems], axis=0)
+    slack = n - GCV_GAMMA * dofs
+    scores = np.where(slack >= 1.0, n * rss / np.maximum(slack, 1.0) ** 2, np.inf)
     if not np.isfinite(scores).any():
         return FAIRING_FLOOR_REL
     # Ties (noise-free data: RSS ~ 0 for every weight) go to the smallest weight.
@@ -260,7 +301,7 @@ def _ubre_relative(problem: _PenalisedLstsq, sigma2: float) -> float:
     control points as there are interior points, so the residual alone cannot show the noise;
     the boundary curves (more points than control points) measure it instead.
     """
-    scores = [problem.rss(rel) + 6.0 * sigma2 * problem.dof(rel) for rel in GCV_GRID]
+    scores = problem.rss_grid(GCV_GRID) + 6.0 * sigma2 * problem.dof_grid(GCV_GRID)
     return float(GCV_GRID[int(np.argmin(scores))])
 
 

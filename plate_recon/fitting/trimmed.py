@@ -41,6 +41,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.sparse
 
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import FitError
@@ -69,6 +70,7 @@ from .fairing import (
     _noise_variance,
     _PenalisedLstsq,
     _ubre_relative,
+    penalised_solve,
     surface_fairing_matrix,
 )
 from .joint import _solve_joint
@@ -179,9 +181,16 @@ class TrimmedSurfaceFit(FittedSurface):
 
     def loops_uv(self, per_span: int = SAMPLES_PER_SPAN) -> list[np.ndarray]:
         """The trim loops as closed uv polylines (no repeated first point): the outline
-        (counter-clockwise) first, then each hole (clockwise)."""
-        outline = np.vstack([c.sample(per_span)[:-1] for c in self.outer])
-        return [outline] + [h.sample(per_span) for h in self.holes]
+        (counter-clockwise) first, then each hole (clockwise). Computed once per ``per_span``
+        (the checks and the report ask several times); the arrays are read-only."""
+        key = ("loops_uv", per_span)
+        if key not in self._cache:
+            outline = np.vstack([c.sample(per_span)[:-1] for c in self.outer])
+            loops = [outline] + [h.sample(per_span) for h in self.holes]
+            for loop in loops:
+                loop.setflags(write=False)
+            self._cache[key] = loops
+        return list(self._cache[key])
 
     def contains_uv(self, uv: np.ndarray) -> np.ndarray:
         """``(n,) bool``: which parameters ``(n, 2)`` lie inside the outline and outside every
@@ -381,6 +390,10 @@ def _point_fit(pts: np.ndarray, uv: np.ndarray, ku: np.ndarray, kv: np.ndarray, 
     Returns ``(poles, absolute weight, relative weight)``."""
     nu, nv = ku.size - DEGREE - 1, kv.size - DEGREE - 1
     a = _interior_design(uv, ku, kv, nu, nv)[0]
+    if relative is not None and relative > 0:
+        solved = penalised_solve(a, pts, g, float(relative))
+        if solved is not None:
+            return solved[0].reshape(nu, nv, 3), solved[1], float(relative)
     problem = _PenalisedLstsq(a, pts, g, np.zeros((nu * nv, 3)))
     if relative is not None:
         rel = float(relative)
@@ -400,8 +413,7 @@ def _fit_surface(pts: np.ndarray, uv0: np.ndarray, nu: int, nv: int,
     """Steps 2 of the module docstring: ``(poles, ku, kv, uv, distances, iterations, relative
     weight, rms history)``."""
     ku, kv = clamped_uniform_knots(nu), clamped_uniform_knots(nv)
-    g = surface_fairing_matrix(nu, nv, lengths=lengths)
-    g_dense = g.toarray()
+    g_dense = surface_fairing_matrix(nu, nv, lengths=lengths, dense=True)
     auto = config.fairing_weight is None
     history: list[float] = []
     # Round 1: start parameters, floor weight (GCV would read the parameter error as noise).
@@ -418,7 +430,7 @@ def _fit_surface(pts: np.ndarray, uv0: np.ndarray, nu: int, nv: int,
     rms = float(np.sqrt(np.mean(dist ** 2)))
     history.append(rms)
     best = (poles, uv, dist, 2, rms)
-    fair = lam * g
+    fair = lam * scipy.sparse.csr_matrix(g_dense)      # the joint rounds solve it banded
     empty3, empty2 = np.zeros((0, 3)), np.zeros((0, 2))
     damping, rejected = DAMPING_START, 0
     for it in range(3, max(config.max_iterations, 2) + 1):
