@@ -47,3 +47,29 @@ def test_the_end_of_the_domain_is_evaluated_on_both_paths():
         b = basis_matrices(t, knots)[0]
         np.testing.assert_allclose(b[-1], np.eye(6)[-1], atol=1e-15)   # t = 1: the last pole
         np.testing.assert_allclose(b[0], np.eye(6)[0], atol=1e-15)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5, 9, 30])
+def test_interpolating_curve_is_scipys_not_a_knot_spline(n):
+    from scipy.interpolate import make_interp_spline
+
+    from plate_recon.geometry.bspline import curve_points, interpolating_curve
+
+    rng = np.random.default_rng(n)
+    t = np.cumsum(rng.uniform(50.0, 900.0, n))          # chord lengths, mm, uneven
+    pts = np.column_stack([t, 300.0 * np.sin(t / 700.0), rng.normal(0.0, 20.0, n)])
+    ctrl, knots, degree = interpolating_curve(t, pts)
+    assert degree == min(3, n - 1)
+    s = np.linspace(t[0], t[-1], 401)
+    ours = curve_points(ctrl, knots, s, degree=degree)
+    np.testing.assert_allclose(ours, make_interp_spline(t, pts, k=degree)(s), atol=1e-7, rtol=0)
+    np.testing.assert_allclose(curve_points(ctrl, knots, t, degree=degree), pts, atol=1e-8)
+
+
+def test_interpolating_curve_refuses_repeated_parameters():
+    from plate_recon.geometry.bspline import interpolating_curve
+
+    with pytest.raises(ValueError, match="strictly increasing"):
+        interpolating_curve(np.array([0.0, 1.0, 1.0]), np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="2 or more"):
+        interpolating_curve(np.array([0.0]), np.zeros((1, 3)))

@@ -14,14 +14,13 @@ from functools import singledispatch
 import numpy as np
 import scipy.linalg
 import scipy.sparse
-from scipy.interpolate import make_interp_spline
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
 from scipy.spatial import Delaunay, cKDTree
 
 from plate_recon.fitting import SurfaceFit, TrimmedSurfaceFit, surface_distances
 from plate_recon.fitting.loo import LeaveOneOut, interior_loo  # with the fit: it sizes nets by them
 from plate_recon.fitting.trimmed import face_uv_sample
-from plate_recon.geometry.bspline import surface_derivatives
+from plate_recon.geometry.bspline import curve_points, interpolating_curve, surface_derivatives
 from plate_recon.geometry.frames import knn, local_frames, plate_frame
 from plate_recon.geometry.polygons import point_polyline_distances, points_in_polygon
 
@@ -322,8 +321,9 @@ def _chain_reference(chain: np.ndarray, per_segment: int) -> np.ndarray | None:
     if len(pts) < 3 or not np.all(seg > 0):
         return None
     t = np.concatenate([[0.0], np.cumsum(seg)]) / seg.sum()
-    ref = make_interp_spline(t, pts, k=min(3, len(pts) - 1))
-    return ref(np.linspace(0.0, 1.0, per_segment * (len(pts) - 1) + 1))
+    ctrl, knots, degree = interpolating_curve(t, pts)
+    return curve_points(ctrl, knots, np.linspace(0.0, 1.0, per_segment * (len(pts) - 1) + 1),
+                        degree=degree)
 
 
 @edge_deviation.register
@@ -401,11 +401,12 @@ def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> t
         if len(pts) < 3 or not np.all(seg > 0):
             continue
         t = np.concatenate([[0.0], np.cumsum(seg)])
-        spline = make_interp_spline(t, pts, k=min(3, len(pts) - 1))
+        ctrl, knots, degree = interpolating_curve(t, pts)
         f = np.linspace(0.0, 1.0, per_segment + 1)[1:-1]
         s = (t[:-1, None] + f[None, :] * seg[:, None]).ravel()
         chord = (pts[:-1, None, :] + f[None, :, None] * (pts[1:] - pts[:-1])[:, None, :]).reshape(-1, 3)
-        bow = float(np.linalg.norm(spline(s) - chord, axis=1).max())
+        spline = curve_points(ctrl, knots, s, degree=degree)
+        bow = float(np.linalg.norm(spline - chord, axis=1).max())
         if bow > worst:
             worst, where = bow, i
     return worst, where

@@ -202,6 +202,34 @@ def curve_points(control_points: np.ndarray, knots: np.ndarray, t: np.ndarray, *
     return out[0] if derivatives == 0 else out
 
 
+def interpolating_curve(t: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+    """The C2 cubic through ``points`` at parameters ``t``, with not-a-knot ends: the
+    smoothest curve through the points (SciPy's ``make_interp_spline`` default, without
+    loading ``scipy.interpolate``); a parabola through 3 points, the segment through 2.
+
+    Args:
+        t: ``(n,)`` strictly increasing parameters, ``n >= 2``.
+        points: ``(n, d)`` float.
+
+    Returns:
+        ``(control_points (n, d), knots (n + degree + 1,), degree)`` for :func:`curve_points`.
+
+    Raises:
+        ValueError: fewer than 2 points, or parameters not strictly increasing.
+    """
+    t = np.asarray(t, dtype=float).reshape(-1)
+    pts = np.asarray(points, dtype=float).reshape(t.size, -1)
+    if t.size < 2 or not np.all(np.diff(t) > 0):
+        raise ValueError("an interpolating curve needs 2 or more strictly increasing parameters")
+    degree = min(DEGREE, t.size - 1)
+    # Not-a-knot: the knots are the parameters less the second and the second-to-last (for a
+    # parabola through 3 points: none inside), the ends repeated.
+    inner = t[2:-2] if degree == 3 else t[1:-1] if degree == 1 else t[:0]
+    knots = np.concatenate([np.full(degree + 1, t[0]), inner, np.full(degree + 1, t[-1])])
+    collocation = basis_matrices(t, knots, degree=degree)[0]              # (n, n), banded
+    return np.linalg.solve(collocation, pts), knots, degree
+
+
 def surface_points(poles: np.ndarray, knots_u: np.ndarray, knots_v: np.ndarray,
                    uv: np.ndarray, *, degree: int = DEGREE) -> np.ndarray:
     """Points of a tensor-product B-spline surface.
