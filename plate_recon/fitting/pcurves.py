@@ -13,11 +13,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 
 from plate_recon.errors import FitError
-from plate_recon.geometry.bspline import DEGREE, curve_points, periodic_basis, periodic_jerk_gram
+from plate_recon.geometry.bspline import (
+    DEGREE,
+    basis_matrices,
+    curve_points,
+    periodic_basis,
+    periodic_jerk_gram,
+)
 
 from .curves import _curve_problem, _fit_curves, chord_length_params
 from .fairing import (
@@ -29,6 +36,18 @@ from .fairing import (
     _PenalisedLstsq,
     _ubre_relative,
 )
+
+
+@lru_cache(maxsize=32)
+def _sample_basis(knot_bytes: bytes, degree: int, per_span: int) -> np.ndarray:
+    """``(s, m)`` read-only basis of :meth:`PCurve.sample` for an open curve's knots."""
+    knots = np.frombuffer(knot_bytes, dtype=float)
+    b = np.unique(knots)
+    t = np.append((b[:-1, None] + (b[1:] - b[:-1])[:, None] * np.arange(per_span) / per_span).ravel(),
+                  1.0)
+    basis = basis_matrices(t, knots, degree=degree)[0]
+    basis.setflags(write=False)
+    return basis
 
 
 @dataclass(frozen=True)
@@ -74,11 +93,13 @@ class PCurve:
     def sample(self, per_span: int = 16) -> np.ndarray:
         """``(s, 2)`` uv polyline: ``per_span`` points a knot span, both ends of an open curve
         included, a closed curve without repeating its first point."""
-        b = self.breakpoints()
-        t = (b[:-1, None] + (b[1:] - b[:-1])[:, None] * np.arange(per_span) / per_span).ravel()
-        if not self.closed:
-            t = np.append(t, 1.0)
-        return self.evaluate(t)
+        if self.closed:
+            b = self.breakpoints()
+            t = (b[:-1, None] + (b[1:] - b[:-1])[:, None] * np.arange(per_span) / per_span).ravel()
+            return self.evaluate(t)
+        # The samples' basis depends on the knots alone, and the edges of a plate share a few
+        # knot vectors: computed once for all of them.
+        return _sample_basis(self.knots.tobytes(), self.degree, per_span) @ self.control_points
 
     def reversed(self) -> PCurve:
         """The same curve run the other way (parameter ``1 - t``)."""
