@@ -318,3 +318,21 @@ def test_edge_sagitta_sees_a_sparse_edge_that_could_hide_a_corner():
     t = np.linspace(0.0, 1.0, 21)
     arc = np.column_stack([3000 * t, 400 * t ** 2, 0 * t])
     assert edge_sagitta([arc])[0] < 2.0
+
+
+def test_a_trimmed_face_judges_its_interior_points_at_its_own_foot_points():
+    from plate_recon.checks.face import _interior_margins
+
+    # A plate with a cut-out (bundled, from the independent dev split): a trimmed face.
+    result = reconstruct(Path(__file__).resolve().parent / "data" / "dev_holes_004.csv")
+    assert result.trimmed and len(result.holes) == 2
+    fit = result.surface
+    ev = _evidence(result, fit, surface_distances(fit, result.dedup.points - result.origin)[0])
+    inner, margins = _interior_margins(ev)
+    first = fit.n_outline + sum(fit.hole_sizes)
+    np.testing.assert_array_equal(fit.points[first:], ev.points[inner])
+    # The fit's foot points (no second projection) give the margins a fresh projection gives.
+    np.testing.assert_allclose(margins, inside_margins(fit, ev.points[inner]), atol=1e-6)
+    np.testing.assert_allclose(margins, inside_margins(fit, ev.points[inner], fit.uv[first:]),
+                               atol=0)
+    assert margins.min() > 0
