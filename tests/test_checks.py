@@ -329,7 +329,7 @@ def test_a_trimmed_face_judges_its_interior_points_at_its_own_foot_points():
     fit = result.surface
     ev = _evidence(result, fit, surface_distances(fit, result.dedup.points - result.origin)[0])
     inner, margins = _interior_margins(ev)
-    first = fit.n_outline + sum(fit.hole_sizes)
+    first = fit.n_rim
     np.testing.assert_array_equal(fit.points[first:], ev.points[inner])
     # The fit's foot points (no second projection) give the margins a fresh projection gives.
     np.testing.assert_allclose(margins, inside_margins(fit, ev.points[inner]), atol=1e-6)

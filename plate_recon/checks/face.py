@@ -91,9 +91,7 @@ def _interior_margins(ev: FaceEvidence) -> tuple[np.ndarray, np.ndarray]:
     uv = None
     # The rim points come first in a fit's points: the four chains, or the outline and the
     # hole rims of a trimmed fit.
-    nb = getattr(fit, "n_boundary", None)
-    if nb is None and hasattr(fit, "hole_sizes"):
-        nb = fit.n_outline + sum(fit.hole_sizes)
+    nb = fit.n_rim if isinstance(fit, TrimmedSurfaceFit) else getattr(fit, "n_boundary", None)
     if nb is not None and len(fit.uv) - nb == len(inner) and \
             np.array_equal(fit.points[nb:], ev.points[inner]):
         uv = fit.uv[nb:]                       # the fit's own foot points

@@ -63,12 +63,12 @@ class _PenalisedLstsq:
 
     def __init__(self, a: np.ndarray, r: np.ndarray, g: np.ndarray, h: np.ndarray) -> None:
         self.a, self.r = a, r
-        self.n, p = a.shape
+        self.n = a.shape[0]
         ata = a.T @ a
         tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
         self.scale = tr_a / tr_g if tr_a > 0 and tr_g > 0 else 1.0
         mu = 1e-2 * self.scale
-        k_mat = ata + mu * g + (1e-12 * tr_a / p if tr_a > 0 else 1e-12) * np.eye(p)
+        k_mat = _ridged_normal_matrix(ata, g, mu)
         try:
             # Divide and conquer (LAPACK sygvd): about twice as fast as the default sygv on
             # nets of 100-250 control points.
@@ -160,6 +160,15 @@ class _PenalisedLstsq:
         return np.sum(self._at ** 2 / self._denominator(relative), axis=1)
 
 
+def _ridged_normal_matrix(ata: np.ndarray, g: np.ndarray, lam: float) -> np.ndarray:
+    """``A^T A + lam G`` plus a ridge of 1e-12 of the mean diagonal of ``A^T A`` (1e-12 when
+    it is 0): positive definite where the points and the fairing leave a direction free."""
+    k_mat = ata + lam * g
+    tr_a = float(np.trace(ata))
+    k_mat[np.diag_indices_from(k_mat)] += 1e-12 * (tr_a / max(ata.shape[0], 1) if tr_a > 0 else 1.0)
+    return k_mat
+
+
 def hat_diagonal(a: np.ndarray, g: np.ndarray, relative: float) -> np.ndarray:
     """``(n,)`` leverages ``diag(A (A^T A + lam G)^-1 A^T)`` of one penalised least squares
     at a relative weight (``lam = relative * trace(A^T A) / trace(G)``, as
@@ -174,8 +183,7 @@ def hat_diagonal(a: np.ndarray, g: np.ndarray, relative: float) -> np.ndarray:
     ata = a.T @ a
     tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
     lam = relative * tr_a / tr_g if tr_a > 0 and tr_g > 0 else 0.0
-    k_mat = ata + lam * g
-    k_mat[np.diag_indices_from(k_mat)] += 1e-12 * (tr_a / max(a.shape[1], 1) if tr_a > 0 else 1.0)
+    k_mat = _ridged_normal_matrix(ata, g, lam)
     try:
         low = scipy.linalg.cholesky(k_mat, lower=True, check_finite=False)
     except np.linalg.LinAlgError:
@@ -198,10 +206,9 @@ def penalised_solve(a: np.ndarray, r: np.ndarray, g: np.ndarray, relative: float
     ata = a.T @ a
     tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
     lam = relative * (tr_a / tr_g if tr_a > 0 and tr_g > 0 else 1.0)
-    k_mat = ata + lam * g
-    k_mat[np.diag_indices_from(k_mat)] += 1e-12 * (tr_a / max(a.shape[1], 1) if tr_a > 0 else 1.0)
     try:
-        factor = scipy.linalg.cho_factor(k_mat, lower=True, check_finite=False)
+        factor = scipy.linalg.cho_factor(_ridged_normal_matrix(ata, g, lam), lower=True,
+                                         check_finite=False)
     except np.linalg.LinAlgError:
         return None
     x = scipy.linalg.cho_solve(factor, a.T @ r, check_finite=False)

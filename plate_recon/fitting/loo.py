@@ -92,7 +92,7 @@ def _trimmed_interior_loo(fit) -> LeaveOneOut:
     """:func:`interior_loo` of a trimmed face: its net is the penalised least squares of ALL
     its points (rims and interior, nothing held), so the hat matrix is that of the whole
     fit; the errors are those of the interior points."""
-    start = fit.n_outline + sum(fit.hole_sizes)
+    start = fit.n_rim
     if len(fit.distances) <= start:
         return LeaveOneOut(np.zeros(0), np.zeros(0), None)
     nu, nv = fit.poles.shape[:2]

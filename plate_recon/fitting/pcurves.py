@@ -38,13 +38,18 @@ from .fairing import (
 )
 
 
+def _span_samples(breaks: np.ndarray, per_span: int) -> np.ndarray:
+    """``per_span`` evenly spaced parameters on every span between ``breaks``, each span's
+    start included, the last break not."""
+    return (breaks[:-1, None] + (breaks[1:] - breaks[:-1])[:, None] * np.arange(per_span)
+            / per_span).ravel()
+
+
 @lru_cache(maxsize=32)
 def _sample_basis(knot_bytes: bytes, degree: int, per_span: int) -> np.ndarray:
     """``(s, m)`` read-only basis of :meth:`PCurve.sample` for an open curve's knots."""
     knots = np.frombuffer(knot_bytes, dtype=float)
-    b = np.unique(knots)
-    t = np.append((b[:-1, None] + (b[1:] - b[:-1])[:, None] * np.arange(per_span) / per_span).ravel(),
-                  1.0)
+    t = np.append(_span_samples(np.unique(knots), per_span), 1.0)
     basis = basis_matrices(t, knots, degree=degree)[0]
     basis.setflags(write=False)
     return basis
@@ -94,9 +99,7 @@ class PCurve:
         """``(s, 2)`` uv polyline: ``per_span`` points a knot span, both ends of an open curve
         included, a closed curve without repeating its first point."""
         if self.closed:
-            b = self.breakpoints()
-            t = (b[:-1, None] + (b[1:] - b[:-1])[:, None] * np.arange(per_span) / per_span).ravel()
-            return self.evaluate(t)
+            return self.evaluate(_span_samples(self.breakpoints(), per_span))
         # The samples' basis depends on the knots alone, and the edges of a plate share a few
         # knot vectors: computed once for all of them.
         return _sample_basis(self.knots.tobytes(), self.degree, per_span) @ self.control_points

@@ -173,6 +173,11 @@ class TrimmedSurfaceFit(FittedSurface):
         return len(self.outer)
 
     @property
+    def n_rim(self) -> int:
+        """Rim points (outline and holes) at the start of ``points``; the interior follows."""
+        return self.n_outline + sum(self.hole_sizes)
+
+    @property
     def area(self) -> float:
         """Area of the trimmed face, mm^2 (:func:`trimmed_area`; computed once)."""
         if "area" not in self._cache:
