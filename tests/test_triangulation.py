@@ -94,19 +94,6 @@ def test_plate_mesh_finds_a_small_hole_ringed_densely_but_unevenly():
     assert len(truth[0]) == 6
 
 
-def test_plate_mesh_finds_a_hole_ringed_round_but_not_much_denser_than_the_plate():
-    # A plate of the project's own outline generator (lab.outlines, a rolled plate with one
-    # cut-out): its 7-point rim is very round (0.93) but uneven and spaced at 0.76 of the plate
-    # points beside it, too wide for the other rules; a round 7-ring says it is measured
-    # (HOLE_ROUND_RING_POINTS).
-    from plate_recon.lab.outlines import analytic_outline_plate
-
-    plate = analytic_outline_plate(1013433688, kind="hole1", surface_kind="rolled", n_points=81)
-    mesh = plate_mesh(plate.points - plate.points.mean(axis=0))
-    assert [sorted(h.tolist()) for h in mesh.holes] == [sorted(h.tolist()) for h in plate.holes]
-    assert len(plate.holes[0]) == 7
-
-
 def bilge(turn_deg=85.0, radius=2500.0, length=8000.0, spacing=600.0):
     """A plate rolled round a cylinder through turn_deg across its girth: (points, flat uv)."""
     arc = radius * np.deg2rad(turn_deg)

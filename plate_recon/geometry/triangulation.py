@@ -379,15 +379,6 @@ HOLE_EVEN_RING_POINTS = 8
 HOLE_EVEN_RING_EVENNESS = 1.25
 HOLE_EVEN_RING_ROUNDNESS = 0.85
 HOLE_EVEN_RING_SPACING = 0.78
-#: A ring of at least this many points round a region as round as a near-regular polygon
-#: (HOLE_ROUND_RING_ROUNDNESS; a regular 7-gon is 0.926) is a measured rim up to
-#: HOLE_EVEN_RING_SPACING spacings of its neighbours even when less even (HOLE_ROUND_RING_EVENNESS):
-#: of 1,921 chance rings on the dev plates (four-sided, outline and the project's own outline
-#: plates) none is that round (the roundest, 0.897, a 7-ring at 0.79 spacings), while 6-point
-#: rings are not told apart by roundness (chance hexagons reach 0.896, a regular one is 0.907).
-HOLE_ROUND_RING_POINTS = 7
-HOLE_ROUND_RING_ROUNDNESS = 0.9
-HOLE_ROUND_RING_EVENNESS = 1.4
 #: ...with at least this many points (a cut-out is measured deliberately, by 6-16 points;
 #: five-point rings of ordinary points around a gap in uneven sampling are common)...
 HOLE_MIN_POINTS = 6
@@ -437,8 +428,7 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     hole when it does not reach the plate's outer rim, has no point inside, and its rim loop has
     at least :data:`HOLE_MIN_POINTS` points, spaced evenly (:data:`HOLE_RIM_EVENNESS`) and more
     closely than the plate points beside it (:data:`HOLE_RING_SPACING`; a long, very even ring
-    or a very round one a little less closely, :data:`HOLE_EVEN_RING_POINTS`,
-    :data:`HOLE_ROUND_RING_POINTS`), around a round
+    a little less closely, :data:`HOLE_EVEN_RING_POINTS`), around a round
     (:data:`HOLE_ROUNDNESS`) and convex (:data:`HOLE_MAX_REVERSE_TURN`) region. The strip
     between two measuring lines is a region too, but it reaches the outer rim and is long and
     thin.
@@ -514,9 +504,7 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         even_enough = evenness <= (HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS)
         dense = (density <= HOLE_DENSE_RING_SPACING and evenness <= HOLE_RIM_EVENNESS
                  and roundness >= HOLE_DENSE_RING_ROUNDNESS)
-        round_ring = (len(ring) >= HOLE_ROUND_RING_POINTS and roundness >= HOLE_ROUND_RING_ROUNDNESS
-                      and evenness <= HOLE_ROUND_RING_EVENNESS and density <= HOLE_EVEN_RING_SPACING)
-        if measured or round_ring or dense or (roundness >= HOLE_ROUNDNESS and even_enough
+        if measured or dense or (roundness >= HOLE_ROUNDNESS and even_enough
                         and density <= HOLE_RING_SPACING):
             holes[comp] = True
             taken[comp] = True
