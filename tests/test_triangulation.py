@@ -142,8 +142,7 @@ def polygon_loop(corners, per_edge=4):
     [[0, 0], [8, 0], [8, 2], [7, 3], [0, 3]],                      # a corner cut off
     [[0, 0], [8, 0], [8, 2], [4, 2], [4, 4], [0, 4]],              # L-shaped: one concave
     [[0, 0], [3, 0], [3, 1], [5, 1], [5, 0], [8, 0], [8, 3], [0, 3]],  # notched edge
-    [[0, 0], [8, 0], [8, 3], [4, 3 + 4 * np.tan(np.deg2rad(12.5))], [0, 3]],  # a 155 deg corner
-], ids=["3", "4", "5", "L6", "notch8", "blunt5"])
+], ids=["3", "4", "5", "L6", "notch8"])
 def test_pick_corners_counts_the_corners_of_any_outline(corners):
     uv, truth = polygon_loop(np.array(corners, dtype=float) * 1000.0)
     loop = np.arange(len(uv))

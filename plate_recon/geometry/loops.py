@@ -18,15 +18,6 @@ CORNER_SHARP_DEG = 60.0
 CORNER_EXCESS_DEG = 25.0
 """...and otherwise only where it turns by this much more than one of its neighbours (deg)."""
 
-CORNER_BLUNT_DEG = 20.0
-"""...and where it turns convex by this much (deg) while both its neighbours turn by at most
-:data:`CORNER_BLUNT_SHARE` of it: a blunt corner (a pentagon's, 155-160 deg inside) between two
-straight edges. (The project's own outline plates have such corners turning 23-29 deg, next
-to points turning 0-5 deg; on the 852 four-sided and outline dev plates no point but a corner
-turns 15 deg between neighbours turning a third of that.)"""
-
-CORNER_BLUNT_SHARE = 0.25
-
 MIN_CORNERS = 3
 """An outline has at least three corners."""
 
@@ -101,7 +92,6 @@ def corner_like(turn: np.ndarray, convex: np.ndarray | None = None) -> np.ndarra
     even one of a short chamfer, has a straight edge on one side).
 
     ``convex`` ``(k,) bool`` (where the loop turns left): a convex point of
-    :data:`CORNER_BLUNT_DEG` between two points that hardly turn is a blunt corner; a convex point of
     :data:`CORNER_TURN_DEG` between two corners (by the rules above) is a corner too. That is a chamfer's
     corner where the chamfer and the edge beyond it are single gaps (no point between the
     corners): its neighbours turn sharply because they are corners themselves, not because the
@@ -111,9 +101,6 @@ def corner_like(turn: np.ndarray, convex: np.ndarray | None = None) -> np.ndarra
     beside = np.minimum(np.roll(turn, 1), np.roll(turn, -1))
     like = sharp | ((turn >= np.deg2rad(CORNER_TURN_DEG))
                     & (turn - beside >= np.deg2rad(CORNER_EXCESS_DEG)))
-    if convex is not None:
-        straight_beside = np.maximum(np.roll(turn, 1), np.roll(turn, -1)) <= CORNER_BLUNT_SHARE * turn
-        like |= convex & (turn >= np.deg2rad(CORNER_BLUNT_DEG)) & straight_beside
     if convex is not None:
         between = np.roll(like, 1) & np.roll(like, -1)
         like |= convex & between & (turn >= np.deg2rad(CORNER_TURN_DEG))
