@@ -200,41 +200,6 @@ def test_notch_measured_only_at_its_four_corners_is_opened():
     assert len(mesh.outer) == len(rim) + 2
 
 
-def test_notch_whose_sides_line_up_with_the_interior_columns_is_opened():
-    """A 500 x 450 notch measured at its four corners, its sides on two columns of a regular
-    grid (rows 550 mm in from the edge and 500 mm apart, the edges measured where the rows and
-    columns meet them): the columns' next points lie 600 mm on, not one notch depth (450 mm),
-    so they are the lattice's own and do not explain the notch away (NOTCH_LINE_STEP_TOL),
-    while the grid's own cells along the edges stay closed."""
-    w, h, s = 4000.0, 2000.0, 500.0
-    rows = (550.0, 1050.0, 1550.0)
-    rim = ([(x, 0.0) for x in np.arange(0, w, s)] + [(w, 0.0)] + [(w, y) for y in rows]
-           + [(x, h) for x in np.arange(w, 0, -s)] + [(0.0, h)] + [(0.0, y) for y in rows[::-1]])
-    rim = [p for p in rim if not (p[1] == 0 and 1500 < p[0] < 2000)]
-    lattice = [(x, y) for x in np.arange(s, w, s) for y in rows
-               if not (y == 550.0 and 1250 <= x <= 2250)]  # none in or beside the notch
-    uv = np.vstack([rim, [[1500.0, 450.0], [2000.0, 450.0]], lattice])
-    mesh = plate_mesh(lift(uv))
-    notch = [rim.index((1500.0, 0.0)), len(rim), len(rim) + 1, rim.index((2000.0, 0.0))]
-    assert set(notch) <= set(mesh.outer.tolist())
-    assert len(mesh.outer) == len(rim) + 2
-
-
-def test_a_regular_lattices_rectangle_at_an_edge_is_not_a_notch():
-    """A long plate measured on a regular grid (300 mm along its rows and its long edges, two
-    interior rows, two points on each short edge): the rectangle between a short edge's middle
-    gap and the rows' last points is square, empty and as deep as a shallow notch, but the rows
-    go on from it at their own step, so the rim stays the plate's four edges."""
-    length, half, step = 9000.0, 1130.0, 300.0
-    xs = np.arange(0.0, length + 1.0, step)
-    rim = ([(x, -half) for x in xs] + [(length, -400.0), (length, 400.0)]
-           + [(x, half) for x in xs[::-1]] + [(0.0, 400.0), (0.0, -400.0)])
-    rows = [(x, y) for x in xs[1:-1] for y in (-400.0, 400.0)]
-    uv = np.vstack([rim, rows])
-    mesh = plate_mesh(lift(uv))
-    assert sorted(mesh.outer.tolist()) == list(range(len(rim)))
-
-
 def test_region_rim_gaps_is_the_median_bounding_edge_of_each_region():
     """The vectorised per-region median equals the median of the edges used by one triangle
     of the region only, found edge by edge."""

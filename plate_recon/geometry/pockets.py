@@ -290,22 +290,11 @@ NOTCH_DEPTH = (0.3, 2.0)
 #: perpendicular to the mouth at the mouth's corners...
 NOTCH_CONE = np.deg2rad(12.0)
 #: ...and they are not two sites of a lattice or two points of measuring lines: a lattice row
-#: continues beyond both inner corners along the notch's bottom; a point within this angle
-#: (deg) of that continuation, on both sides, rejects the notch (an interior point lies by
-#: chance within it beyond one corner of a true notch in some 10% of plates, beyond both in
-#: ~1%)...
+#: continues beyond both inner corners along the notch's bottom, measuring lines across the
+#: edge continue beyond both along its sides; a point within this angle (deg) of such a
+#: continuation, on both sides, rejects the notch (an interior point lies by chance within it
+#: beyond one corner of a true notch in some 10% of plates, beyond both in ~1%).
 NOTCH_LATTICE_DEG = 3.0
-#: ...nor the last cell of a regular lattice (as square as a notch, :data:`NOTCH_SQUARE_DEG`):
-#: its lines go on from the inner corners at their own step, its columns (the sides' lines,
-#: beyond both inner corners) and its row (the bottom's line, beyond either, to a lattice site
-#: or to the plate's rim where the row ends); the next point lies one step on, within this
-#: fraction of the step and :data:`NOTCH_LINE_DEG` (deg) of the line. A true notch's sides may
-#: line up with the interior's columns, but the interior's first point beyond lies where the
-#: lattice puts it, not one notch depth on (on the independent dev plates: 1.00 steps for the
-#: chance rectangles of regular lattices, 1.28-2.4 beyond notches; a point 0.93 steps and
-#: 1.8 deg off a notch's bottom line).
-NOTCH_LINE_STEP_TOL = 0.05
-NOTCH_LINE_DEG = 1.0
 
 
 def _angle_deg(p: np.ndarray, at: int, x: int, y: int) -> float:
@@ -316,9 +305,9 @@ def _angle_deg(p: np.ndarray, at: int, x: int, y: int) -> float:
 
 
 def _continues(uv: np.ndarray, start: int, direction: np.ndarray, reach: float, skip: np.ndarray,
-               tree, min_step: float, max_deg: float = NOTCH_LATTICE_DEG) -> bool:
+               tree, min_step: float) -> bool:
     """True when a point (not marked in the ``(N,) bool`` mask ``skip``) lies beyond ``start``
-    within ``max_deg`` of ``direction``, between ``min_step`` and ``reach`` away."""
+    within :data:`NOTCH_LATTICE_DEG` of ``direction``, between ``min_step`` and ``reach`` away."""
     d = direction / max(float(np.linalg.norm(direction)), 1e-300)
     ids = np.asarray(tree.query_ball_point(uv[start], reach), dtype=np.int64)
     ids = ids[~skip[ids]]
@@ -328,15 +317,7 @@ def _continues(uv: np.ndarray, start: int, direction: np.ndarray, reach: float, 
     along = rel @ d
     off = np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0])
     ok = along > min_step
-    return bool(np.any(off[ok] <= np.tan(np.deg2rad(max_deg)) * along[ok]))
-
-
-def _line_goes_on(uv: np.ndarray, start: int, corner: int, skip: np.ndarray, tree) -> bool:
-    """True when a line ``start -> corner`` goes on beyond ``corner`` at the same step: a point
-    (not in ``skip``) one step on (:data:`NOTCH_LINE_STEP_TOL`, :data:`NOTCH_LINE_DEG`)."""
-    step = float(np.linalg.norm(uv[corner] - uv[start]))
-    return _continues(uv, corner, uv[corner] - uv[start], (1.0 + NOTCH_LINE_STEP_TOL) * step,
-                      skip, tree, (1.0 - NOTCH_LINE_STEP_TOL) * step, NOTCH_LINE_DEG)
+    return bool(np.any(off[ok] <= np.tan(np.deg2rad(NOTCH_LATTICE_DEG)) * along[ok]))
 
 
 def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
@@ -349,7 +330,7 @@ def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
     rim straight in from the mouth's ends (:data:`NOTCH_CONE`), make a square rectangle with the
     mouth (:data:`NOTCH_SQUARE_DEG`, :data:`NOTCH_SIDE_TOL`, :data:`NOTCH_DEPTH`) that holds no
     point but those on its sides, and are not explained by the interior's own regularity
-    (:data:`NOTCH_LATTICE_DEG`, :data:`NOTCH_LINE_STEP_TOL`).
+    (:data:`NOTCH_LATTICE_DEG`).
 
     Args: as :func:`corner_behind_cut_pockets`, and ``points`` ``(N, 3)`` mm (the angles and
         lengths are measured on the plate itself, not in its plane picture).
@@ -401,12 +382,8 @@ def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
         bottom_dir = uv[c2] - uv[c1]
         row = (_continues(uv, c1, -bottom_dir, 1.6 * width, skip, tree, 0.2 * width)
                and _continues(uv, c2, bottom_dir, 1.6 * width, skip, tree, 0.2 * width))
-        # a lattice row that ends at the plate's edge goes on from the rectangle at its own step
-        # on one side at least, to a site or to the rim
-        in_pocket = np.zeros(len(uv), dtype=bool)
-        in_pocket[pocket] = True
-        row = row or _line_goes_on(uv, c2, c1, in_pocket, tree) or _line_goes_on(uv, c1, c2, in_pocket, tree)
-        col = _line_goes_on(uv, a, c1, skip, tree) and _line_goes_on(uv, b, c2, skip, tree)
+        col = (_continues(uv, c1, uv[c1] - uv[a], 2.5 * side1, skip, tree, 0.2 * width)
+               and _continues(uv, c2, uv[c2] - uv[b], 2.5 * side2, skip, tree, 0.2 * width))
         if row or col:
             continue
         pockets.append(pocket)
