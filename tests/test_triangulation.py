@@ -200,6 +200,20 @@ def test_notch_measured_only_at_its_four_corners_is_opened():
     assert len(mesh.outer) == len(rim) + 2
 
 
+def test_a_regular_lattices_rectangle_at_an_edge_is_not_a_notch():
+    """A long plate measured on a regular grid (300 mm along its rows and its long edges, two
+    interior rows, two points on each short edge): the rectangle between a short edge's middle
+    gap and the rows' last points is square, empty and as deep as a shallow notch, but the rows
+    go on from it, so the rim stays the plate's four edges (NOTCH_LATTICE_DEG)."""
+    length, half, step = 9000.0, 1130.0, 300.0
+    xs = np.arange(0.0, length + 1.0, step)
+    rim = ([(x, -half) for x in xs] + [(length, -400.0), (length, 400.0)]
+           + [(x, half) for x in xs[::-1]] + [(0.0, 400.0), (0.0, -400.0)])
+    rows = [(x, y) for x in xs[1:-1] for y in (-400.0, 400.0)]
+    mesh = plate_mesh(lift(np.vstack([rim, rows])))
+    assert sorted(mesh.outer.tolist()) == list(range(len(rim)))
+
+
 def test_region_rim_gaps_is_the_median_bounding_edge_of_each_region():
     """The vectorised per-region median equals the median of the edges used by one triangle
     of the region only, found edge by edge."""

@@ -484,3 +484,14 @@ def test_too_few_chains_and_degenerate_input_raise():
     nan[1][2, 0] = np.nan
     with pytest.raises(FitError, match="non-finite"):
         fit_trimmed_surface(nan, [], _interior(2000))
+
+
+def test_trim_curves_follow_noise_free_rim_points():
+    """A sparse noise-free L-shaped plate (26 points, rolled): the outline's trim curves weigh
+    their fairing by leave-one-out, as the four-sided path's boundary curves, and pass within
+    0.5 mm of every outline point's foot point (pooled GCV had left them 2.3 mm off, its edges
+    flattened between the points)."""
+    plate = analytic_outline_plate(1090221, kind="L", surface_kind="rolled", n_points=26)
+    fit = fit_labelled_trimmed(plate)
+    assert len(fit.outer) == 6 and not fit.holes
+    assert fit.rim_max_error < 0.5
