@@ -21,8 +21,9 @@ edges meeting at corners, around the plate and around each hole.
    left are walked into closed loops (:func:`plate_recon.geometry.triangulation.rim_loops`):
    the outline and one loop per hole.
 2. **Corners.** The outline's points that turn most, convex or concave
-   (:func:`plate_recon.geometry.loops.pick_corners`: as many as turn by 40 deg or more, at
-   least three; or ``n_corners``), kept apart along the loop.
+   (:func:`plate_recon.geometry.loops.pick_corners`: as many as turn like corners, 60 deg and
+   more, or 30 where that stands out from a neighbour; at least three; or ``n_corners``), kept
+   apart along the loop.
 3. **Dents.** Each corner-to-corner chain is a smooth curve. Every chain point but the corners
    is compared with the circle fitted to its two neighbours on each side
    (:func:`chain_residuals`; a circle follows an edge however much it bends). A point inside
