@@ -189,7 +189,8 @@ def fit_pcurves(chains_uv: Sequence[np.ndarray], holes_uv: Sequence[np.ndarray],
     # Leave-one-out, as the four-sided path's boundary curves: GCV flattened noise-free edges
     # (rim points 1-5 mm off their curves; on the independent dev outline plates the median edge
     # RMS went 0.16 -> 0.06 mm, a three-corner plate's worst edge offset 11.8 -> 11.2 mm, and
-    # on hull-cut plates 0.37 -> 0.09 mm; on 1 mm noise 2-4 % worse).
+    # on hull-cut plates 0.37 -> 0.09 mm; on 1 mm noise 2-4 % worse). A missed concave corner
+    # still shows: on L plates with it forced away, rim offsets of 91-118 mm (GCV 110-186).
     curves, sigma2, lams = _fit_curves(chains, n_ctrl=[open_ctrl_count(len(c)) for c in chains],
                                        fairing=fairing, criterion="loo")
     rel = _relative_of(curves, chains, lams, fairing)
