@@ -89,10 +89,8 @@ def _interior_margins(ev: FaceEvidence) -> tuple[np.ndarray, np.ndarray]:
     inner = ev.interior
     fit = ev.fit
     uv = None
-    # The rim points come first in a fit's points: the four chains, or the outline and the
-    # hole rims of a trimmed fit.
-    nb = fit.n_rim if isinstance(fit, TrimmedSurfaceFit) else getattr(fit, "n_boundary", None)
-    if nb is not None and len(fit.uv) - nb == len(inner) and \
+    nb = fit.n_rim                             # the rim points come first, the interior after
+    if len(fit.uv) - nb == len(inner) and \
             np.array_equal(fit.points[nb:], ev.points[inner]):
         uv = fit.uv[nb:]                       # the fit's own foot points
     return inner, inside_margins(fit, ev.points[inner], uv)

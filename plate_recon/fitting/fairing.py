@@ -65,8 +65,7 @@ class _PenalisedLstsq:
         self.a, self.r = a, r
         self.n = a.shape[0]
         ata = a.T @ a
-        tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
-        self.scale = tr_a / tr_g if tr_a > 0 and tr_g > 0 else 1.0
+        self.scale = _weight_scale(ata, g)
         mu = 1e-2 * self.scale
         k_mat = _ridged_normal_matrix(ata, g, mu)
         try:
@@ -84,6 +83,23 @@ class _PenalisedLstsq:
 
     def _denominator(self, relative: float) -> np.ndarray:
         return self.th + relative * self.scale * self.gs
+
+    def _a_t(self) -> np.ndarray:
+        """``(n, p)`` the design matrix in the eigenbasis, ``A T`` (computed once)."""
+        if self._at is None:
+            self._at = self.a @ self.t
+        return self._at
+
+    def _den_grid(self, relatives: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(rels (R,), den (R, p))``: :meth:`_denominator` at each of ``R`` weights."""
+        rels = np.asarray(relatives, dtype=float).reshape(-1)
+        return rels, self.th[None, :] + rels[:, None] * self.scale * self.gs[None, :]
+
+    def _grid(self, relatives: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(den (R, p), residuals (R, n, 3))`` at each of ``R`` relative weights."""
+        rels, den = self._den_grid(relatives)
+        coef = (self.cr[None] - rels[:, None, None] * self.scale * self.ch[None]) / den[..., None]
+        return den, np.matmul(self._a_t()[None], coef) - self.r[None]
 
     def dof(self, relative: float) -> float:
         """Effective number of parameters ``trace H`` (per coordinate)."""
@@ -103,24 +119,16 @@ class _PenalisedLstsq:
     def dof_grid(self, relatives: np.ndarray) -> np.ndarray:
         """``(R,)``: :meth:`dof` at each of ``R`` relative weights, in one product (the weight
         searches score whole grids)."""
-        rels = np.asarray(relatives, dtype=float).reshape(-1)
-        den = self.th[None, :] + rels[:, None] * self.scale * self.gs[None, :]          # (R, p)
-        return np.sum(self.th[None, :] / den, axis=1)
+        return np.sum(self.th[None, :] / self._den_grid(relatives)[1], axis=1)
 
     def rss_grid(self, relatives: np.ndarray) -> np.ndarray:
         """``(R,)``: :meth:`rss` at each of ``R`` relative weights, in one product."""
-        if self._at is None:
-            self._at = self.a @ self.t
-        rels = np.asarray(relatives, dtype=float).reshape(-1)
-        den = self.th[None, :] + rels[:, None] * self.scale * self.gs[None, :]          # (R, p)
-        coef = (self.cr[None] - rels[:, None, None] * self.scale * self.ch[None]) / den[..., None]
-        res = np.matmul(self._at[None], coef) - self.r[None]                           # (R, n, 3)
-        return np.sum(res.reshape(rels.size, -1) ** 2, axis=1)
+        res = self._grid(relatives)[1]
+        return np.sum(res.reshape(res.shape[0], -1) ** 2, axis=1)
 
     def _residuals(self, relative: float) -> np.ndarray:
-        if self._at is None:
-            self._at = self.a @ self.t
-        return self._at @ self.coefficients(relative) - self.r
+        """``(n, 3)`` residuals ``A x - r`` of the solution at a relative weight, mm."""
+        return self._a_t() @ self.coefficients(relative) - self.r
 
     def loo(self, relative: float) -> np.ndarray:
         """``(n,)`` squared leave-one-out residuals (3 coordinates summed), mm^2: the error
@@ -128,36 +136,24 @@ class _PenalisedLstsq:
         ``h_ii = sum_k (A T)_ik^2 / (th_k + lam' gs_k)`` (exact for a linear smoother,
         no refit)."""
         res = self._residuals(relative)
-        hat = (self._at ** 2) @ (1.0 / self._denominator(relative))
+        hat = (self._a_t() ** 2) @ (1.0 / self._denominator(relative))
         return np.sum(res ** 2, axis=1) / np.maximum(1.0 - hat, 1e-12) ** 2
 
     def loo_grid(self, relatives: np.ndarray) -> np.ndarray:
         """``(R, n)``: :meth:`loo` at each of ``R`` relative weights, in a few products for
         all of them (the net-size search and :func:`_loo_relative` score whole grids)."""
-        if self._at is None:
-            self._at = self.a @ self.t
+        den, res = self._grid(relatives)                                  # (R, p), (R, n, 3)
         if self._at2 is None:
-            self._at2 = self._at ** 2
-        rels = np.asarray(relatives, dtype=float).reshape(-1)
-        den = self.th[None, :] + rels[:, None] * self.scale * self.gs[None, :]          # (R, p)
-        coef = (self.cr[None] - rels[:, None, None] * self.scale * self.ch[None]) / den[..., None]
-        res = np.matmul(self._at[None], coef) - self.r[None]                           # (R, n, 3)
+            self._at2 = self._a_t() ** 2
         hat = (1.0 / den) @ self._at2.T                                                  # (R, n)
         return np.sum(res ** 2, axis=2) / np.maximum(1.0 - hat, 1e-12) ** 2
 
-    def residuals(self, relative: float) -> np.ndarray:
-        """``(n, 3)`` residuals ``A x - r`` of the solution at a relative weight, mm."""
-        if self._at is None:
-            self._at = self.a @ self.t
-        return self._at @ self.coefficients(relative) - self.r
 
-    def leverage(self, relative: float) -> np.ndarray:
-        """``(n,)`` diagonal of the hat matrix ``H = A (A^T A + lam G)^-1 A^T``: each data
-        row's leverage, so that ``residual_k / (1 - H_kk)`` is its exact leave-one-out
-        residual (the fit without row ``k``, evaluated at row ``k``)."""
-        if self._at is None:
-            self._at = self.a @ self.t
-        return np.sum(self._at ** 2 / self._denominator(relative), axis=1)
+def _weight_scale(ata: np.ndarray, g: np.ndarray) -> float:
+    """``trace(A^T A) / trace(G)``, the absolute weight of relative weight 1 (1 where either
+    trace is 0: then ``A`` or ``G`` is zero and the weight changes nothing)."""
+    tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
+    return tr_a / tr_g if tr_a > 0 and tr_g > 0 else 1.0
 
 
 def _ridged_normal_matrix(ata: np.ndarray, g: np.ndarray, lam: float) -> np.ndarray:
@@ -181,9 +177,7 @@ def hat_diagonal(a: np.ndarray, g: np.ndarray, relative: float) -> np.ndarray:
         relative: relative weight ``>= 0``.
     """
     ata = a.T @ a
-    tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
-    lam = relative * tr_a / tr_g if tr_a > 0 and tr_g > 0 else 0.0
-    k_mat = _ridged_normal_matrix(ata, g, lam)
+    k_mat = _ridged_normal_matrix(ata, g, relative * _weight_scale(ata, g))
     try:
         low = scipy.linalg.cholesky(k_mat, lower=True, check_finite=False)
     except np.linalg.LinAlgError:
@@ -204,8 +198,7 @@ def penalised_solve(a: np.ndarray, r: np.ndarray, g: np.ndarray, relative: float
         g: ``(p, p)`` symmetric positive semi-definite fairing matrix; relative: ``> 0``.
     """
     ata = a.T @ a
-    tr_a, tr_g = float(np.trace(ata)), float(np.trace(g))
-    lam = relative * (tr_a / tr_g if tr_a > 0 and tr_g > 0 else 1.0)
+    lam = relative * _weight_scale(ata, g)
     try:
         factor = scipy.linalg.cho_factor(_ridged_normal_matrix(ata, g, lam), lower=True,
                                          check_finite=False)

@@ -91,6 +91,12 @@ class SurfaceFit(FittedSurface):
     curves: tuple[CurveFit, CurveFit, CurveFit, CurveFit]
     rms_history: tuple[float, ...] = ()
 
+    @property
+    def n_rim(self) -> int:
+        """Rim points (the four chains) at the start of ``points``; the interior follows (as
+        :attr:`plate_recon.fitting.trimmed.TrimmedSurfaceFit.n_rim`)."""
+        return self.n_boundary
+
 
 
 def control_point_count(n_points: int, n_boundary: int) -> int:

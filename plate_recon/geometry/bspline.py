@@ -223,8 +223,8 @@ def interpolating_curve(t: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, 
         raise ValueError("an interpolating curve needs 2 or more strictly increasing parameters")
     degree = min(DEGREE, t.size - 1)
     # Not-a-knot: the knots are the parameters less the second and the second-to-last (for a
-    # parabola through 3 points: none inside), the ends repeated.
-    inner = t[2:-2] if degree == 3 else t[1:-1] if degree == 1 else t[:0]
+    # parabola through 3 points or the segment through 2: none inside), the ends repeated.
+    inner = t[2:-2] if degree == 3 else t[:0]
     knots = np.concatenate([np.full(degree + 1, t[0]), inner, np.full(degree + 1, t[-1])])
     collocation = basis_matrices(t, knots, degree=degree)[0]              # (n, n), banded
     return np.linalg.solve(collocation, pts), knots, degree
