@@ -217,7 +217,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("make-dataset", help="write the held-out labelled plates for evaluate")
     p.add_argument("output", type=Path, help="folder to write labelled CSV plates into")
-    p.add_argument("--seed", type=int, default=None, help="seed (default: the README's held-out seed)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed (default: the README's held-out seed; with --generator independent "
+                        "the split's seed, and another seed makes a fresh split)")
     p.add_argument("--per-kind", type=int, default=None,
                    help="plates per kind (default: 30 per realistic kind; the independent sets' own counts)")
     p.add_argument("--hull-plates", type=int, default=60,
@@ -407,6 +409,7 @@ def _cmd_make_dataset(args: argparse.Namespace) -> int:
         kinds = None if args.kinds is None else [k.strip() for k in args.kinds.split(",") if k.strip()]
         paths = write_sets(args.output, split=args.split, sets=sets, per_kind=args.per_kind, kinds=kinds,
                            hull_dir=DEFAULT_HULL_DIR if args.hulls is None else args.hulls,
+                           seed=args.seed,
                            log=lambda msg: print(f"plate-recon: {msg}", file=sys.stderr))
         print(f"{len(paths)} labelled plates ({args.split}) -> {args.output}")
         return EXIT_OK

@@ -488,3 +488,16 @@ def test_cli_writes_only_the_kinds_asked_for(tmp_path):
     np.testing.assert_allclose(back.points, plate_of("hard", "sparse-uneven", 1).plate.points, atol=1e-4)
     assert main(["make-dataset", str(out), "--generator", "independent", "--sets", "hard",
                  "--kinds", "ordinary"]) == 1
+
+
+def test_cli_seed_makes_a_fresh_split(tmp_path):
+    # --seed replaces the split's seed: the plates of another seed's generator, not the split's.
+    out = tmp_path / "fresh"
+    assert main(["make-dataset", str(out), "--generator", "independent", "--split", "heldout",
+                 "--sets", "hard", "--kinds", "sparse", "--per-kind", "1", "--seed", "61803398",
+                 "--hulls", str(tmp_path / "none")]) == 0
+    back = read_plate(out / "hard" / "hard-sparse-000.csv")
+    np.testing.assert_allclose(back.points, plate_of("hard", "sparse", 0, seed=61803398).plate.points,
+                               atol=1e-4)
+    held = plate_of("hard", "sparse", 0, seed=fp.HELDOUT_SEED).plate
+    assert held.n != back.n or not np.allclose(held.points, back.points, atol=1.0)

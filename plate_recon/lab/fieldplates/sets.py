@@ -90,9 +90,12 @@ def write_field_plate(fp: FieldPlate, folder: str | os.PathLike) -> Path:
 
 def write_sets(out_dir: str | os.PathLike, *, split: str = "heldout",
                sets: Sequence[str] | None = None, hull_dir: str | os.PathLike | None = None,
-               per_kind: int | None = None, kinds: Sequence[str] | None = None, log=print
-               ) -> list[Path]:
+               per_kind: int | None = None, kinds: Sequence[str] | None = None,
+               seed: int | None = None, log=print) -> list[Path]:
     """Write the independent sets of ``split`` into ``out_dir/<set>/``.
+
+    ``seed`` replaces the split's seed (``SPLITS``): a fresh held-out split, for when the
+    first one has been looked at too often to be held out (docs/evaluation.md).
 
     Hull plates need ``hull_dir`` (the five hull IGES files); without it they are skipped and
     ``log`` says so. ``kinds`` writes only those kinds (of the sets chosen): the files of the
@@ -120,6 +123,7 @@ def write_sets(out_dir: str | os.PathLike, *, split: str = "heldout",
         log(f"no hull files in {hull_dir}: plates cut from real hulls are skipped")
     written = []
     for s in names:
-        for fp in generate_set(s, seed=SPLITS[split], hulls=hulls, per_kind=per_kind, kinds=kinds):
+        for fp in generate_set(s, seed=SPLITS[split] if seed is None else int(seed), hulls=hulls,
+                               per_kind=per_kind, kinds=kinds):
             written.append(write_field_plate(fp, out / s))
     return written
