@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +24,8 @@ from plate_recon.geometry.frames import noise_sigma
 from plate_recon.geometry.loops import loop_turning, pick_corners
 from plate_recon.geometry.triangulation import rim_loop
 from plate_recon.index import topological_index
+
+DATA = Path(__file__).parent / "data"
 
 
 def paraboloid_plate(seed: int = 0, noise: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -183,6 +186,47 @@ def test_topo_concave_edge_and_noise(seed):
         np.testing.assert_array_equal(classify_topo(p), truth, err_msg=str(kw))
         got = classify_boundary(p, topological_index(p), method="topo")
         np.testing.assert_array_equal(got, truth)
+
+
+@pytest.mark.parametrize("name, kept", [
+    # devx seed 4242 hull-bow-twisted-013 (45 points): two evenly spaced points of the concave
+    # stretch of an S-shaped butt next to its corner, once taken off as a pair dent
+    ("dev_bow_twisted_s_pair.csv", (7, 43)),
+    # devx seed 31337 hull-bow-twisted-012 and dev hard-sparse-hull-002: the knee of an S-shaped
+    # butt in the middle of the butt (its neighbour runs on straight), once taken off as a dent
+    ("dev_bow_twisted_s_knee.csv", (6,)),
+    ("dev_sparse_hull_s_knee.csv", None),
+])
+def test_topo_keeps_the_s_bends_of_a_butt(name, kept):
+    # Independent-generator dev plates (lab.fieldplates, dev split with another seed or the
+    # dev seed), whose labels the release before these rules got wrong.
+    from plate_recon.lab.plates import read_plate
+
+    plate = read_plate(DATA / name)
+    found = topo_boundary(plate.points)
+    np.testing.assert_array_equal(found.is_boundary, plate.labels != 0)
+    np.testing.assert_array_equal(np.sort(found.corners), np.sort(plate.corners))
+    if kept is not None:
+        assert not set(kept) & set(found.dents.tolist())
+
+
+def test_pair_knee_like_needs_the_edges_own_gaps():
+    from plate_recon.geometry.loops import pair_knee_like
+
+    # an edge measured every 600 mm bending inwards by 20 deg at two points: a pair of knees
+    turn = np.deg2rad([0.0, -20.0, -20.0])
+    heading = np.cumsum(turn) + np.pi / 2
+    steps = 600.0 * np.column_stack([np.cos(heading), np.sin(heading)])
+    uv = np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
+    i = [np.array([k]) for k in range(4)]
+    assert pair_knee_like(uv, *i, 600.0).all()
+    # the same four points against an edge measured every 1200 mm: the pair splits its gaps
+    assert not pair_knee_like(uv, *i, 1200.0).any()
+    # bent by 60 deg at each: sharper than an edge bends (a corner's, or interior points')
+    heading = np.cumsum(np.deg2rad([0.0, -60.0, -60.0])) + np.pi / 2
+    uv = np.vstack([[0.0, 0.0], np.cumsum(600.0 * np.column_stack([np.cos(heading),
+                                                                    np.sin(heading)]), axis=0)])
+    assert not pair_knee_like(uv, *i, 600.0).any()
 
 
 def test_topo_is_invariant_to_scale_order_and_motion():

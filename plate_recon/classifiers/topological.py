@@ -58,7 +58,7 @@ import numpy as np
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import ClassificationError
 from plate_recon.geometry.frames import as_points, noise_sigma
-from plate_recon.geometry.loops import knee_like, pick_corners
+from plate_recon.geometry.loops import knee_like, pair_knee_like, pick_corners
 from plate_recon.geometry.triangulation import (
     PLATE_FLAT_DEG,
     PLATE_LENGTH_FACTOR,
@@ -87,6 +87,14 @@ circle misses stay below 0.02 where the sampling is even)."""
 
 CORNER_DENT_FACTOR = 1.5
 """Dent tolerance factor of the points beside a corner."""
+
+KNEE_SHARED_TURN_DEG = 3.0
+"""A knee along an edge (not beside a corner) is the edge's own point, not a dent, when one of
+its neighbours turns the loop outwards by at most this (deg): the S-bend of a twisted bow
+plate's butt spreads its concave turn over neighbouring points, an interior point exposed
+near an edge turns both neighbours outwards by about its depth over half a gap (17 deg at
+0.15 spacing). Measured on the dev plates: 0-5 deg gave the same labels, 12 lost four of the
+own generator's near-edge plates."""
 
 _MAX_ROUNDS = 4  # corner / dent rounds (the corners settle after one or two)
 
@@ -378,14 +386,21 @@ def chain_dent_scores(
     half = np.where(gap1 > 0, 0.5 * gap1, 1.0)
     single = np.where(drop > tol / half, raw, np.minimum(raw, 0.0))
     if knee_ref is not None and m >= 3:
-        # Only the points next to a corner (the butt's first ones) can be knees; elsewhere
-        # an interior point near the edge (own near-edge plates, 0.15 spacing inside) looks
-        # the same and is a dent.
-        at = np.unique([1, m - 2])
+        edge_gap = _edge_gaps(pts, knee_ref)              # (m - 2,): of inner points 1 .. m-2
+        inner = np.arange(1, m - 1)
         knee = np.zeros(m, dtype=bool)
-        knee[at] = knee_like(uv, chain[at - 1], chain[at], chain[at + 1],
-                             _edge_gaps(pts, knee_ref)[at - 1])
-        single = np.where(knee, np.minimum(single, 0.0), single)
+        knee[inner] = knee_like(uv, chain[inner - 1], chain[inner], chain[inner + 1],
+                                edge_gap[inner - 1])
+        # Next to a corner (the butt's first points) a knee is the edge's own. Along the edge
+        # an interior point near it (own near-edge plates, 0.15 spacing inside) looks the
+        # same, but a dent turns the loop outwards at both its neighbours, while the knee of
+        # an S-shaped butt shares its bend with a neighbour that turns inwards too or runs on
+        # straight (KNEE_SHARED_TURN_DEG).
+        shared = np.zeros(m, dtype=bool)
+        shared[inner] = np.minimum(turn[inner - 1], turn[inner + 1]) <= np.deg2rad(
+            KNEE_SHARED_TURN_DEG)
+        shared[[1, m - 2]] = True
+        single = np.where(knee & shared, np.minimum(single, 0.0), single)
     s2 = np.zeros(max(m - 1, 0))
     if m >= 5:
         gap2 = np.zeros(m - 1)
@@ -398,6 +413,13 @@ def chain_dent_scores(
         drop2[1:-1] = np.minimum(turn[:-3], turn[3:]) - np.maximum(turn[1:-2], turn[2:-1])
         half2 = np.where(gap2 > 0, 0.5 * gap2, 1.0)
         s2 = np.where(drop2 > tol2.max(axis=1) / half2, s2, 0.0)
+        if knee_ref is not None:
+            # A pair next to a corner that keeps the edge's own gaps is the concave stretch
+            # of an S-shaped butt (pair_knee_like), as a knee is for one point.
+            j = np.unique([1, m - 3])                     # pairs (j, j + 1) beside a corner
+            ref_j = np.maximum(edge_gap[j - 1], edge_gap[j])
+            s2[j] = np.where(pair_knee_like(uv, chain[j - 1], chain[j], chain[j + 1],
+                                            chain[j + 2], ref_j), 0.0, s2[j])
     return raw, single, s2
 
 

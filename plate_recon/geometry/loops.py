@@ -201,9 +201,42 @@ def knee_like(uv: np.ndarray, before: np.ndarray, at: np.ndarray, after: np.ndar
     :data:`KNEE_ANGLE_DEG`). An interior point exposed on the rim splits one gap instead
     (:data:`KNEE_CHORD`); a sharper bend is a corner's (or an interior point's)."""
     ref = np.broadcast_to(np.asarray(ref, dtype=float), np.shape(at))
-    e1, e2 = uv[before] - uv[at], uv[after] - uv[at]
-    l1, l2 = np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1)
+    l1 = np.linalg.norm(uv[before] - uv[at], axis=1)
+    l2 = np.linalg.norm(uv[after] - uv[at], axis=1)
     chord = np.linalg.norm(uv[after] - uv[before], axis=1)
-    cos = np.einsum("ij,ij->i", e1, e2) / np.maximum(l1 * l2, 1e-300)
     return ((ref > 0) & (np.minimum(l1, l2) >= KNEE_SIDE * ref) & (chord >= KNEE_CHORD * ref)
-            & (cos <= np.cos(np.deg2rad(KNEE_ANGLE_DEG))))
+            & (_apex_cos(uv, before, at, after) <= np.cos(np.deg2rad(KNEE_ANGLE_DEG))))
+
+
+PAIR_KNEE_CHORD = 2.3
+"""Two neighbouring knees (:func:`pair_knee_like`) have outer neighbours at least this many
+typical gaps apart: three on a straight edge, 2.4 where both bend by the most an edge does
+(:data:`KNEE_ANGLE_DEG`); two interior points side by side on the rim split gaps and are one to
+two gaps apart."""
+
+
+def _apex_cos(uv: np.ndarray, before: np.ndarray, at: np.ndarray, after: np.ndarray) -> np.ndarray:
+    e1, e2 = uv[before] - uv[at], uv[after] - uv[at]
+    return np.einsum("ij,ij->i", e1, e2) / np.maximum(
+        np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1), 1e-300)
+
+
+def pair_knee_like(uv: np.ndarray, before: np.ndarray, first: np.ndarray, second: np.ndarray,
+                   after: np.ndarray, ref: float | np.ndarray) -> np.ndarray:
+    """``(m,) bool``: the neighbouring points ``first``, ``second`` (between ``before`` and
+    ``after``; ``(m,) int`` indices into ``uv`` ``(N, 2)`` mm) are the edge's own points where it
+    bends in two steps, on an edge whose typical gap is ``ref`` (mm): the concave stretch of an
+    S-shaped butt measured as evenly as the rest of it.
+
+    As :func:`knee_like` for two points: each of the three gaps is at least :data:`KNEE_SIDE` x
+    ref, the outer neighbours are :data:`PAIR_KNEE_CHORD` x ref apart, and the edge bends at
+    each of the two no more than an edge does (:data:`KNEE_ANGLE_DEG`)."""
+    ref = np.broadcast_to(np.asarray(ref, dtype=float), np.shape(first))
+    path = (before, first, second, after)
+    gaps = np.min([np.linalg.norm(uv[q] - uv[p], axis=1) for p, q in zip(path[:-1], path[1:])],
+                  axis=0)
+    chord = np.linalg.norm(uv[after] - uv[before], axis=1)
+    straight = np.cos(np.deg2rad(KNEE_ANGLE_DEG))
+    return ((ref > 0) & (gaps >= KNEE_SIDE * ref) & (chord >= PAIR_KNEE_CHORD * ref)
+            & (_apex_cos(uv, before, first, second) <= straight)
+            & (_apex_cos(uv, first, second, after) <= straight))
