@@ -314,6 +314,11 @@ def intro() -> list[str]:
         f"| `edge_sampling` | {lim.EDGE_BOW_FRACTION:g} x the largest bow of that spline from the "
         f"chord between two neighbouring boundary points | <= check_max_mm ({c.check_max_mm:g}) "
         "| too few points on an edge: a blunt corner missed, or a curve unpinned | review |",
+        f"| `edge_error` | per edge, the two above in quadrature: sqrt(d^2 + ("
+        f"{lim.EDGE_BOW_FRACTION:g} x bow)^2), d the face edge's distance from the spline | <= "
+        f"check_max_mm + {lim.EDGE_NOISE_FACTOR:g} x noise | an edge off the true one by the sum of "
+        "both, though each is below its own limit (a face through its points that bows between "
+        "them where an S-shaped butt's course is open) | review |",
         f"| `bare_edges` | L^2 / (8 x {lim.BARE_EDGE_RADIUS_MM / 1000:g} m): how far the longest "
         "edge measured only at its two corners (length L) may bow from the straight edge the "
         f"face gives it, were it cut at that radius | <= check_max_mm ({c.check_max_mm:g}) | "

@@ -59,7 +59,8 @@ def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
     names = [c.name for c in result.checks]
     assert names == ["single_cloud", "one_sided", "interior_inside", "points_rms", "points_max",
                      "between_points", "sampling", "edges_between_points", "edge_sampling",
-                     "bare_edges", "rim_loop", "corner_angles", "face_folds", "face_turn"]
+                     "edge_error", "bare_edges", "rim_loop", "corner_angles", "face_folds",
+                     "face_turn"]
     assert all(c.passed for c in result.checks)
     report = result.report()
     assert report["status"] == "ok" and report["reason"] == ""
@@ -318,6 +319,22 @@ def test_edge_sagitta_sees_a_sparse_edge_that_could_hide_a_corner():
     t = np.linspace(0.0, 1.0, 21)
     arc = np.column_stack([3000 * t, 400 * t ** 2, 0 * t])
     assert edge_sagitta([arc])[0] < 2.0
+
+
+def test_edge_error_adds_the_two_edge_figures_edge_by_edge():
+    # An independent-generator dev plate (lab.fieldplates, dev hull-bow-twisted-002, noise-free):
+    # an S-shaped butt whose face passes through every point but runs 15.9 mm off the true
+    # edge near a corner; each edge check alone is just below its 10 mm limit.
+    result = reconstruct(Path(__file__).resolve().parent / "data" / "dev_bow_twisted_002.csv")
+    checks = {c.name: c for c in result.checks}
+    assert result.status == REVIEW and result.reason.startswith("edge_error")
+    apart = checks["edges_between_points"], checks["edge_sampling"]
+    assert all(c.passed and 9.0 < c.value <= 10.0 for c in apart)
+    both = checks["edge_error"]
+    assert not both.passed and both.limit == pytest.approx(checks["edges_between_points"].limit)
+    # per edge, never less than either part and at most their sum
+    assert max(c.value for c in apart) <= both.value <= sum(c.value for c in apart)
+    assert both.value == pytest.approx(14.0, abs=0.3)
 
 
 def test_a_trimmed_face_judges_its_interior_points_at_its_own_foot_points():

@@ -30,6 +30,7 @@ from .measures import (
     LeaveOneOut,
     bare_edge,
     bend_between_points,
+    edge_bows,
     edge_deviation,
     edge_sagitta,
     face_turning,
@@ -213,6 +214,31 @@ def edge_sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
     return check("edge_sampling", value, config.check_max_mm, ok=ok, message=message)
 
 
+def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig) -> Check:
+    """Each edge's estimated error between its points within ``check_max_mm +
+    EDGE_NOISE_FACTOR x noise``: how far the face's edge strays from the smoothest curve
+    through its boundary points (:func:`edges_between_points`) and how far that curve may be
+    from the true edge there (``EDGE_BOW_FRACTION`` x its bow, :func:`edge_sampling`), added
+    in quadrature edge by edge. The face is off the true edge by about the one plus the other:
+    an edge with both parts just below their own limits (a face that passes through its
+    points and bows between them, where the points leave the course of an S-shaped butt
+    open) is further off than either says."""
+    chains = ev.chains_xyz()
+    dev = edge_deviation(ev.fit, chains)
+    bows = EDGE_BOW_FRACTION * edge_bows(chains)
+    both = np.hypot(dev, bows) if dev.size else np.zeros(1)
+    worst = int(np.argmax(both))
+    value = float(both[worst])
+    limit = config.check_max_mm + EDGE_NOISE_FACTOR * noise
+    ok = value <= limit
+    message = (f"edge {worst + 1} of the face may be {value:.1f} mm off the true edge ("
+               f"{dev[worst] if dev.size else 0.0:.1f} mm from the smoothest curve through its "
+               f"points, which may be {bows[worst] if bows.size else 0.0:.1f} mm off between them)")
+    if not ok:
+        message += ": too few points on it for the course it takes"
+    return check("edge_error", value, limit, ok=ok, message=message)
+
+
 def bare_edges(ev: FaceEvidence, config: ReconConfig) -> Check:
     """Every edge pinned between its corners: an edge measured only at its two corners, of
     length L (:func:`~plate_recon.checks.measures.bare_edge`), may bow up to
@@ -315,6 +341,7 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
     checks = (inside, points_rms(ev, noise, config), points_max(ev, noise, config),
               between_points(loo, noise, config), sampling(ev, config),
               edges_between_points(ev, noise, config), edge_sampling(ev, config),
+              edge_error(ev, noise, config),
               bare_edges(ev, config), *rim_loop(ev),
               *face_shape(ev))
     if isinstance(ev.fit, TrimmedSurfaceFit):

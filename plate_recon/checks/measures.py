@@ -386,7 +386,8 @@ def bend_between_points(fit, points: np.ndarray, loop: np.ndarray | None = None,
 
 def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> tuple[float, int]:
     """How far the smoothest curve through an edge's points bows away from the straight line
-    between two neighbouring points: ``(sagitta_mm, chain)`` of the worst segment.
+    between two neighbouring points: ``(sagitta_mm, chain)`` of the worst segment
+    (:func:`edge_bows`; ``(0.0, -1)`` where no chain has three points).
 
     Between two measured points an edge may run straight (a corner at each point) or
     smoothly curved (the C2 spline through its points); where the two differ by more than
@@ -394,7 +395,18 @@ def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> t
     edge, or a curved edge measured too sparsely. Densely measured edges bow little between
     neighbours however curved they are.
     """
-    worst, where = 0.0, -1
+    bows = edge_bows(chains_xyz, per_segment=per_segment)
+    if not bows.size or not bows.max() > 0:
+        return 0.0, -1
+    where = int(np.argmax(bows))
+    return float(bows[where]), where
+
+
+def edge_bows(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> np.ndarray:
+    """``(k,)`` float mm: for each chain, the largest bow of the C2 interpolating cubic through
+    its points (chord-length parameters) from the chord between two neighbouring points (0 for
+    a chain of fewer than 3 points or with coinciding neighbours: a straight edge)."""
+    out = np.zeros(len(chains_xyz))
     for i, chain in enumerate(chains_xyz):
         pts = np.asarray(chain, dtype=float)
         seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
@@ -406,10 +418,8 @@ def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> t
         s = (t[:-1, None] + f[None, :] * seg[:, None]).ravel()
         chord = (pts[:-1, None, :] + f[None, :, None] * (pts[1:] - pts[:-1])[:, None, :]).reshape(-1, 3)
         spline = curve_points(ctrl, knots, s, degree=degree)
-        bow = float(np.linalg.norm(spline - chord, axis=1).max())
-        if bow > worst:
-            worst, where = bow, i
-    return worst, where
+        out[i] = float(np.linalg.norm(spline - chord, axis=1).max())
+    return out
 
 
 def bare_edge(chains_xyz: Sequence[np.ndarray]) -> tuple[float, int]:

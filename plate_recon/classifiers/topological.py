@@ -36,9 +36,13 @@ edges meeting at corners, around the plate and around each hole.
    point of an evenly sampled edge) harder to call a dent than one that splits a gap. Dents
    are taken off one at a time, the one whose removal leaves its chain smoothest first (a
    knee next to a corner, a point about one gap from each neighbour, which are two gaps
-   apart, is never one: :func:`plate_recon.geometry.loops.knee_like`), and
+   apart, is never one: :func:`plate_recon.geometry.loops.knee_like`; nor is a knee along the
+   edge whose bend a neighbour shares, :data:`KNEE_SHARED_TURN_DEG`: the S-bend of a twisted
+   bow plate's butt), and
    the test repeated; two neighbouring dents, which hide each other, are tested as a pair
-   once no single point is left.
+   once no single point is left (a pair beside a corner that keeps the edge's own gaps is the
+   concave stretch of an S-shaped butt, no pair dent:
+   :func:`plate_recon.geometry.loops.pair_knee_like`).
 4. The corners are picked again on the cleaned loop and step 3 repeated if they moved.
 
 The result is exactly one closed outline with its corners and one loop per hole
