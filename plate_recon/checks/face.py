@@ -180,13 +180,15 @@ def sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
     return check("sampling", value, config.check_rms_mm, ok=ok, message=message)
 
 
-def edges_between_points(ev: FaceEvidence, noise: float, config: ReconConfig) -> Check:
+def edges_between_points(ev: FaceEvidence, noise: float, config: ReconConfig, *,
+                         deviation: np.ndarray | None = None) -> Check:
     """Each edge of the face within ``check_max_mm + EDGE_NOISE_FACTOR x noise`` of the
     smoothest curve through its boundary points
     (:func:`~plate_recon.checks.measures.edge_deviation`; that curve interpolates, and so
     follows, the points' noise): an edge that bulges or cuts in between its points, or that
-    cannot follow a corner it missed."""
-    dev = edge_deviation(ev.fit, ev.chains_xyz())
+    cannot follow a corner it missed. ``deviation``: the figures already measured
+    (:func:`~plate_recon.checks.measures.edge_deviation`, one per chain)."""
+    dev = edge_deviation(ev.fit, ev.chains_xyz()) if deviation is None else deviation
     worst = int(np.argmax(dev)) if dev.size else 0
     value = float(dev[worst]) if dev.size else 0.0
     limit = config.check_max_mm + EDGE_NOISE_FACTOR * noise
@@ -198,13 +200,19 @@ def edges_between_points(ev: FaceEvidence, noise: float, config: ReconConfig) ->
     return check("edges_between_points", value, limit, ok=ok, message=message)
 
 
-def edge_sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
+def edge_sampling(ev: FaceEvidence, config: ReconConfig, *,
+                  bows: np.ndarray | None = None) -> Check:
     """The boundary points dense enough to pin each edge: between two neighbouring points an
     edge may run straight or curved (:func:`~plate_recon.checks.measures.edge_sagitta`, how
     far the smoothest curve through the points bows from the chord); the edge's error is
     estimated as ``EDGE_BOW_FRACTION`` of the largest bow, within ``check_max_mm``. A blunt
-    corner missed on a sparse edge, or a curved edge measured with too few points."""
-    bow, chain = edge_sagitta(ev.chains_xyz())
+    corner missed on a sparse edge, or a curved edge measured with too few points. ``bows``:
+    the bows already measured (:func:`~plate_recon.checks.measures.edge_bows`)."""
+    if bows is None:
+        bow, chain = edge_sagitta(ev.chains_xyz())
+    else:
+        chain = int(np.argmax(bows)) if bows.size and bows.max() > 0 else -1
+        bow = float(bows[chain]) if chain >= 0 else 0.0
     value = EDGE_BOW_FRACTION * bow
     ok = value <= config.check_max_mm
     message = (f"edge {chain + 1} bows {bow:.1f} mm between two neighbouring points: estimated "
@@ -214,7 +222,8 @@ def edge_sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
     return check("edge_sampling", value, config.check_max_mm, ok=ok, message=message)
 
 
-def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig) -> Check:
+def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig, *,
+               deviation: np.ndarray | None = None, bows: np.ndarray | None = None) -> Check:
     """Each edge's estimated error between its points within ``check_max_mm +
     EDGE_NOISE_FACTOR x noise``: how far the face's edge strays from the smoothest curve
     through its boundary points (:func:`edges_between_points`) and how far that curve may be
@@ -222,10 +231,10 @@ def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig) -> Check:
     in quadrature edge by edge. The face is off the true edge by about the one plus the other:
     an edge with both parts just below their own limits (a face that passes through its
     points and bows between them, where the points leave the course of an S-shaped butt
-    open) is further off than either says."""
+    open) is further off than either says. ``deviation``, ``bows``: as the two checks'."""
     chains = ev.chains_xyz()
-    dev = edge_deviation(ev.fit, chains)
-    bows = EDGE_BOW_FRACTION * edge_bows(chains)
+    dev = edge_deviation(ev.fit, chains) if deviation is None else deviation
+    bows = EDGE_BOW_FRACTION * (edge_bows(chains) if bows is None else bows)
     both = np.hypot(dev, bows) if dev.size else np.zeros(1)
     worst = int(np.argmax(both))
     value = float(both[worst])
@@ -338,10 +347,13 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
     loo = interior_loo(ev.fit)
     noise = noise_of(loo, ev)
     inside, offenders = interior_inside(ev, noise)
+    chains = ev.chains_xyz()
+    deviation, bows = edge_deviation(ev.fit, chains), edge_bows(chains)   # once for three checks
     checks = (inside, points_rms(ev, noise, config), points_max(ev, noise, config),
               between_points(loo, noise, config), sampling(ev, config),
-              edges_between_points(ev, noise, config), edge_sampling(ev, config),
-              edge_error(ev, noise, config),
+              edges_between_points(ev, noise, config, deviation=deviation),
+              edge_sampling(ev, config, bows=bows),
+              edge_error(ev, noise, config, deviation=deviation, bows=bows),
               bare_edges(ev, config), *rim_loop(ev),
               *face_shape(ev))
     if isinstance(ev.fit, TrimmedSurfaceFit):
