@@ -32,11 +32,11 @@ from .measures import (
     bend_between_points,
     edge_bows,
     edge_deviation,
-    edge_sagitta,
     face_turning,
     inside_margins,
     interior_loo,
     loop_geometry,
+    worst_bow,
 )
 
 
@@ -203,16 +203,12 @@ def edges_between_points(ev: FaceEvidence, noise: float, config: ReconConfig, *,
 def edge_sampling(ev: FaceEvidence, config: ReconConfig, *,
                   bows: np.ndarray | None = None) -> Check:
     """The boundary points dense enough to pin each edge: between two neighbouring points an
-    edge may run straight or curved (:func:`~plate_recon.checks.measures.edge_sagitta`, how
+    edge may run straight or curved (:func:`~plate_recon.checks.measures.edge_bows`, how
     far the smoothest curve through the points bows from the chord); the edge's error is
     estimated as ``EDGE_BOW_FRACTION`` of the largest bow, within ``check_max_mm``. A blunt
     corner missed on a sparse edge, or a curved edge measured with too few points. ``bows``:
     the bows already measured (:func:`~plate_recon.checks.measures.edge_bows`)."""
-    if bows is None:
-        bow, chain = edge_sagitta(ev.chains_xyz())
-    else:
-        chain = int(np.argmax(bows)) if bows.size and bows.max() > 0 else -1
-        bow = float(bows[chain]) if chain >= 0 else 0.0
+    bow, chain = worst_bow(edge_bows(ev.chains_xyz()) if bows is None else bows)
     value = EDGE_BOW_FRACTION * bow
     ok = value <= config.check_max_mm
     message = (f"edge {chain + 1} bows {bow:.1f} mm between two neighbouring points: estimated "
@@ -234,15 +230,16 @@ def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig, *,
     open) is further off than either says. ``deviation``, ``bows``: as the two checks'."""
     chains = ev.chains_xyz()
     dev = edge_deviation(ev.fit, chains) if deviation is None else deviation
-    bows = EDGE_BOW_FRACTION * (edge_bows(chains) if bows is None else bows)
-    both = np.hypot(dev, bows) if dev.size else np.zeros(1)
+    unsure = EDGE_BOW_FRACTION * (edge_bows(chains) if bows is None else bows)
+    both = np.hypot(dev, unsure) if dev.size else np.zeros(1)
     worst = int(np.argmax(both))
     value = float(both[worst])
     limit = config.check_max_mm + EDGE_NOISE_FACTOR * noise
     ok = value <= limit
     message = (f"edge {worst + 1} of the face may be {value:.1f} mm off the true edge ("
                f"{dev[worst] if dev.size else 0.0:.1f} mm from the smoothest curve through its "
-               f"points, which may be {bows[worst] if bows.size else 0.0:.1f} mm off between them)")
+               f"points, which may be {unsure[worst] if unsure.size else 0.0:.1f} mm off between "
+               "them)")
     if not ok:
         message += ": too few points on it for the course it takes"
     return check("edge_error", value, limit, ok=ok, message=message)

@@ -395,7 +395,12 @@ def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> t
     edge, or a curved edge measured too sparsely. Densely measured edges bow little between
     neighbours however curved they are.
     """
-    bows = edge_bows(chains_xyz, per_segment=per_segment)
+    return worst_bow(edge_bows(chains_xyz, per_segment=per_segment))
+
+
+def worst_bow(bows: np.ndarray) -> tuple[float, int]:
+    """``(bow_mm, chain)`` of the largest of :func:`edge_bows`' figures, ``(0.0, -1)`` where
+    every edge is straight."""
     if not bows.size or not bows.max() > 0:
         return 0.0, -1
     where = int(np.argmax(bows))

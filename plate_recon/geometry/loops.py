@@ -189,6 +189,13 @@ KNEE_SIDE = 0.6
 splits it unevenly: it is no knee)."""
 
 
+def _apex_cos(uv: np.ndarray, before: np.ndarray, at: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """``(m,)`` cosine of the angle at ``at`` between the directions to ``before`` and ``after``."""
+    e1, e2 = uv[before] - uv[at], uv[after] - uv[at]
+    return np.einsum("ij,ij->i", e1, e2) / np.maximum(
+        np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1), 1e-300)
+
+
 def knee_like(uv: np.ndarray, before: np.ndarray, at: np.ndarray, after: np.ndarray,
               ref: float | np.ndarray) -> np.ndarray:
     """``(m,) bool``: point ``at`` is a knee between ``before`` and ``after`` (``(m,) int``
@@ -213,12 +220,6 @@ PAIR_KNEE_CHORD = 2.3
 typical gaps apart: three on a straight edge, 2.4 where both bend by the most an edge does
 (:data:`KNEE_ANGLE_DEG`); two interior points side by side on the rim split gaps and are one to
 two gaps apart."""
-
-
-def _apex_cos(uv: np.ndarray, before: np.ndarray, at: np.ndarray, after: np.ndarray) -> np.ndarray:
-    e1, e2 = uv[before] - uv[at], uv[after] - uv[at]
-    return np.einsum("ij,ij->i", e1, e2) / np.maximum(
-        np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1), 1e-300)
 
 
 def pair_knee_like(uv: np.ndarray, before: np.ndarray, first: np.ndarray, second: np.ndarray,
