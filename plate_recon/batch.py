@@ -702,6 +702,35 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+@contextlib.contextmanager
+def _signals_as_event() -> Iterator[threading.Event | None]:
+    """Ctrl-C and SIGTERM set the yielded event instead of raising (None off the main thread,
+    where signals cannot be caught).
+
+    The pool loop polls the event between waits: a ``KeyboardInterrupt`` raised wherever the
+    signal lands could leave a lock of ``concurrent.futures.wait`` held, so that the pool's
+    manager thread, setting a finished plate's result, and then its shutdown hang for ever
+    (seen once in 2-worker interrupt tests on a busy machine).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield None
+        return
+    event = threading.Event()
+
+    def handler(signum: int, frame: object) -> None:
+        event.set()
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield event
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+#: Seconds between the pool loop's looks at the stop event (an interrupt's latency).
+_POLL_S = 0.05
+
 Item = tuple[int, PlateTask]
 OnDone = Callable[[int, PlateOutcome], None]
 
@@ -731,46 +760,51 @@ def _pool_pass(queue: deque[Item], workers: int, out: Path, options: BatchOption
     # At most `workers` plates are submitted at a time, so the plates in flight when a worker
     # dies are the only suspects, and an interrupt has almost nothing to cancel.
     inflight: dict[Future, Item] = {}
-    try:
-        while queue or inflight:
-            while queue and len(inflight) < workers:
-                item = queue.popleft()
-                inflight[executor.submit(convert_plate, item[1], out, options, fn)] = item
-            done, _ = wait(inflight, return_when=FIRST_COMPLETED)
-            for future in done:
-                item = inflight.pop(future)
-                try:
-                    outcome = future.result()
-                except BrokenProcessPool:
-                    return [item, *inflight.values()]
-                except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
-                    outcome = PlateOutcome(item[1].name, "failed",
-                                           _one_line(f"{item[1].path}: worker error: "
-                                                     f"{type(exc).__name__}: {exc}"),
-                                           input=str(item[1].path))  # fmt: skip
-                on_done(item[0], outcome)
-        return []
-    except BaseException:
-        # Ctrl-C or SIGTERM: interrupt the plates being converted (their atomic writes clean up)
-        # and stop the pool without starting anything new.
-        executor.shutdown(wait=False, cancel_futures=True)
-        children = [p for p in multiprocessing.active_children() if p not in before]
-        for p in children:
-            with contextlib.suppress(OSError):
-                os.kill(p.pid, signal.SIGINT)
-        deadline = time.monotonic() + 10.0
-        for p in children:
-            p.join(max(0.0, deadline - time.monotonic()))
-            if p.is_alive():
-                p.kill()
-        executor.shutdown(wait=True, cancel_futures=True)
-        # Plates that finished while stopping are done: say so in the summary.
-        for future, item in inflight.items():
-            if future.done() and not future.cancelled() and future.exception() is None:
-                on_done(item[0], future.result())
-        raise
-    finally:
-        executor.shutdown(wait=True, cancel_futures=True)
+    # Signals set `stop` (polled between waits) instead of raising inside `wait`.
+    with _signals_as_event() as stop:
+        timeout = None if stop is None else _POLL_S
+        try:
+            while queue or inflight:
+                if stop is not None and stop.is_set():
+                    raise KeyboardInterrupt
+                while queue and len(inflight) < workers:
+                    item = queue.popleft()
+                    inflight[executor.submit(convert_plate, item[1], out, options, fn)] = item
+                done, _ = wait(inflight, timeout=timeout, return_when=FIRST_COMPLETED)
+                for future in done:
+                    item = inflight.pop(future)
+                    try:
+                        outcome = future.result()
+                    except BrokenProcessPool:
+                        return [item, *inflight.values()]
+                    except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result
+                        outcome = PlateOutcome(item[1].name, "failed",
+                                               _one_line(f"{item[1].path}: worker error: "
+                                                         f"{type(exc).__name__}: {exc}"),
+                                               input=str(item[1].path))  # fmt: skip
+                    on_done(item[0], outcome)
+            return []
+        except BaseException:
+            # Ctrl-C or SIGTERM: interrupt the plates being converted (their atomic writes clean up)
+            # and stop the pool without starting anything new.
+            executor.shutdown(wait=False, cancel_futures=True)
+            children = [p for p in multiprocessing.active_children() if p not in before]
+            for p in children:
+                with contextlib.suppress(OSError):
+                    os.kill(p.pid, signal.SIGINT)
+            deadline = time.monotonic() + 10.0
+            for p in children:
+                p.join(max(0.0, deadline - time.monotonic()))
+                if p.is_alive():
+                    p.kill()
+            executor.shutdown(wait=True, cancel_futures=True)
+            # Plates that finished while stopping are done: say so in the summary.
+            for future, item in inflight.items():
+                if future.done() and not future.cancelled() and future.exception() is None:
+                    on_done(item[0], future.result())
+            raise
+        finally:
+            executor.shutdown(wait=True, cancel_futures=True)
 
 
 def _run_pool(items: Sequence[Item], workers: int, out: Path, options: BatchOptions,
