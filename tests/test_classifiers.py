@@ -210,6 +210,30 @@ def test_topo_keeps_the_s_bends_of_a_butt(name, kept):
         assert not set(kept) & set(found.dents.tolist())
 
 
+def test_topo_takes_off_a_row_point_beside_a_sparse_butt():
+    # devx seed 9999 hard-rows-003 (line-by-line measuring, 612 mm between lines, 204 mm
+    # along them): the first point of a line, 211 mm from a butt point and 1093 mm from the
+    # next, dents the butt; the long-gap leniency once kept it on the outline.
+    from plate_recon.lab.plates import read_plate
+
+    plate = read_plate(DATA / "dev_rows_uneven_split.csv")
+    found = topo_boundary(plate.points)
+    np.testing.assert_array_equal(found.is_boundary, plate.labels != 0)
+    np.testing.assert_array_equal(np.sort(found.corners), np.sort(plate.corners))
+    assert 22 in found.dents.tolist()
+
+
+def test_split_gaps_reads_an_uneven_split_as_one_gap():
+    from plate_recon.classifiers.topological import UNEVEN_SPLIT, _split_gaps
+
+    gaps = np.array([500.0, 500.0, 100.0, 1000.0, 1000.0])
+    span = gaps[:-1] + gaps[1:]   # straight chain: the neighbours' distance is the gaps' sum
+    np.testing.assert_allclose(_split_gaps(gaps, span), [1000.0, 200.0, 200.0, 2000.0])
+    # a split just even enough keeps the neighbours' distance
+    even = np.array([UNEVEN_SPLIT * 1000.0 + 1.0, 1000.0])
+    np.testing.assert_allclose(_split_gaps(even, even.sum(keepdims=True)), [even.sum()])
+
+
 def test_pair_knee_like_needs_the_edges_own_gaps():
     from plate_recon.geometry.loops import pair_knee_like
 

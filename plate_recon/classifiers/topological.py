@@ -33,7 +33,9 @@ edges meeting at corners, around the plate and around each hole.
    peeling exposed (:func:`chain_dent_scores`). The noise sigma is measured off the plate's
    own surface roughness (:func:`plate_recon.geometry.frames.noise_sigma`); the gap factor
    (:func:`_gap_factor`) makes a point whose neighbours are two typical gaps apart (a true
-   point of an evenly sampled edge) harder to call a dent than one that splits a gap. Dents
+   point of an evenly sampled edge) harder to call a dent than one that splits a gap, unless
+   the point is much nearer one neighbour than the other (:data:`UNEVEN_SPLIT`: the first point
+   of a measuring line beside a sparsely measured butt splits the butt's gap so). Dents
    are taken off one at a time, the one whose removal leaves its chain smoothest first (a
    knee next to a corner, a point about one gap from each neighbour, which are two gaps
    apart, is never one: :func:`plate_recon.geometry.loops.knee_like`; nor is a knee along the
@@ -318,6 +320,24 @@ point's neighbours are two gaps apart. Where a point's neighbours are more than 
 typical gaps apart, its dent tolerance grows (:func:`_gap_factor`)."""
 
 
+UNEVEN_SPLIT = 0.3
+"""A point nearer to one loop neighbour than this fraction of its distance to the other splits
+the longer gap, wherever the two neighbours are: it gets no long-gap leniency
+(:func:`_split_gaps`). The first point of a measuring line beside a sparsely measured butt
+(rows sampling: 0.17 to 0.23 of the butt's gap from a butt point) lies so; true points of the
+dev plates' edges split their two gaps 0.4 : 1 and more evenly (0.4 lost one, 0.2 and 0.3 gave
+the same labels)."""
+
+
+def _split_gaps(gaps: np.ndarray, span: np.ndarray) -> np.ndarray:
+    """``(m - 2,)`` the distance between each inner chain point's neighbours as the gap factor
+    reads it: ``span`` (that distance), or twice the point's shorter gap where it splits its
+    gaps unevenly (:data:`UNEVEN_SPLIT`). ``gaps``: ``(m - 1,)`` the chain's gaps, ``span``:
+    ``(m - 2,)``, mm."""
+    short, long = np.minimum(gaps[:-1], gaps[1:]), np.maximum(gaps[:-1], gaps[1:])
+    return np.where(short < UNEVEN_SPLIT * long, np.minimum(span, 2.0 * short), span)
+
+
 def _gap_factor(gap: np.ndarray, ref: float) -> np.ndarray:
     """Tolerance factor >= 1 for points whose neighbours are ``gap`` apart on a chain whose
     typical gap is ``ref``: 1 up to :data:`GAP_RATIO` x ref, then growing 3 per ref."""
@@ -339,8 +359,10 @@ def chain_dent_scores(
     """Dent scores of the points of one corner-to-corner chain (> 1: a dent).
 
     A point's residual (:func:`chain_residuals`) is divided by its tolerance
-    ``max(dent_sigma * sigma * sqrt(var), dent_rel * gap)``, gap the distance between its two
-    neighbours. It scores as a dent only if the loop also turns the way a dent turns it:
+    ``max(dent_sigma * sigma * sqrt(var), dent_rel * gap * gap factor)``, gap the distance
+    between its two neighbours (the gap factor, :func:`_gap_factor`, reads twice the shorter
+    of its two gaps instead where it splits them unevenly: :func:`_split_gaps`). It scores
+    as a dent only if the loop also turns the way a dent turns it:
     inwards at the point and outwards at both neighbours (each by about depth / half-gap; a
     bend of the edge itself turns the neighbours alike). Two neighbouring points score as a
     pair when both residuals from the circle beyond them exceed their tolerance, the turning
@@ -370,9 +392,11 @@ def chain_dent_scores(
     pts = uv[chain]
     ref = float(np.median(np.linalg.norm(np.diff(pts, axis=0), axis=1))) if m >= 2 else 0.0
     gap1 = np.zeros(m)
+    split = np.zeros(m)
     if m >= 3:
         gap1[1:-1] = np.linalg.norm(pts[2:] - pts[:-2], axis=1)
-    tol = np.maximum(dent_sigma * sigma * np.sqrt(s_var), dent_rel * gap1 * _gap_factor(gap1, ref))
+        split[1:-1] = _split_gaps(np.linalg.norm(np.diff(pts, axis=0), axis=1), gap1[1:-1])
+    tol = np.maximum(dent_sigma * sigma * np.sqrt(s_var), dent_rel * gap1 * _gap_factor(split, ref))
     if m >= 3:
         # next to a corner the circle is fitted to one side only: the edge's own bend there (an
         # S-shaped butt leaving its corner) is less sure, so the point must dent deeper
