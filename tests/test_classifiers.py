@@ -210,17 +210,38 @@ def test_topo_keeps_the_s_bends_of_a_butt(name, kept):
         assert not set(kept) & set(found.dents.tolist())
 
 
-def test_topo_takes_off_a_row_point_beside_a_sparse_butt():
+@pytest.mark.parametrize("name", [
     # devx seed 9999 hard-rows-003 (line-by-line measuring, 612 mm between lines, 204 mm
     # along them): the first point of a line, 211 mm from a butt point and 1093 mm from the
-    # next, dents the butt; the long-gap leniency once kept it on the outline.
+    # next, once kept on the outline
+    "dev_rows_uneven_split.csv",
+    # devx seeds 777 hard-rows-006 and 9999 hard-rows-010: the strip between a sparse butt and
+    # an oblique line, once peeled, so that the line made a pocket of the outline and a false
+    # corner (geometry.triangulation._row_strips keeps it)
+    "dev_rows_strip_a.csv",
+    "dev_rows_strip_b.csv",
+])
+def test_topo_keeps_the_lines_beside_a_sparse_butt_inside(name):
     from plate_recon.lab.plates import read_plate
 
-    plate = read_plate(DATA / "dev_rows_uneven_split.csv")
+    plate = read_plate(DATA / name)
     found = topo_boundary(plate.points)
     np.testing.assert_array_equal(found.is_boundary, plate.labels != 0)
     np.testing.assert_array_equal(np.sort(found.corners), np.sort(plate.corners))
-    assert 22 in found.dents.tolist()
+
+
+def test_a_point_beside_a_butt_point_dents_a_sparse_butt(monkeypatch):
+    # The butt of dev_rows_uneven_split.csv (gaps 569, 1093, 211, 432 mm) with its line point
+    # 100 mm inside: it splits the 1093 mm gap, so the long-gap leniency does not apply.
+    from plate_recon.classifiers import topological
+
+    uv = np.array([[0.0, 0.0], [0.0, 569.0], [-100.0, 1662.0], [0.0, 1873.0], [0.0, 2305.0]])
+    chain = np.arange(5)
+    _, single, _ = topological.chain_dent_scores(uv, chain, sigma=0.0, knee_ref=500.0)
+    assert single[2] == pytest.approx(3.83, abs=0.01)
+    monkeypatch.setattr(topological, "UNEVEN_SPLIT", 0.0)   # the leniency read as before
+    _, single, _ = topological.chain_dent_scores(uv, chain, sigma=0.0, knee_ref=500.0)
+    assert single[2] == pytest.approx(0.83, abs=0.01)
 
 
 def test_split_gaps_reads_an_uneven_split_as_one_gap():

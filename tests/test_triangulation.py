@@ -200,6 +200,26 @@ def test_notch_measured_only_at_its_four_corners_is_opened():
     assert len(mesh.outer) == len(rim) + 2
 
 
+@pytest.mark.parametrize("name, line_points", [
+    ("dev_rows_strip_a.csv", (5, 61, 95)),           # devx seed 777 hard-rows-006
+    ("dev_rows_strip_b.csv", (28, 60, 103, 126, 132)),  # devx seed 9999 hard-rows-010
+])
+def test_the_strip_between_a_sparse_butt_and_a_line_is_kept(name, line_points, monkeypatch):
+    """Line-by-line measured plates (lab.fieldplates dev plates): the first points of oblique
+    lines lie 0.12-0.26 of a butt gap from a butt point, behind slivers of 145-160 deg. The
+    plate's rim keeps those slivers (_row_strips); peeled as every other sliver of the band
+    (SLIVER_SURE_DEG at the plate's own 145 deg: no band), they expose the lines."""
+    from plate_recon.geometry import triangulation
+    from plate_recon.lab.plates import read_plate
+
+    plate = read_plate(Path(__file__).parent / "data" / name)
+    outer = set(plate_mesh(plate.points).outer.tolist())
+    assert not set(line_points) & outer
+    assert outer == set(np.flatnonzero(plate.labels != 0).tolist())
+    monkeypatch.setattr(triangulation, "SLIVER_SURE_DEG", triangulation.PLATE_FLAT_DEG)
+    assert set(line_points) <= set(plate_mesh(plate.points).outer.tolist())
+
+
 def test_a_regular_lattices_rectangle_at_an_edge_is_not_a_notch():
     """A long plate measured on a regular grid (300 mm along its rows and its long edges, two
     interior rows, two points on each short edge): the rectangle between a short edge's middle

@@ -14,7 +14,10 @@ edges meeting at corners, around the plate and around each hole.
    (:func:`plate_recon.geometry.triangulation.surface_triangles`), with a lower sliver angle
    (``flat_angle_deg``, 145 deg against the index's 160 deg), so that boundary points of
    concave edges (which turn by up to ~25 deg per point on hull plates) are always on the rim,
-   and the triangles spanning a hole are left out (the mesh's ``hole``); where an edge bends
+   and the triangles spanning a hole are left out (the mesh's ``hole``); the strip between a
+   sparsely measured butt and the first points of a measuring line is kept, though its
+   slivers are flatter than that angle (:data:`plate_recon.geometry.triangulation.SLIVER_SURE_DEG`,
+   ``_row_strips`` there); where an edge bends
    too sharply for that angle at a measured point (the knee of an S-shaped butt), the rim
    triangle across the knee is peeled too
    (:func:`plate_recon.geometry.triangulation.open_knees`). The rims of what is

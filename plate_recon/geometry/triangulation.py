@@ -37,6 +37,10 @@ def surface_triangles(
         alive: ``(m,) bool`` the triangles to start from (default all): the peeling goes on
             from the rim of these.
 
+    Slivers whose apex angle lies between ``flat`` and :data:`SLIVER_SURE_DEG` are peeled
+    unless they are the strip between a sparsely measured butt and the first point of a
+    measuring line (:func:`_row_strips`).
+
     Returns:
         ``(alive (m,) bool, angles (m, 3) float rad)``: triangles kept as part of the surface
         and the interior angle at each corner.
@@ -61,12 +65,101 @@ def surface_triangles(
     alive = np.ones(len(tris), dtype=bool) if alive is None else np.array(alive, dtype=bool)
     has_nb = nbrs >= 0
     safe_nb = np.where(has_nb, nbrs, 0)
+    sure = np.deg2rad(SLIVER_SURE_DEG)
+    if flat >= sure:
+        return _peel(alive, bad, has_nb, safe_nb), angles
+    # the band's slivers last, so that what each exposes can be judged
+    banded = _peel(alive, bad & ~((angles > flat) & (angles <= sure)), has_nb, safe_nb)
+    peeled = _peel(banded, bad, has_nb, safe_nb)
+    return peeled | _row_strips(uv, tris, nbrs, banded, peeled), angles
+
+
+def _peel(alive: np.ndarray, bad: np.ndarray, has_nb: np.ndarray, safe_nb: np.ndarray) -> np.ndarray:
+    """Peel rim triangles with a ``bad`` ``(m, 3)`` open edge until none is left -> alive."""
+    alive = alive.copy()
     while True:
         open_edge = ~(has_nb & alive[safe_nb])
         remove = alive & np.any(open_edge & bad, axis=1)
         if not remove.any():
-            return alive, angles
+            return alive
         alive &= ~remove
+
+
+SLIVER_SURE_DEG = 160.0
+"""A rim triangle whose apex angle exceeds this (deg) is peeled whatever it exposes (the
+index's own sliver angle); one between the plate's sliver angle (145) and this is peeled
+unless it is a row strip (:func:`_row_strips`)."""
+ROW_STRIP_POINTS = 2
+"""A row strip exposes at most this many points..."""
+ROW_STRIP_END = 0.35
+"""...all within this fraction of its rim edge from one end (the first points of a line lie
+0.12-0.26 of the butt's gap from a butt point on the dev plates; 0.3-0.45 gave the same)..."""
+ROW_STRIP_TURN_DEG = (7.0, 45.0)
+"""...and the rim turns at that end by between these (deg) into the exposed point: 25-28
+deg from a butt into an oblique line on the dev plates; an edge running on straight turns it
+less, a plate corner (an L-shaped plate's inner edge leaving it, 89 deg) more."""
+
+
+def _row_strips(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, banded: np.ndarray,
+                peeled: np.ndarray) -> np.ndarray:
+    """``(m,) bool`` the triangles, peeled from ``banded`` to ``peeled`` by the sliver band of
+    :func:`surface_triangles`, that are kept: the strips between a butt and a measuring line.
+
+    Line-by-line measuring takes the butts sparsely (1000-1400 mm) and the points along a
+    line closely, so the first point of a line near a butt point lies 0.1-0.3 of the butt's
+    gap inside it: the sliver from it to the two butt points is flat enough for the band,
+    and peeling it exposes the line, whose points the later steps take for a pocket of the
+    outline and a corner. Each edge-connected set of band-peeled triangles is one strip
+    candidate, kept when it was opened through one rim edge ``a -> b`` of ``banded`` and
+    exposes at most :data:`ROW_STRIP_POINTS` points, all near one end (:data:`ROW_STRIP_END`),
+    where the rim turns into them by :data:`ROW_STRIP_TURN_DEG`. The points of a concave edge
+    that the band is there for are exposed along the whole rim edge (a concave butt), or
+    continue the rim's line, or leave a corner of the plate.
+
+    Args:
+        uv: ``(N, 2)`` plane coordinates; tris, nbrs: ``(m, 3)`` as ``Delaunay``;
+        banded, peeled: ``(m,) bool`` alive before and after the band's peeling.
+    """
+    keep = np.zeros(len(tris), dtype=bool)
+    removed = banded & ~peeled
+    if not removed.any():
+        return keep
+    has_nb = nbrs >= 0
+    open_band = banded[:, None] & ~(has_nb & banded[np.where(has_nb, nbrs, 0)])
+    t_open, j_open = np.nonzero(open_band)
+    rim_u = tris[t_open, (j_open + 1) % 3]
+    rim_v = tris[t_open, (j_open + 2) % 3]
+    on_surface = np.zeros(len(uv), dtype=bool)
+    on_surface[tris[peeled].ravel()] = True
+    lo, hi = np.deg2rad(ROW_STRIP_TURN_DEG)
+    for comp in triangle_components(removed, nbrs):
+        gate = np.flatnonzero(np.isin(t_open, comp))
+        if len(gate) != 1:
+            continue
+        a, b = int(rim_u[gate[0]]), int(rim_v[gate[0]])
+        verts = np.unique(tris[comp].ravel())
+        exposed = verts[(verts != a) & (verts != b) & on_surface[verts]]
+        if not 1 <= len(exposed) <= ROW_STRIP_POINTS:
+            continue
+        ab = uv[b] - uv[a]
+        pos = (uv[exposed] - uv[a]) @ ab / max(float(ab @ ab), 1e-300)
+        if np.all(pos <= ROW_STRIP_END):
+            end, other = a, b
+        elif np.all(pos >= 1.0 - ROW_STRIP_END):
+            end, other = b, a
+        else:
+            continue
+        before = np.concatenate([rim_v[rim_u == end], rim_u[rim_v == end]])
+        before = before[before != other]
+        if len(before) != 1:
+            continue
+        first = exposed[np.argmin(np.linalg.norm(uv[exposed] - uv[end], axis=1))]
+        d_in, d_out = uv[end] - uv[before[0]], uv[first] - uv[end]
+        cos = float(d_in @ d_out) / max(float(np.linalg.norm(d_in) * np.linalg.norm(d_out)),
+                                        1e-300)
+        if lo < np.arccos(np.clip(cos, -1.0, 1.0)) < hi:
+            keep[comp] = True
+    return keep
 
 
 def _second_shortest_edge(
