@@ -709,8 +709,9 @@ def _signals_as_event() -> Iterator[threading.Event | None]:
 
     The pool loop polls the event between waits: a ``KeyboardInterrupt`` raised wherever the
     signal lands could leave a lock of ``concurrent.futures.wait`` held, so that the pool's
-    manager thread, setting a finished plate's result, and then its shutdown hang for ever
-    (seen once in 2-worker interrupt tests on a busy machine).
+    manager thread, setting a finished plate's result, and then its shutdown would hang for
+    ever. (A 2-worker interrupt test hung once so on a busy machine; its cause was not
+    confirmed, and this is the one place found where a signal could leave a lock held.)
     """
     if threading.current_thread() is not threading.main_thread():
         yield None
