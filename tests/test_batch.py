@@ -311,6 +311,22 @@ if __name__ == "__main__":  # spawned workers import this file again
 """
 
 
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_while_the_pool_runs_sets_its_stop_event(sig):
+    """While the pool runs, Ctrl-C and SIGTERM only set the loop's stop event (a
+    KeyboardInterrupt raised inside concurrent.futures.wait could leave a lock held); the
+    handlers before it are back afterwards."""
+    before = signal.getsignal(sig)
+    with batch._signals_as_event() as stop:
+        assert stop is not None and not stop.is_set()
+        os.kill(os.getpid(), sig)   # no KeyboardInterrupt here
+        deadline = time.monotonic() + 30
+        while not stop.is_set() and time.monotonic() < deadline:
+            time.sleep(0.01)        # the handler runs in the main thread between bytecodes
+        assert stop.is_set()
+    assert signal.getsignal(sig) is before
+
+
 @pytest.mark.parametrize(("sig", "workers"), [(signal.SIGINT, 2), (signal.SIGTERM, 1)])
 def test_interrupted_run_resumes_to_the_clean_result(tmp_path, sig, workers):
     """Interrupted while plates are half-written, the run stops cleanly; the next run resumes
