@@ -686,26 +686,36 @@ def _single_threaded_children() -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM to the batch behaves as Ctrl-C: stop, clean up, keep what is done."""
+def _signal_handlers(handler: Callable[[int, object], None],
+                     signals: Sequence[signal.Signals]) -> Iterator[None]:
+    """``handler`` for ``signals`` while the block runs, the previous handlers after it (a no-op
+    off the main thread, where signals cannot be caught)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
+    previous = {sig: signal.signal(sig, handler) for sig in signals}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM to the batch behaves as Ctrl-C: stop, clean up, keep what is done."""
 
     def handler(signum: int, frame: object) -> None:
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, handler)
-    try:
+    with _signal_handlers(handler, (signal.SIGTERM,)):
         yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
 
 
 @contextlib.contextmanager
-def _signals_as_event() -> Iterator[threading.Event | None]:
-    """Ctrl-C and SIGTERM set the yielded event instead of raising (None off the main thread,
-    where signals cannot be caught).
+def _signals_as_event() -> Iterator[threading.Event]:
+    """Ctrl-C and SIGTERM set the yielded event instead of raising (off the main thread, where
+    signals cannot be caught, it is never set).
 
     The pool loop polls the event between waits: a ``KeyboardInterrupt`` raised wherever the
     signal lands could leave a lock of ``concurrent.futures.wait`` held, so that the pool's
@@ -713,20 +723,9 @@ def _signals_as_event() -> Iterator[threading.Event | None]:
     ever. (A 2-worker interrupt test hung once so on a busy machine; its cause was not
     confirmed, and this is the one place found where a signal could leave a lock held.)
     """
-    if threading.current_thread() is not threading.main_thread():
-        yield None
-        return
     event = threading.Event()
-
-    def handler(signum: int, frame: object) -> None:
-        event.set()
-
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
+    with _signal_handlers(lambda signum, frame: event.set(), (signal.SIGINT, signal.SIGTERM)):
         yield event
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
 
 
 #: Seconds between the pool loop's looks at the stop event (an interrupt's latency).
@@ -763,15 +762,14 @@ def _pool_pass(queue: deque[Item], workers: int, out: Path, options: BatchOption
     inflight: dict[Future, Item] = {}
     # Signals set `stop` (polled between waits) instead of raising inside `wait`.
     with _signals_as_event() as stop:
-        timeout = None if stop is None else _POLL_S
         try:
             while queue or inflight:
-                if stop is not None and stop.is_set():
+                if stop.is_set():
                     raise KeyboardInterrupt
                 while queue and len(inflight) < workers:
                     item = queue.popleft()
                     inflight[executor.submit(convert_plate, item[1], out, options, fn)] = item
-                done, _ = wait(inflight, timeout=timeout, return_when=FIRST_COMPLETED)
+                done, _ = wait(inflight, timeout=_POLL_S, return_when=FIRST_COMPLETED)
                 for future in done:
                     item = inflight.pop(future)
                     try:
