@@ -393,12 +393,13 @@ def chain_dent_scores(
     m = len(chain)
     res, s_var, pair, p_var = chain_residuals(uv, chain)
     pts = uv[chain]
-    ref = float(np.median(np.linalg.norm(np.diff(pts, axis=0), axis=1))) if m >= 2 else 0.0
+    gaps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    ref = float(np.median(gaps)) if m >= 2 else 0.0
     gap1 = np.zeros(m)
     split = np.zeros(m)
     if m >= 3:
         gap1[1:-1] = np.linalg.norm(pts[2:] - pts[:-2], axis=1)
-        split[1:-1] = _split_gaps(np.linalg.norm(np.diff(pts, axis=0), axis=1), gap1[1:-1])
+        split[1:-1] = _split_gaps(gaps, gap1[1:-1])
     tol = np.maximum(dent_sigma * sigma * np.sqrt(s_var), dent_rel * gap1 * _gap_factor(split, ref))
     if m >= 3:
         # next to a corner the circle is fitted to one side only: the edge's own bend there (an

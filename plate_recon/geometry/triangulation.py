@@ -154,10 +154,8 @@ def _row_strips(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, banded: np.n
         if len(before) != 1:
             continue
         first = exposed[np.argmin(np.linalg.norm(uv[exposed] - uv[end], axis=1))]
-        d_in, d_out = uv[end] - uv[before[0]], uv[first] - uv[end]
-        cos = float(d_in @ d_out) / max(float(np.linalg.norm(d_in) * np.linalg.norm(d_out)),
-                                        1e-300)
-        if lo < np.arccos(np.clip(cos, -1.0, 1.0)) < hi:
+        turn = abs(float(loop_turning(uv, np.array([before[0], end, first]))[1]))
+        if lo < turn < hi:
             keep[comp] = True
     return keep
 
