@@ -361,6 +361,35 @@ def test_outline_kinds(kind):
         assert p.holes == [] and t.holes == ()
 
 
+@pytest.mark.parametrize("i", range(6))
+def test_notches_are_square_and_true_to_size_on_the_plate(i):
+    """A notch is cut square in the flat plate and stays so once formed: its four corners'
+    chords meet at right angles on the plate itself (not only in the layout plane, a chart up
+    to ~15 deg off square on twisted and hull sheets), its mouth and sides as wide and deep as
+    drawn (the plates alternate analytic and hull sheets)."""
+    f = plate_of("outline", "notched", i)
+    assert f.plate.meta["notch_square_on"] == "sheet"
+    c, e = _frame(f.truth)
+    xy = (f.truth.corners - c) @ e.T
+    k = len(xy)
+    u, v = xy - np.roll(xy, 1, axis=0), np.roll(xy, -1, axis=0) - xy
+    turn = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    concave = np.flatnonzero(turn < 0).tolist()
+    assert len(concave) == 2 and (concave[1] - concave[0]) % k in (1, k - 1)
+    first = concave[0] if (concave[1] - concave[0]) % k == 1 else concave[1]
+    a, c1, c2, b = (f.truth.corners[(first + step) % k] for step in (-1, 0, 1, 2))
+
+    def angle(at, x, y):
+        u, v = x - at, y - at
+        return np.degrees(np.arccos(u @ v / np.linalg.norm(u) / np.linalg.norm(v)))
+
+    for at, x, y in ((a, b, c1), (b, a, c2), (c1, a, c2), (c2, b, c1)):
+        assert abs(angle(at, x, y) - 90.0) < 0.05
+    assert np.linalg.norm(b - a) == pytest.approx(f.plate.meta["notch_width_mm"], abs=0.1)
+    for side in (c1 - a, c2 - b):
+        assert np.linalg.norm(side) == pytest.approx(f.plate.meta["notch_depth_mm"], abs=0.1)
+
+
 @pytest.mark.parametrize("kind", ["l-shape", "holes"])
 def test_outline_kinds_on_a_real_hull(kind):
     """Odd outline plates are drawn on a hull chart: still the promised corners and holes."""

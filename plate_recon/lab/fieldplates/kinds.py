@@ -294,7 +294,7 @@ def _outline_kind(shape: str, use_hull: bool) -> Callable:
             outline, more = l_shaped(rng, length, width)
         elif shape == "notched":
             spacing = float(rng.uniform(450, 800))
-            outline, more = notched(rng, length, width, spacing)
+            outline, more = notched(rng, length, width, spacing, xyz=sheet.xyz)
         else:
             spacing = float(rng.uniform(400, 750))
             outline, more = with_holes(rng, length, width, spacing, count=int(rng.integers(1, 3)))

@@ -7,6 +7,8 @@ corner 0 first, plus a dict of what was drawn (JSON-able).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .layout import Edge, HoleCurve, Outline, bow, straight
@@ -94,11 +96,18 @@ def l_shaped(rng: np.random.Generator, length: float, width: float) -> tuple[Out
     return Outline(edges=_poly_edges(_turn(rng, c))), {"shape": "l-shape", "concave_corners": 1}
 
 
-def notched(rng: np.random.Generator, length: float, width: float, spacing: float
+def notched(rng: np.random.Generator, length: float, width: float, spacing: float, *,
+            xyz: Callable[[np.ndarray], np.ndarray] | None = None
             ) -> tuple[Outline, dict]:
     """A four-sided plate with a rectangular notch (for a stiffener) cut into one edge: eight
     corners, two of them concave. The notch is 1.0-1.6 spacings wide, 0.7-1.2 deep, at least
-    1.5 spacings from the plate's corners."""
+    1.5 spacings from the plate's corners.
+
+    ``xyz`` (the sheet's map, ab (m, 2) -> (m, 3) mm) makes the notch square and of its drawn
+    size on the sheet itself, as a notch cut in the flat plate stays once the plate is formed:
+    the layout plane is a chart of the sheet whose lines need not cross at right angles nor
+    keep lengths away from its centre lines (a layout rectangle is up to ~15 deg off square on
+    twisted and hull sheets). Without it the notch is a rectangle of the layout plane."""
     hl, hw = 0.5 * length, 0.5 * width
     wn = rng.uniform(1.0, 1.6) * spacing
     dn = min(rng.uniform(0.7, 1.2) * spacing, 0.35 * width)
@@ -109,14 +118,57 @@ def notched(rng: np.random.Generator, length: float, width: float, spacing: floa
         raise ValueError("edge too short for a notch")
     x0 = rng.uniform(lo, hi)
     if on_seam:  # notch in edge 0 (bottom seam)
-        c = np.array([[-hl, -hw], [x0, -hw], [x0, -hw + dn], [x0 + wn, -hw + dn], [x0 + wn, -hw],
-                      [hl, -hw], [hl, hw], [-hl, hw]])
+        start, along, inward = np.array([x0, -hw]), np.array([1.0, 0.0]), np.array([0.0, 1.0])
     else:  # notch in the right butt
-        c = np.array([[-hl, -hw], [hl, -hw], [hl, x0], [hl - dn, x0], [hl - dn, x0 + wn],
-                      [hl, x0 + wn], [hl, hw], [-hl, hw]])
+        start, along, inward = np.array([hl, x0]), np.array([0.0, 1.0]), np.array([-1.0, 0.0])
+    mouth, inner = _notch_corners(start, along, inward, wn, dn, xyz)
+    if on_seam:
+        c = np.array([[-hl, -hw], mouth[0], inner[0], inner[1], mouth[1], [hl, -hw], [hl, hw],
+                      [-hl, hw]])
+    else:
+        c = np.array([[-hl, -hw], [hl, -hw], mouth[0], inner[0], inner[1], mouth[1], [hl, hw],
+                      [-hl, hw]])
     info = {"shape": "notched", "notch_width_mm": round(wn, 1), "notch_depth_mm": round(dn, 1),
-            "concave_corners": 2}
+            "concave_corners": 2, "notch_square_on": "layout" if xyz is None else "sheet"}
     return Outline(edges=_poly_edges(c)), info
+
+
+def _notch_corners(start: np.ndarray, along: np.ndarray, inward: np.ndarray, wn: float,
+                   dn: float, xyz) -> tuple[np.ndarray, np.ndarray]:
+    """The mouth ``(2, 2)`` (from ``start`` along the edge) and inner corners ``(2, 2)`` (ab,
+    mm) of a notch ``wn`` wide and ``dn`` deep: square in the layout plane or, given the
+    sheet's map ``xyz`` (ab (m, 2) -> (m, 3) mm), on the sheet: the mouth's chord is ``wn``
+    long and each side's chord ``dn`` long, at right angles to it (a few Newton steps from the
+    layout's rectangle)."""
+    if xyz is None:
+        mouth = np.array([start, start + wn * along])
+        return mouth, mouth + dn * inward
+
+    def chord(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return (xyz(q.reshape(1, 2)) - xyz(p.reshape(1, 2)))[0]
+
+    t = wn
+    for _ in range(8):  # the mouth's far end along the edge: chord length wn
+        f = np.linalg.norm(chord(start, start + t * along)) - wn
+        slope = (np.linalg.norm(chord(start, start + (t + 1.0) * along)) - wn - f) / 1.0
+        t -= f / slope
+    mouth = np.array([start, start + t * along])
+    unit = chord(mouth[0], mouth[1])
+    unit /= np.linalg.norm(unit)
+    inner = []
+    for corner in mouth:
+        d = dn * inward
+
+        def residual(d: np.ndarray, corner: np.ndarray = corner) -> np.ndarray:
+            c = chord(corner, corner + d)
+            return np.array([c @ unit, np.linalg.norm(c) - dn])
+
+        for _ in range(8):
+            r = residual(d)
+            jac = np.column_stack([residual(d + step) - r for step in np.eye(2)])
+            d = d - np.linalg.solve(jac, r)
+        inner.append(corner + d)
+    return mouth, np.array(inner)
 
 
 def with_holes(rng: np.random.Generator, length: float, width: float, spacing: float, *,
