@@ -200,6 +200,93 @@ def test_notch_measured_only_at_its_four_corners_is_opened():
     assert len(mesh.outer) == len(rim) + 2
 
 
+def _scattered(rng, count, box, keep_out, *, gap=380.0):
+    """``count`` points (list of (2,) arrays) in ``box`` (x0, y0, x1, y1) mm, none within
+    ``gap`` of another nor inside a ``keep_out`` box."""
+    out: list[np.ndarray] = []
+    while len(out) < count:
+        q = rng.uniform(box[:2], box[2:])
+        if any(k[0] < q[0] < k[2] and k[1] < q[1] < k[3] for k in keep_out) or (
+                out and np.min(np.linalg.norm(np.array(out) - q, axis=1)) < gap):
+            continue
+        out.append(q)
+    return out
+
+
+def _edge_rim(w, h, s, skip=()):
+    """Rim points of a w x h mm rectangle every s mm, less the bottom points within ``skip``
+    (x0, x1) (a notch's mouth)."""
+    rim = ([(x, 0.0) for x in np.arange(0, w, s)] + [(w, y) for y in np.arange(0, h, s)]
+           + [(x, h) for x in np.arange(w, 0, -s)] + [(0.0, y) for y in np.arange(h, 0, -s)])
+    return [p for p in rim if not (skip and p[1] == 0 and skip[0] < p[0] < skip[1])]
+
+
+def test_a_notch_measured_on_both_sides_is_opened_whole():
+    """A 500 mm wide, 900 mm deep notch with a point halfway along each side: the nearest
+    points straight in from the mouth are the side points, but the inner corners are tried too
+    (NOTCH_SIDE_TRIES), so the whole notch joins the outline, in order."""
+    rim = _edge_rim(4000.0, 2000.0, 500.0, skip=(1500.0, 2000.0))
+    notch = [(1500.0, 450.0), (1500.0, 900.0), (2000.0, 900.0), (2000.0, 450.0)]
+    inner = _scattered(np.random.default_rng(3), 20, (250, 250, 3750, 1750), [(1250, 0, 2250, 1200)])
+    mesh = plate_mesh(lift(np.vstack([rim, notch, inner])))
+    outer = mesh.outer.tolist()
+    a = outer.index(rim.index((1500.0, 0.0)))
+    walks = [[outer[(a + sign * step) % len(outer)] for step in range(6)] for sign in (1, -1)]
+    assert [rim.index((1500.0, 0.0)), *range(len(rim), len(rim) + 4),
+            rim.index((2000.0, 0.0))] in walks
+    assert sorted(outer) == sorted(range(len(rim) + 4))
+
+
+def test_a_notch_in_line_with_a_grid_s_columns_is_opened():
+    """A plate measured on a 600 mm grid (10 mm jitter) with a 600 x 480 mm notch cut where two
+    grid columns meet its edge (as lab.fieldplates draws them: dev plate outline-notched-000):
+    the columns go on from the inner corners, but the corners sit off the grid's first row, so
+    the notch is not the grid's own rectangle (NOTCH_LINE_DEPTH); the grid's cell beside it,
+    whose row the notch breaks, still is (its row goes on to the rim on the other side)."""
+    w, h, s = 6000.0, 3000.0, 600.0
+    rim = _edge_rim(w, h, s, skip=(1800.0, 2400.0))
+    grid_pts = np.array([(x, y) for x in np.arange(s, w, s) for y in np.arange(s, h, s)
+                         if not (x in (1800.0, 2400.0) and y == s)])
+    grid_pts += np.random.default_rng(1).normal(0.0, 10.0, grid_pts.shape)
+    notch = [(1800.0, 480.0), (2400.0, 480.0)]
+    uv = np.vstack([rim, notch, grid_pts])
+    outer = plate_mesh(lift(uv)).outer.tolist()
+    assert {len(rim), len(rim) + 1} <= set(outer)
+    assert sorted(outer) == list(range(len(rim) + 2))
+
+
+def test_two_measuring_lines_across_an_edge_are_not_a_notch():
+    """Two lines measured across an edge every 300 mm, 800 mm apart, among scattered points: the
+    rectangle from the lines' ends on the edge to their second (or third) points is square and
+    holds the first points on its sides, but the lines go on beyond it, so the rim stays the
+    plate's edges (a column and side points reject a notch, NOTCH_LINE_DEPTH)."""
+    w, h = 6000.0, 3000.0
+    rim = _edge_rim(w, h, 500.0, skip=(1900.0, 2900.0)) + [(2000.0, 0.0), (2800.0, 0.0)]
+    lines = [(x, y) for x in (2000.0, 2800.0) for y in np.arange(300.0, h - 1.0, 300.0)]
+    inner = _scattered(np.random.default_rng(5), 24, (250, 250, w - 250, h - 250),
+                       [(1600, 0, 3200, h)])
+    uv = np.vstack([rim, lines, inner])
+    outer = plate_mesh(lift(uv)).outer.tolist()
+    assert sorted(outer) == list(range(len(rim)))
+
+
+def test_two_lines_across_a_narrow_plate_are_not_a_notch():
+    """A narrow plate (1035 mm) measured along two lines across it, two points on each, whose
+    far ends bend off the lines (as lines across a curved plate do in its plane picture), and
+    along its middle elsewhere: the rectangle from the lines' ends on one edge to their second
+    points is square and holds the first points on its sides, and nothing lines up beyond it,
+    but it is two thirds of the plate's width deep, which no notch is (NOTCH_BEYOND)."""
+    w, h = 6000.0, 1035.0
+    bottom = [(x, 0.0) for x in np.arange(0.0, w + 1.0, 500.0) if not 1900.0 < x < 3000.0]
+    top = [(x, h) for x in np.arange(w, -1.0, -500.0) if not 1900.0 < x < 3000.0]
+    rim = bottom + [(2000.0, 0.0), (2876.0, 0.0), (2040.0, h), (2916.0, h)] + top + [
+        (0.0, 517.0), (w, 517.0)]
+    lines = [(x, y) for x in (2000.0, 2876.0) for y in (345.0, 690.0)]
+    middle = [(x, 517.0) for x in (500.0, 1100.0, 1600.0, 3500.0, 4100.0, 4700.0, 5400.0)]
+    outer = plate_mesh(lift(np.vstack([rim, lines, middle]))).outer.tolist()
+    assert sorted(outer) == list(range(len(rim)))
+
+
 @pytest.mark.parametrize("name, line_points", [
     ("dev_rows_strip_a.csv", (5, 61, 95)),           # devx seed 777 hard-rows-006
     ("dev_rows_strip_b.csv", (28, 60, 103, 126, 132)),  # devx seed 9999 hard-rows-010

@@ -295,6 +295,26 @@ NOTCH_CONE = np.deg2rad(12.0)
 #: continuation, on both sides, rejects the notch (an interior point lies by chance within it
 #: beyond one corner of a true notch in some 10% of plates, beyond both in ~1%).
 NOTCH_LATTICE_DEG = 3.0
+#: A column alone (measuring lines across the edge going on beyond both inner corners) rejects a
+#: notch shallower than this many mouth widths, or one whose bottom also lines up with a row
+#: beyond either inner corner: the first two points of neighbouring measuring lines make a
+#: rectangle 0.3-0.4 mouths deep, while a stiffener notch (0.7-1.2 spacings deep, 1.0-1.6 wide)
+#: is at least 0.44 mouths deep, and its inner corners, cut where the stiffener runs, may line
+#: up with the columns of a measuring grid but then sit off its rows.
+NOTCH_LINE_DEPTH = 0.42
+#: The inner corners are tried among this many points off the rim straight in from each end of
+#: the mouth, nearest first: a notch deeper than the spacing has points on its sides.
+NOTCH_SIDE_TRIES = 3
+#: A point on a notch's side or bottom lies on that straight cut within this fraction of its
+#: length, across the cut along the plate (3-D, leaving out the bend of the plate, which lifts
+#: a cut's middle off its chord by up to ~3 %; about NOTCH_SQUARE_DEG seen from its corner): a
+#: machined cut is straight to the measuring noise, a jittered lattice's column is not.
+NOTCH_RUN_STRAIGHT = 0.01
+#: The plate goes on beyond a notch's bottom, straight in from its mouth, for at least this many
+#: notch depths (a stiffener's notch is a small cut into a plate, not most of its width: the
+#: first two points of measuring lines across a narrow plate, which end on its far edge, make a
+#: notch-like rectangle two thirds of its width deep).
+NOTCH_BEYOND = 1.0
 
 
 def _angle_deg(p: np.ndarray, at: int, x: int, y: int) -> float:
@@ -324,13 +344,14 @@ def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
                   points: np.ndarray) -> list[np.ndarray]:
     """Pockets of notches: rectangular cuts into a straight edge whose mouth is one rim edge.
 
-    A notch about one spacing wide and deep is often measured at its four corners only; its
-    mouth ``a -> b`` is then an ordinary rim edge on a straight stretch of the rim, and nothing
-    in the rim's turning shows it. What does: the two inner corners, the nearest points off the
-    rim straight in from the mouth's ends (:data:`NOTCH_CONE`), make a square rectangle with the
-    mouth (:data:`NOTCH_SQUARE_DEG`, :data:`NOTCH_SIDE_TOL`, :data:`NOTCH_DEPTH`) that holds no
+    A notch about one spacing wide and deep is often measured at its corners and perhaps a
+    point or two on its sides; its mouth ``a -> b`` is then an ordinary rim edge on a straight
+    stretch of the rim, and nothing in the rim's turning shows it. What does: the two inner
+    corners, points off the rim straight in from the mouth's ends (:data:`NOTCH_CONE`, the
+    nearest :data:`NOTCH_SIDE_TRIES` tried), make a square rectangle with the mouth
+    (:data:`NOTCH_SQUARE_DEG`, :data:`NOTCH_SIDE_TOL`, :data:`NOTCH_DEPTH`) that holds no
     point but those on its sides, and are not explained by the interior's own regularity
-    (:data:`NOTCH_LATTICE_DEG`).
+    (:data:`NOTCH_LATTICE_DEG`, :data:`NOTCH_LINE_DEPTH`).
 
     Args: as :func:`corner_behind_cut_pockets`, and ``points`` ``(N, 3)`` mm (the angles and
         lengths are measured on the plate itself, not in its plane picture).
@@ -339,52 +360,123 @@ def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
     k = len(outer)
     straight = np.abs(turn) <= EDGE_LINE_TOL
     pockets = []
-    tan_cone = np.tan(NOTCH_CONE)
-    lo, hi = NOTCH_DEPTH
     for e in np.flatnonzero(straight & np.roll(straight, -1)):
         a, b = int(outer[e]), int(outer[(e + 1) % k])
-        ab = uv[b] - uv[a]
-        width = float(np.linalg.norm(ab))
-        along = ab / max(width, 1e-300)
-        inward = np.array([-along[1], along[0]])
-        near = np.asarray(tree.query_ball_point(0.5 * (uv[a] + uv[b]), (hi + 1.0) * width),
+        width = float(np.linalg.norm(uv[b] - uv[a]))
+        near = np.asarray(tree.query_ball_point(0.5 * (uv[a] + uv[b]), (NOTCH_DEPTH[1] + 1.0) * width),
                           dtype=np.int64)
         near = near[~on_rim[near]]
         if near.size < 2:
             continue
-        inner = []
-        for end in (a, b):
-            rel = uv[near] - uv[end]
-            depth, side = rel @ inward, rel @ along
-            ok = (depth >= lo * width) & (depth <= hi * width) & (np.abs(side) <= tan_cone * depth)
-            if not ok.any():
+        firsts, seconds = (_straight_in(uv, end, uv[b] - uv[a], width, near) for end in (a, b))
+        # deepest first: with points on both sides, the rectangle to the side points is as
+        # square as the notch, but only the whole notch holds them all
+        tries = sorted((-(i + j), i, j) for i in range(len(firsts)) for j in range(len(seconds)))
+        for _, i, j in tries:
+            pocket = _notch_pocket(uv, outer, a, b, int(firsts[i]), int(seconds[j]), near, on_rim,
+                                   tree, points)
+            if pocket is not None:
+                pockets.append(pocket)
                 break
-            inner.append(int(near[ok][np.argmin(depth[ok])]))
-        if len(inner) < 2 or inner[0] == inner[1]:
-            continue
-        c1, c2 = inner
-        angles = [_angle_deg(points, a, b, c1), _angle_deg(points, b, a, c2),
-                  _angle_deg(points, c1, a, c2), _angle_deg(points, c2, b, c1)]
-        if max(abs(x - 90.0) for x in angles) > NOTCH_SQUARE_DEG:
-            continue
-        mouth = float(np.linalg.norm(points[b] - points[a]))
-        side1 = float(np.linalg.norm(points[c1] - points[a]))
-        side2 = float(np.linalg.norm(points[c2] - points[b]))
-        bottom = float(np.linalg.norm(points[c2] - points[c1]))
-        if (abs(side1 - side2) > NOTCH_SIDE_TOL * mouth or abs(bottom - mouth) > NOTCH_SIDE_TOL * mouth
-                or not lo * mouth <= 0.5 * (side1 + side2) <= hi * mouth):
-            continue
-        pocket = _runs(uv, [a, c1, c2, b], near)
-        if pocket is None:
-            continue
-        skip = on_rim.copy()
-        skip[pocket] = True
-        bottom_dir = uv[c2] - uv[c1]
-        row = (_continues(uv, c1, -bottom_dir, 1.6 * width, skip, tree, 0.2 * width)
-               and _continues(uv, c2, bottom_dir, 1.6 * width, skip, tree, 0.2 * width))
-        col = (_continues(uv, c1, uv[c1] - uv[a], 2.5 * side1, skip, tree, 0.2 * width)
-               and _continues(uv, c2, uv[c2] - uv[b], 2.5 * side2, skip, tree, 0.2 * width))
-        if row or col:
-            continue
-        pockets.append(pocket)
     return pockets
+
+
+def _straight_in(uv: np.ndarray, end: int, mouth: np.ndarray, width: float, near: np.ndarray
+                 ) -> np.ndarray:
+    """``(t,) int`` up to :data:`NOTCH_SIDE_TRIES` of the points ``near`` within
+    :data:`NOTCH_CONE` of the inward perpendicular to the mouth (direction ``mouth`` ``(2,)``,
+    length ``width``) at its end ``end``, :data:`NOTCH_DEPTH` mouths deep, nearest first."""
+    along = mouth / max(width, 1e-300)
+    inward = np.array([-along[1], along[0]])
+    rel = uv[near] - uv[end]
+    depth, side = rel @ inward, rel @ along
+    lo, hi = NOTCH_DEPTH
+    ok = (depth >= lo * width) & (depth <= hi * width) & (np.abs(side) <= np.tan(NOTCH_CONE) * depth)
+    return near[ok][np.argsort(depth[ok])][:NOTCH_SIDE_TRIES]
+
+
+def _notch_pocket(uv: np.ndarray, outer: np.ndarray, a: int, b: int, c1: int, c2: int,
+                  near: np.ndarray, on_rim: np.ndarray, tree, points: np.ndarray
+                  ) -> np.ndarray | None:
+    """The pocket ``[a, ..., c1, ..., c2, ..., b]`` of the notch with mouth ``a -> b`` (an edge
+    of the rim loop ``outer``) and inner corners ``c1`` (behind ``a``) and ``c2``, or None where
+    it is not one (see :func:`notch_pockets`)."""
+    if c1 == c2 or _beyond(uv, outer, a, b, c1, c2) < NOTCH_BEYOND:
+        return None
+    angles = [_angle_deg(points, a, b, c1), _angle_deg(points, b, a, c2),
+              _angle_deg(points, c1, a, c2), _angle_deg(points, c2, b, c1)]
+    if max(abs(x - 90.0) for x in angles) > NOTCH_SQUARE_DEG:
+        return None
+    mouth = float(np.linalg.norm(points[b] - points[a]))
+    side1 = float(np.linalg.norm(points[c1] - points[a]))
+    side2 = float(np.linalg.norm(points[c2] - points[b]))
+    bottom = float(np.linalg.norm(points[c2] - points[c1]))
+    lo, hi = NOTCH_DEPTH
+    depth = 0.5 * (side1 + side2) / mouth
+    if (abs(side1 - side2) > NOTCH_SIDE_TOL * mouth or abs(bottom - mouth) > NOTCH_SIDE_TOL * mouth
+            or not lo <= depth <= hi):
+        return None
+    pocket = _runs(uv, [a, c1, c2, b], near)
+    if pocket is None or not _runs_straight(points, pocket, (a, c1, c2, b)):
+        return None
+    in_pocket = np.zeros(len(uv), dtype=bool)
+    in_pocket[pocket] = True
+    skip = on_rim | in_pocket
+    width = float(np.linalg.norm(uv[b] - uv[a]))
+    bottom_dir = uv[c2] - uv[c1]
+
+    def row(rim_too: bool) -> tuple[bool, bool]:
+        mask = in_pocket if rim_too else skip
+        return (_continues(uv, c1, -bottom_dir, 1.6 * width, mask, tree, 0.2 * width),
+                _continues(uv, c2, bottom_dir, 1.6 * width, mask, tree, 0.2 * width))
+
+    if all(row(False)):
+        return None
+    col = (_continues(uv, c1, uv[c1] - uv[a], 2.5 * side1, skip, tree, 0.2 * width)
+           and _continues(uv, c2, uv[c2] - uv[b], 2.5 * side2, skip, tree, 0.2 * width))
+    # A column on both sides: the first points of two measuring lines (shallow), the next ones
+    # (points on its sides), or a grid's own cell (a row on either side too, to the rim, where a
+    # grid's rows end)
+    if col and (depth < NOTCH_LINE_DEPTH or len(pocket) > 4 or any(row(True))):
+        return None
+    return pocket
+
+
+def _beyond(uv: np.ndarray, outer: np.ndarray, a: int, b: int, c1: int, c2: int) -> float:
+    """How far the plate (inside the rim loop ``outer``) goes on beyond the middle of the bottom
+    ``c1 - c2`` of a notch with mouth ``a - b``, straight in from the mouth, in notch depths
+    (``uv`` ``(N, 2)``; inf where the ray meets no rim edge)."""
+    mouth_mid, bottom_mid = 0.5 * (uv[a] + uv[b]), 0.5 * (uv[c1] + uv[c2])
+    ray = bottom_mid - mouth_mid
+    depth = float(np.linalg.norm(ray))
+    ray /= max(depth, 1e-300)
+    q0 = uv[outer]
+    edge = np.roll(q0, -1, axis=0) - q0
+    rel = q0 - bottom_mid
+    cross = ray[0] * edge[:, 1] - ray[1] * edge[:, 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (rel[:, 0] * edge[:, 1] - rel[:, 1] * edge[:, 0]) / cross
+        s = (rel[:, 0] * ray[1] - rel[:, 1] * ray[0]) / cross
+    hit = (np.abs(cross) > 1e-12) & (t > 0) & (s >= 0) & (s <= 1)
+    return float(np.min(t[hit]) / max(depth, 1e-300)) if hit.any() else float("inf")
+
+
+def _runs_straight(points: np.ndarray, pocket: np.ndarray, corners: tuple[int, ...]) -> bool:
+    """True when every point of ``pocket`` (as :func:`_runs` gives it) between two of its
+    ``corners`` ``(a, c1, c2, b)`` lies within :data:`NOTCH_RUN_STRAIGHT` of that run's chord
+    across it in the plane of the notch (``points`` ``(N, 3)`` mm)."""
+    a, c1, _, b = corners
+    normal = np.cross(points[b] - points[a], points[c1] - points[a])
+    normal /= max(float(np.linalg.norm(normal)), 1e-300)
+    at = [int(np.flatnonzero(pocket == c)[0]) for c in corners]
+    for start, stop in zip(at[:-1], at[1:]):
+        inner = pocket[start + 1:stop]
+        if inner.size == 0:
+            continue
+        p, q = points[pocket[start]], points[pocket[stop]]
+        length = float(np.linalg.norm(q - p))
+        across = np.cross(normal, (q - p) / max(length, 1e-300))
+        off = np.abs((points[inner] - p) @ across)
+        if np.max(off) > NOTCH_RUN_STRAIGHT * length:
+            return False
+    return True
