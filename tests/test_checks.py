@@ -14,7 +14,9 @@ from plate_recon import classifiers
 from plate_recon.batch import read_summary, run_batch
 from plate_recon.checks import FAILED, OK, REVIEW, check_face, cloud_checks, status_of
 from plate_recon.checks.base import Check
+from plate_recon.checks.cloud import single_cloud
 from plate_recon.checks.face import edges_between_points, face_shape, sampling
+from plate_recon.checks.limits import CLOUD_GAP_RATIO
 from plate_recon.checks.measures import cloud_gap, inside_margins, normal_spread_deg
 from plate_recon.cli import EXIT_ERROR, EXIT_OK, EXIT_REVIEW, main
 from plate_recon.config import ReconConfig
@@ -99,6 +101,21 @@ def test_a_cloud_that_is_not_one_plate_fails_by_name(tmp_path, cloud, check, wor
         == EXIT_ERROR
     assert not out.exists() and not (tmp_path / "r.json").exists()
     assert main(["classify", str(f)]) == EXIT_ERROR
+
+
+def test_a_corner_far_from_the_measuring_lines_is_one_plate():
+    """A plate measured along eight lines 626 mm apart, every 205 mm along them, with four points at
+    a corner 1.25 m from the nearest line (lab.fieldplates rows-oblique plates leave such a
+    corner): the gap is 6 times the median link, but 4 times the spacing of an even
+    measurement of the plate's area, so the file is one cloud."""
+    lines = [(x, y, 0.0) for x in np.arange(0.0, 4400.0, 626.0) for y in np.arange(0.0, 2000.0, 205.0)]
+    corner = [(-1250.0 - 200.0 * i, 1025.0 + 100.0 * (i % 2), 0.0) for i in range(4)]
+    points = np.array(lines + corner)
+    gap, ratio, smaller = cloud_gap(points - points.mean(axis=0))
+    assert gap == pytest.approx(1250.0) and smaller == 4
+    assert gap / 205.0 > CLOUD_GAP_RATIO > ratio == pytest.approx(1250.0 / np.sqrt(
+        4382.0 * 1845.0 / len(lines)), rel=1e-6)
+    assert single_cloud(points).passed
 
 
 def test_cloud_measures():

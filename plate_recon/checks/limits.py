@@ -11,10 +11,12 @@ from __future__ import annotations
 
 # ------------------------------------------------------------------ one plate at all (failed)
 
-#: The longest link of the cloud's minimum spanning tree may be this many times its median
-#: link (the spacing); a longer one with at least CLOUD_MIN_PART points on each side splits
-#: the file into two clouds: two plates in one file. One plate measured even with sparse
-#: rows or a bay stays below 3 (all dev plates below 2.1).
+#: The longest link of the cloud's minimum spanning tree may be this many times the spacing
+#: (its median link, or sqrt(area / n) where larger: measuring lines); a longer one with at
+#: least CLOUD_MIN_PART points on each side splits the file into two clouds: two plates in one
+#: file. One plate measured even with sparse rows or a bay stays below 4 (every dev and
+#: held-out plate of the independent and own sets, 1,980 plates; against the median link
+#: alone, line-by-line plates with a corner far from the lines reached 6.2).
 CLOUD_GAP_RATIO = 6.0
 #: The smaller side of a gap must hold this many points to count as a second cloud (one or
 #: two stray points are not a plate).

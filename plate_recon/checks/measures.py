@@ -15,7 +15,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
-from scipy.spatial import Delaunay, cKDTree
+from scipy.spatial import ConvexHull, Delaunay, QhullError, cKDTree
 
 from plate_recon.fitting import SurfaceFit, TrimmedSurfaceFit, surface_distances
 from plate_recon.fitting.loo import LeaveOneOut, interior_loo  # with the fit: it sizes nets by them
@@ -56,8 +56,10 @@ def cloud_gap(points: np.ndarray, *, k: int = 8) -> tuple[float, float, int]:
         points: ``(n, 3)`` float mm, distinct, ``n >= 3``.
 
     Returns:
-        ``(gap, ratio, smaller)``: the longest link (mm), its length over the median link
-        (the spacing), and the number of points on the smaller side of it.
+        ``(gap, ratio, smaller)``: the longest link (mm), its length over the spacing (the
+        median link, or the spacing of an even measurement of the area of the cloud on the
+        larger side of the gap where that is larger: :func:`_area_spacing`), and the number of
+        points on the smaller side of it.
     """
     n = len(points)
     dist, idx = knn(points, min(k, n - 1))
@@ -86,13 +88,30 @@ def cloud_gap(points: np.ndarray, *, k: int = 8) -> tuple[float, float, int]:
         return 0.0, 0.0, 0
     longest = int(np.argmax(links_arr))
     gap = float(links_arr[longest])
-    spacing = float(np.median(links_arr))
     keep = np.arange(links_arr.size) != longest
     rest = scipy.sparse.coo_matrix((np.ones(int(keep.sum())),
                                     (np.asarray(a)[keep], np.asarray(b)[keep])), shape=(n, n))
     _, comp = connected_components(rest, directed=False)
     sizes = np.bincount(comp)
+    # the larger side's own area: the gap must not widen the spacing it is measured against
+    spacing = max(float(np.median(links_arr)), _area_spacing(points[comp == sizes.argmax()]))
     return gap, gap / spacing if spacing > 0 else np.inf, int(sizes.min())
+
+
+def _area_spacing(points: np.ndarray) -> float:
+    """sqrt(area / n) (mm) of ``points`` ``(n, 3)``, the area that of their convex hull on their
+    best-fitting plane: the spacing of an even measurement. Points measured along lines are
+    closest along a line, so their median link is that step, a third of the distance between
+    the lines or less; this spacing stays between the two."""
+    p = points - points.mean(axis=0)
+    if len(p) < 3:
+        return 0.0
+    _, _, vt = np.linalg.svd(p, full_matrices=False)
+    try:
+        area = float(ConvexHull(p @ vt[:2].T).volume)
+    except QhullError:  # all on one line
+        return 0.0
+    return float(np.sqrt(area / len(p)))
 
 
 def normal_spread_deg(points: np.ndarray, *, k: int = 10) -> float:
