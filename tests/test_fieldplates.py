@@ -390,6 +390,24 @@ def test_notches_are_square_and_true_to_size_on_the_plate(i):
         assert np.linalg.norm(side) == pytest.approx(f.plate.meta["notch_depth_mm"], abs=0.1)
 
 
+def test_an_outline_that_zig_zags_between_its_corners_is_redrawn():
+    """A true outline turns sharply only at its corners: a seam whose cut jumped between
+    branches (a 250 mm saw-tooth along a flat bottom's seam, fresh held-out split seed 27182818
+    hull-flat-bottom-008 before this rule) makes the plate be drawn again."""
+    from types import SimpleNamespace
+
+    from plate_recon.lab.fieldplates.kinds import _sharp_turns_off_corners
+
+    t = np.linspace(0.0, 1.0, 50, endpoint=False)
+    side = [np.c_[4000 * t, 0 * t], np.c_[4000 + 0 * t, 2000 * t],
+            np.c_[4000 - 4000 * t, 2000 + 0 * t], np.c_[0 * t, 2000 - 2000 * t]]
+    outline = np.c_[np.vstack(side), np.zeros(200)]
+    square = SimpleNamespace(outline=outline, corner_index=np.array([0, 50, 100, 150]))
+    assert _sharp_turns_off_corners(square) == 0
+    outline[20:23, 1] -= [0.0, 250.0, 0.0]  # one tooth in the first edge
+    assert _sharp_turns_off_corners(square) == 3
+
+
 @pytest.mark.parametrize("kind", ["l-shape", "holes"])
 def test_outline_kinds_on_a_real_hull(kind):
     """Odd outline plates are drawn on a hull chart: still the promised corners and holes."""

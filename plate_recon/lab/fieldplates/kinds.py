@@ -409,6 +409,25 @@ def _sparse_measure(tables: Tables, spacing: float, rng: np.random.Generator, me
 # one plate
 
 
+#: Between its corners a true outline turns at most this much (deg) from one sample to the next
+#: (an S-shaped butt's knee ~45 deg); sharper turns there are a hull cut whose root finding
+#: jumped between branches (a seam plane nearly tangent to a flat bottom), not a plate.
+OUTLINE_SHARPEST_DEG = 60.0
+
+
+def _sharp_turns_off_corners(truth: PlateTruth) -> int:
+    """How many samples of the true outline ``truth.outline`` ``(k, 3)`` turn by more than
+    :data:`OUTLINE_SHARPEST_DEG`, corners (and their neighbours) left out."""
+    step = np.diff(np.vstack([truth.outline, truth.outline[:1]]), axis=0)
+    unit = step / np.maximum(np.linalg.norm(step, axis=1, keepdims=True), 1e-12)
+    cos = np.sum(np.roll(unit, 1, axis=0) * unit, axis=1)  # the turn at each sample
+    sharp = cos < np.cos(np.radians(OUTLINE_SHARPEST_DEG))
+    k = len(truth.outline)
+    for c in truth.corner_index:
+        sharp[[(c - 1) % k, c, (c + 1) % k]] = False
+    return int(sharp.sum())
+
+
 def _turn_deg(normals: np.ndarray) -> float:
     """Largest angle (deg) between the plate's normal and the mean normal, doubled: about the
     total turn of a cylinder-like plate."""
@@ -500,6 +519,8 @@ def _finish(draw: Draw, rng: np.random.Generator, *, kind: str, set_name: str, n
         raise Redraw("no interior point")
     placed = place(tables, measured, rng, noise_mm=draw.noise_mm)
     truth = make_truth(tables)
+    if _sharp_turns_off_corners(truth) > 0:  # after the draws: no other plate changes
+        raise Redraw("the outline zig-zags between its corners (a cut that lost its way)")
     meta = {**(draw.meta or {}), **placed.meta}
     meta.update({
         "points": len(placed.points),
