@@ -369,6 +369,9 @@ def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
         if near.size < 2:
             continue
         firsts, seconds = (_straight_in(uv, end, uv[b] - uv[a], width, near) for end in (a, b))
+        # each side's own corner first: square at the mouth's end, or no pair with it is
+        firsts = [c for c in firsts if abs(_angle_deg(points, a, b, c) - 90.0) <= NOTCH_SQUARE_DEG]
+        seconds = [c for c in seconds if abs(_angle_deg(points, b, a, c) - 90.0) <= NOTCH_SQUARE_DEG]
         # deepest first: with points on both sides, the rectangle to the side points is as
         # square as the notch, but only the whole notch holds them all
         tries = sorted((-(i + j), i, j) for i in range(len(firsts)) for j in range(len(seconds)))
@@ -401,7 +404,7 @@ def _notch_pocket(uv: np.ndarray, outer: np.ndarray, a: int, b: int, c1: int, c2
     """The pocket ``[a, ..., c1, ..., c2, ..., b]`` of the notch with mouth ``a -> b`` (an edge
     of the rim loop ``outer``) and inner corners ``c1`` (behind ``a``) and ``c2``, or None where
     it is not one (see :func:`notch_pockets`)."""
-    if c1 == c2 or _beyond(uv, outer, a, b, c1, c2) < NOTCH_BEYOND:
+    if c1 == c2:
         return None
     angles = [_angle_deg(points, a, b, c1), _angle_deg(points, b, a, c2),
               _angle_deg(points, c1, a, c2), _angle_deg(points, c2, b, c1)]
@@ -414,7 +417,7 @@ def _notch_pocket(uv: np.ndarray, outer: np.ndarray, a: int, b: int, c1: int, c2
     lo, hi = NOTCH_DEPTH
     depth = 0.5 * (side1 + side2) / mouth
     if (abs(side1 - side2) > NOTCH_SIDE_TOL * mouth or abs(bottom - mouth) > NOTCH_SIDE_TOL * mouth
-            or not lo <= depth <= hi):
+            or not lo <= depth <= hi or _beyond(uv, outer, a, b, c1, c2) < NOTCH_BEYOND):
         return None
     pocket = _runs(uv, [a, c1, c2, b], near)
     if pocket is None or not _runs_straight(points, pocket, (a, c1, c2, b)):
