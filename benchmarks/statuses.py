@@ -283,7 +283,8 @@ def intro() -> list[str]:
         "all of them are in the JSON report under `checks`. Lengths in mm.",
         "",
         "| check | figure | passes when | a failure means | status |", "|---|---|---|---|---|",
-        f"| `single_cloud` | longest link of the points' minimum spanning tree / the spacing (its median link, or sqrt(area / n) of the larger side where larger: measuring lines) | "
+        "| `single_cloud` | longest link of the points' minimum spanning tree / the spacing "
+        "(its median link, or sqrt(area / n) of the larger side where larger: measuring lines) | "
         f"<= {lim.CLOUD_GAP_RATIO:g} (or fewer than {lim.CLOUD_MIN_PART} points beyond it) | two "
         "plates in one file | failed |",
         f"| `one_sided` | 95th percentile angle of the local normals to the plate normal (deg) | "
