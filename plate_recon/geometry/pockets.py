@@ -296,14 +296,16 @@ NOTCH_CONE = np.deg2rad(12.0)
 #: beyond one corner of a true notch in some 10% of plates, beyond both in ~1%).
 NOTCH_LATTICE_DEG = 3.0
 #: A column alone (measuring lines across the edge going on beyond both inner corners) rejects a
-#: notch shallower than this many mouth widths, or one whose bottom also lines up with a row
-#: beyond either inner corner: the first two points of neighbouring measuring lines make a
-#: rectangle 0.3-0.4 mouths deep, while a stiffener notch (0.7-1.2 spacings deep, 1.0-1.6 wide)
-#: is at least 0.44 mouths deep, and its inner corners, cut where the stiffener runs, may line
-#: up with the columns of a measuring grid but then sit off its rows.
+#: notch shallower than this many mouth widths, one with points on its sides (the next points
+#: of the same lines), or one whose bottom also lines up with a row beyond either inner corner
+#: (rim points included: a grid's own cell): the first two points of neighbouring measuring
+#: lines make a rectangle 0.3-0.4 mouths deep, while a stiffener notch (0.7-1.2 spacings deep,
+#: 1.0-1.6 wide) is at least 0.44 mouths deep, and its inner corners, cut where the stiffener
+#: runs, may line up with the columns of a measuring grid but then sit off its rows.
 NOTCH_LINE_DEPTH = 0.42
-#: The inner corners are tried among this many points off the rim straight in from each end of
-#: the mouth, nearest first: a notch deeper than the spacing has points on its sides.
+#: The inner corners are tried among the nearest this many points off the rim straight in from
+#: each end of the mouth, the deepest pair first: a notch deeper than the spacing has points on
+#: its sides.
 NOTCH_SIDE_TRIES = 3
 #: A point on a notch's side or bottom lies on that straight cut within this fraction of its
 #: length, across the cut along the plate (3-D, leaving out the bend of the plate, which lifts

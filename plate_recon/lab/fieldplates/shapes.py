@@ -106,7 +106,7 @@ def notched(rng: np.random.Generator, length: float, width: float, spacing: floa
     ``xyz`` (the sheet's map, ab (m, 2) -> (m, 3) mm) makes the notch square and of its drawn
     size on the sheet itself, as a notch cut in the flat plate stays once the plate is formed:
     the layout plane is a chart of the sheet whose lines need not cross at right angles nor
-    keep lengths away from its centre lines (a layout rectangle is up to ~15 deg off square on
+    keep lengths away from its centre lines (a layout rectangle was up to 30 deg off square on
     twisted and hull sheets). Without it the notch is a rectangle of the layout plane."""
     hl, hw = 0.5 * length, 0.5 * width
     wn = rng.uniform(1.0, 1.6) * spacing
@@ -168,6 +168,10 @@ def _notch_corners(start: np.ndarray, along: np.ndarray, inward: np.ndarray, wn:
             jac = np.column_stack([residual(d + step) - r for step in np.eye(2)])
             d = d - np.linalg.solve(jac, r)
         inner.append(corner + d)
+        if np.max(np.abs(residual(d))) > 0.01:  # mm; the plate is drawn again
+            raise ValueError("notch corners: Newton did not converge")
+    if abs(np.linalg.norm(chord(mouth[0], mouth[1])) - wn) > 0.01:
+        raise ValueError("notch mouth: Newton did not converge")
     return mouth, np.array(inner)
 
 
