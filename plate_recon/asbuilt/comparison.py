@@ -24,6 +24,7 @@ from ..errors import (
     OrderingError,
     RegistrationError,
 )
+from ..geometry.frames import planar_hull_area
 from ..io import PointCloud, as_point_array, read_points, unit_scale
 from ..labels import BOUNDARY, CORNER
 from .config import DEFAULT_COMPARE_CONFIG, CompareConfig
@@ -189,16 +190,6 @@ def _classify(cloud: PointCloud, config: CompareConfig, reconstruction, where: s
     return classify(cloud, method=config.method, config=config.recon), None, "not asked for"
 
 
-def _planar_hull_area(points: np.ndarray) -> float:
-    """Area (mm^2) of the convex hull of the points seen along their principal normal."""
-    from scipy.spatial import ConvexHull
-
-    from ..geometry.frames import plate_frame
-
-    centroid, frame = plate_frame(points)
-    return float(ConvexHull((points - centroid) @ frame[:2].T).volume)
-
-
 def _choose_face(design: Design, points: np.ndarray, *, boundary, corners,
                  config: CompareConfig, where: str) -> tuple[DesignFace, str, Registration | None]:
     """The design face the points belong to, how it was chosen, and its registration when the
@@ -213,7 +204,7 @@ def _choose_face(design: Design, points: np.ndarray, *, boundary, corners,
     if config.align == "none" or medians[order[0]] <= NEAR_FRACTION * size:
         return design.faces[int(order[0])], "nearest", None
     # Not at any face: try the faces of about the plate's size by registration.
-    area = _planar_hull_area(points)
+    area = planar_hull_area(points)
     ratio = np.array([abs(np.log(max(f.area_mm2, 1e-9) / area)) for f in design.faces])
     tried = [int(i) for i in np.argsort(ratio, kind="stable")[:config.face_candidates]
              if ratio[i] < np.log(2.0)]

@@ -15,13 +15,13 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 from scipy.sparse.csgraph import connected_components, minimum_spanning_tree
-from scipy.spatial import ConvexHull, Delaunay, QhullError, cKDTree
+from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from plate_recon.fitting import SurfaceFit, TrimmedSurfaceFit, surface_distances
 from plate_recon.fitting.loo import LeaveOneOut, interior_loo  # with the fit: it sizes nets by them
 from plate_recon.fitting.trimmed import face_uv_sample
 from plate_recon.geometry.bspline import curve_points, interpolating_curve, surface_derivatives
-from plate_recon.geometry.frames import knn, local_frames, plate_frame
+from plate_recon.geometry.frames import knn, local_frames, planar_hull_area, plate_frame
 from plate_recon.geometry.polygons import point_polyline_distances, points_in_polygon
 
 __all__ = [
@@ -103,15 +103,11 @@ def _area_spacing(points: np.ndarray) -> float:
     best-fitting plane: the spacing of an even measurement. Points measured along lines are
     closest along a line, so their median link is that step, a third of the distance between
     the lines or less; this spacing stays between the two."""
-    p = points - points.mean(axis=0)
-    if len(p) < 3:
-        return 0.0
-    _, _, vt = np.linalg.svd(p, full_matrices=False)
     try:
-        area = float(ConvexHull(p @ vt[:2].T).volume)
-    except QhullError:  # all on one line
+        area = planar_hull_area(points)
+    except QhullError:  # fewer than three points, or all on one line
         return 0.0
-    return float(np.sqrt(area / len(p)))
+    return float(np.sqrt(area / len(points)))
 
 
 def normal_spread_deg(points: np.ndarray, *, k: int = 10) -> float:

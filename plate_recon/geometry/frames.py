@@ -181,3 +181,13 @@ def plate_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         e1 = -e1
     e2 = np.cross(normal, e1)
     return centroid, np.vstack([e1, e2, normal])
+
+
+def planar_hull_area(points: np.ndarray) -> float:
+    """Area (mm^2) of the convex hull of ``points`` ``(n, 3)`` mm on their best-fitting plane
+    (:func:`plate_frame`). Raises ``scipy.spatial.QhullError`` for fewer than three points or
+    points all on one line."""
+    from scipy.spatial import ConvexHull
+
+    centroid, frame = plate_frame(points)
+    return float(ConvexHull((points - centroid) @ frame[:2].T).volume)

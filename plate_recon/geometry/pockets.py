@@ -405,11 +405,11 @@ def _notch_pocket(uv: np.ndarray, outer: np.ndarray, a: int, b: int, c1: int, c2
                   ) -> np.ndarray | None:
     """The pocket ``[a, ..., c1, ..., c2, ..., b]`` of the notch with mouth ``a -> b`` (an edge
     of the rim loop ``outer``) and inner corners ``c1`` (behind ``a``) and ``c2``, or None where
-    it is not one (see :func:`notch_pockets`)."""
+    it is not one (see :func:`notch_pockets`, which has judged the corners at ``a`` and ``b``
+    square already)."""
     if c1 == c2:
         return None
-    angles = [_angle_deg(points, a, b, c1), _angle_deg(points, b, a, c2),
-              _angle_deg(points, c1, a, c2), _angle_deg(points, c2, b, c1)]
+    angles = [_angle_deg(points, c1, a, c2), _angle_deg(points, c2, b, c1)]
     if max(abs(x - 90.0) for x in angles) > NOTCH_SQUARE_DEG:
         return None
     mouth = float(np.linalg.norm(points[b] - points[a]))
