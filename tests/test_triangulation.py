@@ -178,28 +178,6 @@ def test_pick_corners_takes_neighbouring_corners_of_a_chamfer_and_a_notch():
     assert len(pick_corners(uv, loop, n=4)) == 4
 
 
-def test_notch_measured_only_at_its_four_corners_is_opened():
-    """A 500 x 500 notch into an edge, measured at its four corners only, beside scattered
-    interior points: the notch's inner corners join the outline (notch_pockets)."""
-    rng = np.random.default_rng(3)
-    w, h, s = 4000.0, 2000.0, 500.0
-    rim = ([(x, 0.0) for x in np.arange(0, w, s)] + [(w, y) for y in np.arange(0, h, s)]
-           + [(x, h) for x in np.arange(w, 0, -s)] + [(0.0, y) for y in np.arange(h, 0, -s)])
-    rim = [p for p in rim if not (p[1] == 0 and 1500 < p[0] < 2000)]
-    inner: list[np.ndarray] = []
-    while len(inner) < 22:
-        q = rng.uniform([250, 250], [w - 250, h - 250])
-        if (1250 < q[0] < 2250 and q[1] < 800) or (
-                inner and np.min(np.linalg.norm(np.array(inner) - q, axis=1)) < 380):
-            continue
-        inner.append(q)
-    uv = np.vstack([rim, [[1500.0, 500.0], [2000.0, 500.0]], inner])
-    mesh = plate_mesh(lift(uv))
-    notch = [rim.index((1500.0, 0.0)), len(rim), len(rim) + 1, rim.index((2000.0, 0.0))]
-    assert set(notch) <= set(mesh.outer.tolist())
-    assert len(mesh.outer) == len(rim) + 2
-
-
 def _scattered(rng, count, box, keep_out, *, gap=380.0):
     """``count`` points (list of (2,) arrays) in ``box`` (x0, y0, x1, y1) mm, none within
     ``gap`` of another nor inside a ``keep_out`` box."""
@@ -219,6 +197,18 @@ def _edge_rim(w, h, s, skip=()):
     rim = ([(x, 0.0) for x in np.arange(0, w, s)] + [(w, y) for y in np.arange(0, h, s)]
            + [(x, h) for x in np.arange(w, 0, -s)] + [(0.0, y) for y in np.arange(h, 0, -s)])
     return [p for p in rim if not (skip and p[1] == 0 and skip[0] < p[0] < skip[1])]
+
+
+def test_notch_measured_only_at_its_four_corners_is_opened():
+    """A 500 x 500 notch into an edge, measured at its four corners only, beside scattered
+    interior points: the notch's inner corners join the outline (notch_pockets)."""
+    rim = _edge_rim(4000.0, 2000.0, 500.0, skip=(1500.0, 2000.0))
+    inner = _scattered(np.random.default_rng(3), 22, (250, 250, 3750, 1750), [(1250, 0, 2250, 800)])
+    uv = np.vstack([rim, [[1500.0, 500.0], [2000.0, 500.0]], inner])
+    mesh = plate_mesh(lift(uv))
+    notch = [rim.index((1500.0, 0.0)), len(rim), len(rim) + 1, rim.index((2000.0, 0.0))]
+    assert set(notch) <= set(mesh.outer.tolist())
+    assert len(mesh.outer) == len(rim) + 2
 
 
 def test_a_notch_measured_on_both_sides_is_opened_whole():
