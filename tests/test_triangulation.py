@@ -94,6 +94,40 @@ def test_plate_mesh_finds_a_small_hole_ringed_densely_but_unevenly():
     assert len(truth[0]) == 6
 
 
+
+@pytest.mark.parametrize(("name", "sizes"), [
+    # A hawse pipe ringed by 6 points at 0.3-0.5 of the plate's spacing, spread so unevenly
+    # round the ellipse that no chord across it is 1.2 times longer than its longest gaps
+    # (HOLE_DENSE_VERTEX_SPACING).
+    ("dev_holes_small_uneven", [6]),
+    # A sea chest about 4 spacings across ringed by 16 even points at 0.85 of the plate's
+    # spacing (HOLE_LARGE_RING_POINTS), beside a small hole found as before.
+    ("dev_holes_large_ring", [7, 16]),
+    # A sea chest 2-3 times longer than wide (roundness 0.76), ringed by 13 even points at
+    # 0.61 of the plate's spacing, straight along its sides (HOLE_LONG_RING_POINTS).
+    ("dev_holes_long_ring", [13]),
+])
+def test_plate_mesh_finds_holes_that_make_no_long_chord_or_no_dense_ring(name, sizes):
+    # Independent-generator dev plates (lab.fieldplates, dev seed 5150: outline-holes-011
+    # and -000; dev seed 9191: outline-holes-002), all missed before.
+    cloud = read_points(Path(__file__).parent / "data" / f"{name}.csv")
+    truth = sorted(sorted(int(i) for i in h.split(",")) for h in cloud.meta["holes"].split(";"))
+    mesh = plate_mesh(cloud.points - cloud.points.mean(axis=0))
+    assert sorted(sorted(h.tolist()) for h in mesh.holes) == truth
+    assert sorted(len(h) for h in truth) == sizes
+
+
+def test_plate_mesh_sees_no_hole_in_a_square_gap_of_a_grid():
+    # A 2 x 2 block of a grid left unmeasured: 12 even points ring the gap, but round a square
+    # (roundness pi / 4) and straight along its sides, as chance gaps are.
+    uv = grid()
+    x, y = uv.T
+    cx, cy = np.median(np.unique(x)), np.median(np.unique(y))
+    step = np.diff(np.unique(x))[0]
+    block = (np.abs(x - cx) < step) & (np.abs(y - cy) < step)
+    assert block.sum() == 4
+    assert plate_mesh(lift(uv[~block])).holes == ()
+
 def bilge(turn_deg=85.0, radius=2500.0, length=8000.0, spacing=600.0):
     """A plate rolled round a cylinder through turn_deg across its girth: (points, flat uv)."""
     arc = radius * np.deg2rad(turn_deg)

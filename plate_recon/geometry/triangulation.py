@@ -505,6 +505,33 @@ HOLE_SEED_SPACING = 0.85
 #: (0.9-1.2), and the cells of a grid exactly so.
 HOLE_DENSE_RING_SPACING = 0.6
 HOLE_DENSE_RING_ROUNDNESS = 0.75
+#: Such a ring's points, each at most this many of the plate's median spacing from its second
+#: nearest neighbour, bound the triangles inside it even where no chord across it is long
+#: (6 points spread unevenly round a small ellipse: chords as short as the longest gaps).
+HOLE_DENSE_VERTEX_SPACING = 0.6
+#: A large cut-out (a sea chest, a thruster tunnel) is ringed by many points about as far apart
+#: as the plate's: a ring of at least this many points, even (largest gap at most
+#: HOLE_LARGE_RING_EVENNESS medians), round (HOLE_LARGE_RING_ROUNDNESS) and turning the same
+#: way all round (every turn at least HOLE_LARGE_RING_TURN of the mean turn 2 pi / n), at most
+#: HOLE_LARGE_RING_SPACING spacings of its neighbours. Chance rings of 9-16 points on the dev
+#: plates (gaps between measuring lines, uneven sampling) turn back somewhere (the roundest, 0.90,
+#: by 4 deg), are uneven (gaps 2.5-3.5 medians) or less round (at most 0.79).
+HOLE_LARGE_RING_POINTS = 10
+HOLE_LARGE_RING_EVENNESS = 1.25
+HOLE_LARGE_RING_ROUNDNESS = 0.85
+HOLE_LARGE_RING_SPACING = 1.0
+HOLE_LARGE_RING_TURN = 0.3
+#: A ring of at least this many points, even (HOLE_LONG_RING_EVENNESS), convex all round (no
+#: turn back beyond HOLE_LONG_RING_REVERSE rad: the straight sides of a rounded rectangle) and
+#: closer than HOLE_LONG_RING_SPACING spacings of its neighbours is a measured rim however
+#: elongated (roundness at least HOLE_LONG_RING_ROUNDNESS: a sea chest 2-3 times longer than
+#: wide). No chance ring of 8 points or more on the dev plates is even, convex and as close as
+#: this at once; rings of 7 are (down to 0.69 spacings), so 8 it is.
+HOLE_LONG_RING_POINTS = 8
+HOLE_LONG_RING_EVENNESS = 1.35
+HOLE_LONG_RING_SPACING = 0.8
+HOLE_LONG_RING_ROUNDNESS = 0.7
+HOLE_LONG_RING_REVERSE = np.deg2rad(2.0)
 
 
 def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
@@ -575,31 +602,118 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         if len(comp) < HOLE_MIN_POINTS - 2:
             continue  # a polygon of k points has k - 2 triangles
         comp = _trim_ears(uv, tris, comp)
-        ring, inner = rim_loops(uv, tris[comp])
-        if inner or len(ring) < HOLE_MIN_POINTS:
+        ring = _ring_measures(uv, tris, comp, alive, spacing)
+        if ring is None:
             continue
-        if np.setdiff1d(np.unique(tris[comp]), ring).size:
-            continue  # a point inside the region: not empty
-        if np.min(loop_turning(uv, ring)) < -HOLE_MAX_REVERSE_TURN:
+        measured = (ring.points >= HOLE_EVEN_RING_POINTS and ring.evenness <= HOLE_EVEN_RING_EVENNESS
+                    and ring.roundness >= HOLE_EVEN_RING_ROUNDNESS
+                    and ring.density <= HOLE_EVEN_RING_SPACING)
+        even_enough = ring.evenness <= (HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS)
+        if (measured or _dense_ring(ring) or _large_ring(ring) or _long_ring(ring)
+                or (ring.roundness >= HOLE_ROUNDNESS and even_enough
+                    and ring.density <= HOLE_RING_SPACING)):
+            holes[comp] = True
+            taken[comp] = True
+    # A small cut-out ringed densely by 6-8 unevenly spread points: chords across it may be no
+    # longer than its longest gaps, so it makes no region above. Its inside is the triangles
+    # between the ring's points alone, each much closer to its neighbours than the plate's
+    # points are to theirs.
+    dense = spacing <= HOLE_DENSE_VERTEX_SPACING * plate_spacing
+    cells = alive & ~taken & dense[tris].all(axis=1)
+    for comp in _edge_connected(cells, nbrs):
+        if len(comp) < HOLE_MIN_POINTS - 2 or _reaches_rim(comp, nbrs, alive):
             continue
-        q = uv[ring]
-        gaps = np.linalg.norm(q - np.roll(q, -1, axis=0), axis=1)
-        roundness = 4.0 * np.pi * abs(signed_area(uv, ring)) / float(gaps.sum()) ** 2
-        beside = np.setdiff1d(np.unique(tris[alive & np.any(np.isin(tris, ring), axis=1)]), ring)
-        if not beside.size:
-            continue
-        evenness = float(gaps.max() / np.median(gaps))
-        density = float(np.median(gaps) / np.median(spacing[beside]))
-        measured = (len(ring) >= HOLE_EVEN_RING_POINTS and evenness <= HOLE_EVEN_RING_EVENNESS
-                    and roundness >= HOLE_EVEN_RING_ROUNDNESS and density <= HOLE_EVEN_RING_SPACING)
-        even_enough = evenness <= (HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS)
-        dense = (density <= HOLE_DENSE_RING_SPACING and evenness <= HOLE_RIM_EVENNESS
-                 and roundness >= HOLE_DENSE_RING_ROUNDNESS)
-        if measured or dense or (roundness >= HOLE_ROUNDNESS and even_enough
-                        and density <= HOLE_RING_SPACING):
+        ring = _ring_measures(uv, tris, comp, alive, spacing)
+        if ring is not None and _dense_ring(ring):
             holes[comp] = True
             taken[comp] = True
     return holes
+
+
+@dataclass(frozen=True)
+class _Ring:
+    """A candidate hole's rim: its loop, point count, largest gap over the median gap
+    (*evenness*), median gap over the median spacing of the plate points beside it
+    (*density*), ``4 pi area / perimeter^2`` (*roundness*) and smallest turn (rad)."""
+
+    loop: np.ndarray
+    points: int
+    evenness: float
+    density: float
+    roundness: float
+    min_turn: float
+
+
+def _ring_measures(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, alive: np.ndarray,
+                   spacing: np.ndarray) -> _Ring | None:
+    """The rim of candidate region ``comp`` (triangle ids), or None where it is no hole's:
+    more than one loop, fewer than :data:`HOLE_MIN_POINTS` points, a point inside, a turn back
+    (:data:`HOLE_MAX_REVERSE_TURN`) or no plate point beside it."""
+    ring, inner = rim_loops(uv, tris[comp])
+    if inner or len(ring) < HOLE_MIN_POINTS:
+        return None
+    if np.setdiff1d(np.unique(tris[comp]), ring).size:
+        return None  # a point inside the region: not empty
+    turn = loop_turning(uv, ring)
+    if np.min(turn) < -HOLE_MAX_REVERSE_TURN:
+        return None
+    q = uv[ring]
+    gaps = np.linalg.norm(q - np.roll(q, -1, axis=0), axis=1)
+    beside = np.setdiff1d(np.unique(tris[alive & np.any(np.isin(tris, ring), axis=1)]), ring)
+    if not beside.size:
+        return None
+    return _Ring(loop=ring, points=len(ring), evenness=float(gaps.max() / np.median(gaps)),
+                 density=float(np.median(gaps) / np.median(spacing[beside])),
+                 roundness=4.0 * np.pi * abs(signed_area(uv, ring)) / float(gaps.sum()) ** 2,
+                 min_turn=float(np.min(turn)))
+
+
+def _dense_ring(ring: _Ring) -> bool:
+    """A small cut-out's rim measured at about half the plate's spacing
+    (:data:`HOLE_DENSE_RING_SPACING`)."""
+    return (ring.density <= HOLE_DENSE_RING_SPACING and ring.evenness <= HOLE_RIM_EVENNESS
+            and ring.roundness >= HOLE_DENSE_RING_ROUNDNESS)
+
+
+def _large_ring(ring: _Ring) -> bool:
+    """A large cut-out's rim measured as closely as the plate (:data:`HOLE_LARGE_RING_POINTS`)."""
+    return (ring.points >= HOLE_LARGE_RING_POINTS and ring.evenness <= HOLE_LARGE_RING_EVENNESS
+            and ring.roundness >= HOLE_LARGE_RING_ROUNDNESS
+            and ring.density <= HOLE_LARGE_RING_SPACING
+            and ring.min_turn >= HOLE_LARGE_RING_TURN * 2.0 * np.pi / ring.points)
+
+
+def _long_ring(ring: _Ring) -> bool:
+    """An elongated cut-out's rim measured by many points (:data:`HOLE_LONG_RING_POINTS`)."""
+    return (ring.points >= HOLE_LONG_RING_POINTS and ring.evenness <= HOLE_LONG_RING_EVENNESS
+            and ring.density <= HOLE_LONG_RING_SPACING
+            and ring.roundness >= HOLE_LONG_RING_ROUNDNESS
+            and ring.min_turn >= -HOLE_LONG_RING_REVERSE)
+
+
+def _edge_connected(member: np.ndarray, nbrs: np.ndarray) -> list[np.ndarray]:
+    """The groups of ``member`` triangles joined across shared edges (triangle ids)."""
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
+    m = len(member)
+    safe = np.where(nbrs >= 0, nbrs, 0)
+    link = member[:, None] & (nbrs >= 0) & member[safe]
+    rows = np.repeat(np.arange(m), 3).reshape(m, 3)
+    graph = scipy.sparse.coo_matrix((np.ones(int(link.sum())), (rows[link], nbrs[link])),
+                                    shape=(m, m))
+    label = scipy.sparse.csgraph.connected_components(graph, directed=False)[1]
+    ids = np.flatnonzero(member)
+    order = np.argsort(label[ids], kind="stable")
+    ids, lab = ids[order], label[ids][order]
+    return np.split(ids, np.flatnonzero(np.diff(lab)) + 1) if ids.size else []
+
+
+def _reaches_rim(comp: np.ndarray, nbrs: np.ndarray, alive: np.ndarray) -> bool:
+    """Whether the triangles ``comp`` have an edge on the plate's rim (no plate triangle
+    beyond it)."""
+    n = nbrs[comp]
+    return bool(np.any((n < 0) | ~alive[np.where(n >= 0, n, 0)]))
 
 
 def _region_rim_gaps(lengths: np.ndarray, nbrs: np.ndarray, region: np.ndarray,
