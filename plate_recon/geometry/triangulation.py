@@ -305,23 +305,27 @@ def vertex_spacing(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray) -> np.nda
 def triangle_components(mask: np.ndarray, nbrs: np.ndarray) -> list[np.ndarray]:
     """Edge-connected components of the triangles where ``mask`` ``(m,) bool`` is True, as
     arrays of triangle ids (``nbrs`` as ``Delaunay.neighbors``)."""
-    import scipy.sparse
-    import scipy.sparse.csgraph
-
     ids = np.flatnonzero(mask)
     if ids.size == 0:
         return []
-    rows = np.repeat(ids, 3)
-    cols = nbrs[ids].reshape(-1)
-    keep = (cols >= 0) & mask[np.where(cols >= 0, cols, 0)]
-    m = len(mask)
-    graph = scipy.sparse.coo_matrix((np.ones(int(keep.sum())), (rows[keep], cols[keep])),
-                                    shape=(m, m))
-    _, comp = scipy.sparse.csgraph.connected_components(graph, directed=False)
-    comp = comp[ids]
+    safe = np.where(nbrs >= 0, nbrs, 0)
+    comp = _linked_components(mask[:, None] & (nbrs >= 0) & mask[safe], nbrs)[ids]
     order = np.argsort(comp, kind="stable")
     splits = np.flatnonzero(np.diff(comp[order])) + 1
     return [ids[g] for g in np.split(order, splits)]
+
+
+def _linked_components(link: np.ndarray, nbrs: np.ndarray) -> np.ndarray:
+    """``(m,)`` component label of each triangle, triangles joined across the edges where
+    ``link`` ``(m, 3) bool`` is True (edge j of triangle t, shared with ``nbrs[t, j]``)."""
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
+    m = len(nbrs)
+    rows = np.repeat(np.arange(m), 3).reshape(m, 3)
+    graph = scipy.sparse.coo_matrix((np.ones(int(link.sum())), (rows[link], nbrs[link])),
+                                    shape=(m, m))
+    return scipy.sparse.csgraph.connected_components(graph, directed=False)[1]
 
 
 def _pocket_triangles(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, centroids: np.ndarray,
@@ -561,9 +565,6 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     Returns:
         ``(m,) bool``, True for the triangles inside a hole.
     """
-    import scipy.sparse
-    import scipy.sparse.csgraph
-
     holes = np.zeros(len(tris), dtype=bool)
     if not alive.any():
         return holes
@@ -575,10 +576,7 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     inside = (nbrs >= 0) & alive[safe] & alive[:, None]   # edge shared by two plate triangles
     chord = inside & (lengths > HOLE_CHORD_FACTOR * ends)
     m = len(tris)
-    rows = np.repeat(np.arange(m), 3).reshape(m, 3)
-    graph = scipy.sparse.coo_matrix((np.ones(int(chord.sum())), (rows[chord], nbrs[chord])),
-                                    shape=(m, m))
-    region = scipy.sparse.csgraph.connected_components(graph, directed=False)[1]
+    region = _linked_components(chord, nbrs)
     # a region reaching the outer rim (an edge with no plate triangle beyond it) is no hole
     reaches = np.zeros(m, dtype=bool)
     reaches[np.unique(region[alive & np.any(alive[:, None] & ~inside, axis=1)])] = True
@@ -622,7 +620,7 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     # points are to theirs.
     dense = spacing <= HOLE_DENSE_VERTEX_SPACING * plate_spacing
     cells = alive & ~taken & dense[tris].all(axis=1)
-    for comp in _edge_connected(cells, nbrs):
+    for comp in triangle_components(cells, nbrs):
         if len(comp) < HOLE_MIN_POINTS - 2 or _reaches_rim(comp, nbrs, alive):
             continue
         ring = _ring_measures(uv, tris, comp, alive, spacing)
@@ -634,11 +632,10 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
 
 @dataclass(frozen=True)
 class _Ring:
-    """A candidate hole's rim: its loop, point count, largest gap over the median gap
+    """A candidate hole's rim: its point count, largest gap over the median gap
     (*evenness*), median gap over the median spacing of the plate points beside it
     (*density*), ``4 pi area / perimeter^2`` (*roundness*) and smallest turn (rad)."""
 
-    loop: np.ndarray
     points: int
     evenness: float
     density: float
@@ -664,7 +661,7 @@ def _ring_measures(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, alive: np
     beside = np.setdiff1d(np.unique(tris[alive & np.any(np.isin(tris, ring), axis=1)]), ring)
     if not beside.size:
         return None
-    return _Ring(loop=ring, points=len(ring), evenness=float(gaps.max() / np.median(gaps)),
+    return _Ring(points=len(ring), evenness=float(gaps.max() / np.median(gaps)),
                  density=float(np.median(gaps) / np.median(spacing[beside])),
                  roundness=4.0 * np.pi * abs(signed_area(uv, ring)) / float(gaps.sum()) ** 2,
                  min_turn=float(np.min(turn)))
@@ -691,24 +688,6 @@ def _long_ring(ring: _Ring) -> bool:
             and ring.density <= HOLE_LONG_RING_SPACING
             and ring.roundness >= HOLE_LONG_RING_ROUNDNESS
             and ring.min_turn >= -HOLE_LONG_RING_REVERSE)
-
-
-def _edge_connected(member: np.ndarray, nbrs: np.ndarray) -> list[np.ndarray]:
-    """The groups of ``member`` triangles joined across shared edges (triangle ids)."""
-    import scipy.sparse
-    import scipy.sparse.csgraph
-
-    m = len(member)
-    safe = np.where(nbrs >= 0, nbrs, 0)
-    link = member[:, None] & (nbrs >= 0) & member[safe]
-    rows = np.repeat(np.arange(m), 3).reshape(m, 3)
-    graph = scipy.sparse.coo_matrix((np.ones(int(link.sum())), (rows[link], nbrs[link])),
-                                    shape=(m, m))
-    label = scipy.sparse.csgraph.connected_components(graph, directed=False)[1]
-    ids = np.flatnonzero(member)
-    order = np.argsort(label[ids], kind="stable")
-    ids, lab = ids[order], label[ids][order]
-    return np.split(ids, np.flatnonzero(np.diff(lab)) + 1) if ids.size else []
 
 
 def _reaches_rim(comp: np.ndarray, nbrs: np.ndarray, alive: np.ndarray) -> bool:
