@@ -94,7 +94,6 @@ def test_plate_mesh_finds_a_small_hole_ringed_densely_but_unevenly():
     assert len(truth[0]) == 6
 
 
-
 @pytest.mark.parametrize(("name", "sizes"), [
     # A hawse pipe ringed by 6 points at 0.3-0.5 of the plate's spacing, spread so unevenly
     # round the ellipse that no chord across it is 1.2 times longer than its longest gaps
@@ -127,6 +126,7 @@ def test_plate_mesh_sees_no_hole_in_a_square_gap_of_a_grid():
     block = (np.abs(x - cx) < step) & (np.abs(y - cy) < step)
     assert block.sum() == 4
     assert plate_mesh(lift(uv[~block])).holes == ()
+
 
 def bilge(turn_deg=85.0, radius=2500.0, length=8000.0, spacing=600.0):
     """A plate rolled round a cylinder through turn_deg across its girth: (points, flat uv)."""

@@ -578,8 +578,9 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     m = len(tris)
     region = _linked_components(chord, nbrs)
     # a region reaching the outer rim (an edge with no plate triangle beyond it) is no hole
+    rim_tris = alive & np.any(~inside, axis=1)
     reaches = np.zeros(m, dtype=bool)
-    reaches[np.unique(region[alive & np.any(alive[:, None] & ~inside, axis=1)])] = True
+    reaches[np.unique(region[rim_tris])] = True
     sizes = np.bincount(region[alive], minlength=m)
     # regions of several triangles, largest first, each taking in its ears
     taken = np.zeros(m, dtype=bool)
@@ -621,7 +622,7 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
     dense = spacing <= HOLE_DENSE_VERTEX_SPACING * plate_spacing
     cells = alive & ~taken & dense[tris].all(axis=1)
     for comp in triangle_components(cells, nbrs):
-        if len(comp) < HOLE_MIN_POINTS - 2 or _reaches_rim(comp, nbrs, alive):
+        if len(comp) < HOLE_MIN_POINTS - 2 or rim_tris[comp].any():
             continue
         ring = _ring_measures(uv, tris, comp, alive, spacing)
         if ring is not None and _dense_ring(ring):
@@ -688,13 +689,6 @@ def _long_ring(ring: _Ring) -> bool:
             and ring.density <= HOLE_LONG_RING_SPACING
             and ring.roundness >= HOLE_LONG_RING_ROUNDNESS
             and ring.min_turn >= -HOLE_LONG_RING_REVERSE)
-
-
-def _reaches_rim(comp: np.ndarray, nbrs: np.ndarray, alive: np.ndarray) -> bool:
-    """Whether the triangles ``comp`` have an edge on the plate's rim (no plate triangle
-    beyond it)."""
-    n = nbrs[comp]
-    return bool(np.any((n < 0) | ~alive[np.where(n >= 0, n, 0)]))
 
 
 def _region_rim_gaps(lengths: np.ndarray, nbrs: np.ndarray, region: np.ndarray,
