@@ -105,10 +105,15 @@ def test_plate_mesh_finds_a_small_hole_ringed_densely_but_unevenly():
     # A sea chest 2-3 times longer than wide (roundness 0.76), ringed by 13 even points at
     # 0.61 of the plate's spacing, straight along its sides (HOLE_LONG_RING_POINTS).
     ("dev_holes_long_ring", [13]),
+    # A pipe ringed by 6 points at 0.7 of the plate's spacing, too sparse for the dense-ring
+    # rules but a nearly regular hexagon (HOLE_REGULAR_RING_TURN), whose region across long
+    # chords also took in a plate point beside it nearly in line with the rim (_trim_ears);
+    # beside a sea chest of 10 points found as before.
+    ("dev_holes_regular_ring", [6, 10]),
 ])
 def test_plate_mesh_finds_holes_that_make_no_long_chord_or_no_dense_ring(name, sizes):
-    # Independent-generator dev plates (lab.fieldplates, dev seed 5150: outline-holes-011
-    # and -000; dev seed 9191: outline-holes-002), all missed before.
+    # Independent-generator dev plates (lab.fieldplates, dev seed 5150: outline-holes-011,
+    # -000 and -008; dev seed 9191: outline-holes-002), all missed before.
     cloud = read_points(Path(__file__).parent / "data" / f"{name}.csv")
     truth = sorted(sorted(int(i) for i in h.split(",")) for h in cloud.meta["holes"].split(";"))
     mesh = plate_mesh(cloud.points - cloud.points.mean(axis=0))

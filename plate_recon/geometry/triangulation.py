@@ -538,6 +538,17 @@ HOLE_LONG_RING_EVENNESS = 1.35
 HOLE_LONG_RING_SPACING = 0.75
 HOLE_LONG_RING_ROUNDNESS = 0.7
 HOLE_LONG_RING_REVERSE = np.deg2rad(2.0)
+#: A ring whose every turn is at least HOLE_REGULAR_RING_TURN of the mean turn 2 pi / n, even
+#: (HOLE_REGULAR_RING_EVENNESS) and round (HOLE_REGULAR_RING_ROUNDNESS), is a measured rim up to
+#: HOLE_REGULAR_RING_SPACING spacings of its neighbours: a rim walked round at even steps is a
+#: nearly regular polygon, while a chance gap of jittered sampling is not. On 1,728 dev plates
+#: (six independent dev splits) no chance ring within 0.8 spacings turns everywhere more than
+#: 0.66 of the mean, none within 0.85 more than 0.79; the two pipes this rule finds, 6 points
+#: at 0.70-0.72 spacings, turn 0.94-0.98 of it.
+HOLE_REGULAR_RING_TURN = 0.9
+HOLE_REGULAR_RING_EVENNESS = 1.2
+HOLE_REGULAR_RING_ROUNDNESS = 0.89
+HOLE_REGULAR_RING_SPACING = 0.75
 
 
 def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
@@ -611,6 +622,7 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
                     and ring.density <= HOLE_EVEN_RING_SPACING)
         even_enough = ring.evenness <= (HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS)
         if (measured or _dense_ring(ring) or _large_ring(ring) or _long_ring(ring)
+                or _regular_ring(ring)
                 or (ring.roundness >= HOLE_ROUNDNESS and even_enough
                     and ring.density <= HOLE_RING_SPACING)):
             holes[comp] = True
@@ -691,6 +703,15 @@ def _long_ring(ring: _Ring) -> bool:
             and ring.min_turn >= -HOLE_LONG_RING_REVERSE)
 
 
+def _regular_ring(ring: _Ring) -> bool:
+    """A cut-out's rim walked round at even steps: a nearly regular polygon
+    (:data:`HOLE_REGULAR_RING_TURN`), denser than the plate (:data:`HOLE_REGULAR_RING_SPACING`)."""
+    return (ring.evenness <= HOLE_REGULAR_RING_EVENNESS
+            and ring.roundness >= HOLE_REGULAR_RING_ROUNDNESS
+            and ring.density <= HOLE_REGULAR_RING_SPACING
+            and ring.min_turn >= HOLE_REGULAR_RING_TURN * 2.0 * np.pi / ring.points)
+
+
 def _region_rim_gaps(lengths: np.ndarray, nbrs: np.ndarray, region: np.ndarray,
                      alive: np.ndarray, m: int) -> np.ndarray:
     """``(m,)`` median length of the edges that bound each region's alive triangles (an edge
@@ -741,14 +762,17 @@ def _grow_ears(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nda
 def _trim_ears(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, *, rounds: int = 3) -> np.ndarray:
     """A candidate hole region less the triangles that bulge out of it: a plate point beside
     the hole joined to it across a long chord makes the region's rim turn back at both its
-    neighbours; its ear triangle (the point and those two neighbours) is dropped."""
+    neighbours (at one of them perhaps only a little, where the point sits nearly in line
+    with the rim); its ear triangle (the point and those two neighbours) is dropped."""
     for _ in range(rounds):
         ring, inner = rim_loops(uv, tris[comp])
         if inner or len(ring) < HOLE_MIN_POINTS + 1:
             return comp
         turn = loop_turning(uv, ring)
         back = turn < -HOLE_MAX_REVERSE_TURN
-        ears = np.flatnonzero(np.roll(back, 1) & np.roll(back, -1) & ~back)
+        before, after = np.roll(turn, 1), np.roll(turn, -1)
+        ears = np.flatnonzero((before < 0) & (after < 0) & (np.roll(back, 1) | np.roll(back, -1))
+                              & ~back)
         if not ears.size:
             return comp
         drop = np.zeros(len(comp), dtype=bool)
