@@ -61,8 +61,8 @@ def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
     names = [c.name for c in result.checks]
     assert names == ["single_cloud", "one_sided", "interior_inside", "points_rms", "points_max",
                      "between_points", "sampling", "edges_between_points", "edge_sampling",
-                     "edge_error", "bare_edges", "rim_loop", "corner_angles", "face_folds",
-                     "face_turn"]
+                     "edge_error", "bare_edges", "rim_loop", "corner_angles", "bare_notches",
+                     "face_folds", "face_turn"]
     assert all(c.passed for c in result.checks)
     report = result.report()
     assert report["status"] == "ok" and report["reason"] == ""
@@ -320,6 +320,56 @@ def test_bare_edges_asks_for_a_point_on_a_long_edge_measured_only_at_its_corners
     assert failing.value == pytest.approx(1300.0 ** 2 / (8 * BARE_EDGE_RADIUS_MM))
     assert bare_edges(evidence(cut), ReconConfig(check_max_mm=12.0)).passed
     assert bare_edges(evidence(800.0 / np.sqrt(2.0)), ReconConfig()).passed   # 0.8 m: 4.4 mm
+
+
+def test_bare_notches_doubts_a_notch_one_spacing_wide_measured_only_at_its_corners():
+    from plate_recon.checks.face import FaceEvidence, bare_notches
+    from plate_recon.checks.limits import NOTCH_BARE_MAX_WIDTH
+    from plate_recon.checks.measures import loop_geometry
+
+    def evidence(width_mm, side_point=False):
+        # a 6 x 3 m plate, points every 1 m on its edges, with a notch 1 m deep and width_mm
+        # wide cut into its top edge; its sides measured at their ends only, or (side_point)
+        # the first side also half way
+        x0, x1 = 3000.0 - width_mm / 2, 3000.0 + width_mm / 2
+        corners = [[0.0, 0], [6000, 0], [6000, 3000], [x1, 3000], [x1, 2000], [x0, 2000],
+                   [x0, 3000], [0, 3000]]
+        points, chains = [], []
+        for i, (a, b) in enumerate(zip(corners, corners[1:] + corners[:1])):
+            a, b = np.array(a), np.array(b)
+            n = 3 if (i == 3 and side_point) else 2 if i in (3, 4, 5) else \
+                int(round(np.linalg.norm(b - a) / 1000.0)) + 1
+            chains.append(len(points) + np.arange(n))
+            points += [a + (b - a) * t for t in np.linspace(0, 1, n)[:-1]]
+        points = np.c_[np.array(points), np.zeros(len(points))]
+        chains = tuple(c % len(points) for c in chains)
+        ev = FaceEvidence(points=points, labels=None, loop=np.arange(len(points)),
+                          corners=np.array([c[0] for c in chains]), chains=chains, fit=None,
+                          distances=None, input_index=np.arange(len(points)) + 100,
+                          spacing=1000.0)
+        return bare_notches(ev, loop_geometry(ev.points, ev.loop, ev.corners)[1])
+
+    one_cell = evidence(1000.0)
+    assert not one_cell.passed and one_cell.value == pytest.approx(1.0)
+    assert one_cell.limit == NOTCH_BARE_MAX_WIDTH
+    assert "inner corners at points" in one_cell.message and "measure a point" in one_cell.message
+    wide = evidence(1500.0)
+    assert wide.passed and wide.value == pytest.approx(1.5)
+    pinned = evidence(1000.0, side_point=True)
+    assert pinned.passed and pinned.value == 0.0 and pinned.message.startswith("no notch")
+
+
+def test_a_false_notch_on_a_sparse_plate_is_put_to_review():
+    # An independent-generator dev plate (lab.fieldplates, dev seed 8080, hard-sparse-006:
+    # 39 points 1.17 m apart, no notch): the classifier takes two points of the row next to
+    # an edge for a notch's inner corners, and the face runs one spacing short of the true
+    # edge there while passing through every point.
+    result = reconstruct(Path(__file__).resolve().parent / "data" / "dev_false_notch.csv")
+    assert len(result.corners) == 8
+    assert result.status == REVIEW and result.reason.startswith("bare_notches")
+    failing = [c.name for c in result.checks if not c.passed]
+    assert failing == ["bare_notches"]
+    assert {c.name: c for c in result.checks}["bare_notches"].value == pytest.approx(1.03, abs=0.01)
 
 
 def test_edge_sagitta_sees_a_sparse_edge_that_could_hide_a_corner():

@@ -23,12 +23,14 @@ from .limits import (
     FACE_MIN_JACOBIAN,
     INSIDE_MIN_SPACING,
     INSIDE_NOISE_FACTOR,
+    NOTCH_BARE_MAX_WIDTH,
     POINTS_MAX_NOISE_FACTOR,
     RIM_MAX_STEP_SPACINGS,
 )
 from .measures import (
     LeaveOneOut,
     bare_edge,
+    bare_notch,
     bend_between_points,
     edge_bows,
     edge_deviation,
@@ -264,13 +266,37 @@ def bare_edges(ev: FaceEvidence, config: ReconConfig) -> Check:
     return check("bare_edges", value, config.check_max_mm, ok=ok, message=message)
 
 
-def rim_loop(ev: FaceEvidence) -> tuple[Check, Check]:
+def bare_notches(ev: FaceEvidence, angles_deg: np.ndarray) -> Check:
+    """No notch measured only at its four corners that is at most ``NOTCH_BARE_MAX_WIDTH``
+    spacings wide (:func:`~plate_recon.checks.measures.bare_notch`; ``angles_deg``: the
+    corners' interior angles, :func:`~plate_recon.checks.measures.loop_geometry`): such a
+    notch and a plate whose edge runs straight past it, two points of its next row taken for
+    the notch's inner corners, fit the same points; the figure is the notch's width in
+    spacings (0: no bare notch)."""
+    width, where = bare_notch(ev.points, ev.chains, angles_deg)
+    value = width / ev.spacing if where >= 0 and ev.spacing > 0 else 0.0
+    ok = where < 0 or value > NOTCH_BARE_MAX_WIDTH
+    if where < 0:
+        message = "no notch measured only at its corners"
+    else:
+        a, b = (int(ev.input_index[ev.corners[i % len(ev.corners)]]) for i in (where, where + 1))
+        message = (f"the notch with inner corners at points {a} and {b} is measured only at its "
+                   f"corners and is {value:.2f} spacings wide")
+        if not ok:
+            message += (": the same points fit a plate without it (two interior points taken "
+                        "for its corners?); measure a point on each of its sides")
+    return check("bare_notches", value, NOTCH_BARE_MAX_WIDTH, ok=ok, message=message, unit="")
+
+
+def rim_loop(ev: FaceEvidence, geometry: tuple | None = None) -> tuple[Check, Check]:
     """One closed rim loop that does not cross itself and takes no step longer than
     ``RIM_MAX_STEP_SPACINGS`` spacings; corners with plausible interior angles
     (``CORNER_MIN_DEG`` to ``CORNER_MAX_DEG``; on a trimmed face a concave corner's exterior
-    angle likewise)."""
+    angle likewise). ``geometry``: :func:`~plate_recon.checks.measures.loop_geometry` of the
+    loop, where already measured."""
     trimmed = isinstance(ev.fit, TrimmedSurfaceFit)
-    step, angles, simple = loop_geometry(ev.points, ev.loop, ev.corners)
+    step, angles, simple = (loop_geometry(ev.points, ev.loop, ev.corners) if geometry is None
+                            else geometry)
     ratio = step / ev.spacing if ev.spacing > 0 else np.inf
     ok = simple and ratio <= RIM_MAX_STEP_SPACINGS
     if not simple:
@@ -346,12 +372,13 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
     inside, offenders = interior_inside(ev, noise)
     chains = ev.chains_xyz()
     deviation, bows = edge_deviation(ev.fit, chains), edge_bows(chains)   # once for three checks
+    geometry = loop_geometry(ev.points, ev.loop, ev.corners)              # once for two
     checks = (inside, points_rms(ev, noise, config), points_max(ev, noise, config),
               between_points(loo, noise, config), sampling(ev, config),
               edges_between_points(ev, noise, config, deviation=deviation),
               edge_sampling(ev, config, bows=bows),
               edge_error(ev, noise, config, deviation=deviation, bows=bows),
-              bare_edges(ev, config), *rim_loop(ev),
+              bare_edges(ev, config), *rim_loop(ev, geometry), bare_notches(ev, geometry[1]),
               *face_shape(ev))
     if isinstance(ev.fit, TrimmedSurfaceFit):
         checks = (*checks, hole_rims(ev, noise, config))

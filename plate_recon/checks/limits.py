@@ -66,6 +66,13 @@ EDGE_BOW_FRACTION = 0.22
 #: those of faces 23-65 mm past a curved true edge 1.2-1.45 m (docs/statuses.md).
 BARE_EDGE_RADIUS_MM = 18_000.0
 
+#: A notch measured only at its four corners (its three sides bare) and at most this many
+#: spacings wide cannot be told from an ordinary plate whose edge passes the notch's mouth:
+#: its two inner corners sit where two points of the next row would. On the independent dev
+#: plates the notches found on plates without one were 0.99-1.06 spacings wide (faces 0.9-1.2
+#: m past the true edge, reported ok), the true notches measured so 1.17 and wider.
+NOTCH_BARE_MAX_WIDTH = 1.12
+
 #: The rim loop's longest step, in spacings: a longer one jumps over part of the outline.
 RIM_MAX_STEP_SPACINGS = 4.5
 #: Interior angle at a corner (deg): flatter than this is no corner (a point of an edge),

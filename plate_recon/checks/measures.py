@@ -456,6 +456,29 @@ def bare_edge(chains_xyz: Sequence[np.ndarray]) -> tuple[float, int]:
     return worst, where
 
 
+def bare_notch(points: np.ndarray, chains: Sequence[np.ndarray], angles_deg: np.ndarray
+               ) -> tuple[float, int]:
+    """The narrowest notch measured only at its corners: ``(width_mm, corner)``, ``(0.0, -1)``
+    where there is none.
+
+    A notch is two neighbouring concave corners (interior angle above 180 deg,
+    :func:`loop_geometry`); it is bare when the chain between them (its bottom) and the chains
+    leading to them from the outline (its sides) hold only their corners. ``width``: the
+    bottom's length; ``corner``: the position (in ``chains`` order) of the first of the two
+    concave corners, whose chain is the bottom.
+    """
+    k = len(chains)
+    concave = np.asarray(angles_deg) > 180.0
+    bare = np.array([len(c) == 2 for c in chains])
+    width, where = 0.0, -1
+    for j in range(k):
+        if concave[j] and concave[(j + 1) % k] and bare[j - 1] and bare[j] and bare[(j + 1) % k]:
+            w = float(np.linalg.norm(points[chains[j][-1]] - points[chains[j][0]]))
+            if where < 0 or w < width:
+                width, where = w, j
+    return width, where
+
+
 def widest_gaps(points: np.ndarray, loop: np.ndarray) -> float:
     """The 90th percentile diameter (mm) of the empty circles between the points inside the
     rim: circumcircles of the Delaunay triangles (plate plane) whose centroids lie inside
