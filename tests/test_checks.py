@@ -359,6 +359,32 @@ def test_bare_notches_doubts_a_notch_one_spacing_wide_measured_only_at_its_corne
     assert pinned.passed and pinned.value == 0.0 and pinned.message.startswith("no notch")
 
 
+def test_rim_loop_steps_are_judged_by_the_coarser_spacing_of_a_plate_measured_in_lines():
+    from plate_recon.checks.face import FaceEvidence, rim_loop
+
+    def evidence(along_mm, across_mm, skip=0):
+        # a 6 x 4.5 m plate measured along lines across_mm apart, every along_mm on a line;
+        # its rim loop counter-clockwise, leaving out `skip` points of its first edge
+        x = np.arange(0.0, 6000.0 + 1, along_mm)
+        y = np.arange(0.0, 4500.0 + 1, across_mm)
+        gx, gy = np.meshgrid(x, y, indexing="ij")
+        points = np.c_[gx.ravel(), gy.ravel(), np.zeros(gx.size)]
+        index = np.arange(gx.size).reshape(gx.shape)
+        rim = np.concatenate([index[:, 0], index[-1, 1:], index[-2::-1, -1], index[0, -2:0:-1]])
+        loop = np.concatenate([rim[:1], rim[1 + skip:]])
+        corners = np.array([index[0, 0], index[-1, 0], index[-1, -1], index[0, -1]])
+        return FaceEvidence(points=points, labels=None, loop=loop, corners=corners, chains=(),
+                            fit=None, distances=None, input_index=np.arange(len(points)),
+                            spacing=min(along_mm, across_mm))
+
+    lines = rim_loop(evidence(300.0, 1500.0))[0]   # butts step 5 x the along-line spacing
+    assert lines.passed and lines.value == pytest.approx(1500.0 / (np.hypot(300, 1500) / np.sqrt(2)))
+    even = rim_loop(evidence(300.0, 300.0))[0]
+    assert even.passed and even.value == pytest.approx(1.0)
+    jump = rim_loop(evidence(300.0, 300.0, skip=5))[0]   # a step of 6 spacings on an edge
+    assert not jump.passed and jump.value == pytest.approx(6.0)
+
+
 def test_a_false_notch_on_a_sparse_plate_is_put_to_review():
     # An independent-generator dev plate (lab.fieldplates, dev seed 8080, hard-sparse-006:
     # 39 points 1.17 m apart, no notch): the classifier takes two points of the row next to

@@ -38,6 +38,7 @@ from .measures import (
     inside_margins,
     interior_loo,
     loop_geometry,
+    row_spacing,
     worst_bow,
 )
 
@@ -290,14 +291,17 @@ def bare_notches(ev: FaceEvidence, angles_deg: np.ndarray) -> Check:
 
 def rim_loop(ev: FaceEvidence, geometry: tuple | None = None) -> tuple[Check, Check]:
     """One closed rim loop that does not cross itself and takes no step longer than
-    ``RIM_MAX_STEP_SPACINGS`` spacings; corners with plausible interior angles
+    ``RIM_MAX_STEP_SPACINGS`` spacings (the spacing of the points' coarser direction where
+    larger, :func:`~plate_recon.checks.measures.row_spacing`: a plate measured line by line
+    steps from line to line along its butts); corners with plausible interior angles
     (``CORNER_MIN_DEG`` to ``CORNER_MAX_DEG``; on a trimmed face a concave corner's exterior
     angle likewise). ``geometry``: :func:`~plate_recon.checks.measures.loop_geometry` of the
     loop, where already measured."""
     trimmed = isinstance(ev.fit, TrimmedSurfaceFit)
     step, angles, simple = (loop_geometry(ev.points, ev.loop, ev.corners) if geometry is None
                             else geometry)
-    ratio = step / ev.spacing if ev.spacing > 0 else np.inf
+    spacing = max(ev.spacing, row_spacing(ev.points, ev.loop))
+    ratio = step / spacing if spacing > 0 else np.inf
     ok = simple and ratio <= RIM_MAX_STEP_SPACINGS
     if not simple:
         message = "the rim loop crosses itself: the boundary points are out of order"

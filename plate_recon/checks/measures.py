@@ -35,8 +35,10 @@ __all__ = [
     "interior_loo",
     "loop_geometry",
     "normal_spread_deg",
+    "row_spacing",
     "widest_gaps",
     "bare_edge",
+    "bare_notch",
 ]
 
 
@@ -479,25 +481,49 @@ def bare_notch(points: np.ndarray, chains: Sequence[np.ndarray], angles_deg: np.
     return width, where
 
 
+def _inside_triangles(points: np.ndarray, loop: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The Delaunay triangles of the points in the plate plane whose centroids lie inside the
+    rim loop: their corners ``a, b, c``, each ``(t, 2)`` mm; None where there are none."""
+    centroid, frame = plate_frame(points)
+    xy = (points - centroid) @ frame[:2].T
+    try:
+        tri = Delaunay(xy)
+    except Exception:  # noqa: BLE001 - degenerate projection
+        return None
+    a, b, c = (xy[tri.simplices[:, j]] for j in range(3))
+    inside = points_in_polygon((a + b + c) / 3.0, xy[loop])
+    if not inside.any():
+        return None
+    return a[inside], b[inside], c[inside]
+
+
 def widest_gaps(points: np.ndarray, loop: np.ndarray) -> float:
     """The 90th percentile diameter (mm) of the empty circles between the points inside the
     rim: circumcircles of the Delaunay triangles (plate plane) whose centroids lie inside
     the rim loop, a sliver's capped by its longest edge. Rows of points measured along
     frames leave gaps between the rows that the distance to the nearest neighbours (all in
     the same row) does not see."""
-    centroid, frame = plate_frame(points)
-    xy = (points - centroid) @ frame[:2].T
-    try:
-        tri = Delaunay(xy)
-    except Exception:  # noqa: BLE001 - degenerate projection
+    corners = _inside_triangles(points, loop)
+    if corners is None:
         return 0.0
-    a, b, c = (xy[tri.simplices[:, j]] for j in range(3))
-    inside = points_in_polygon((a + b + c) / 3.0, xy[loop])
-    if not inside.any():
-        return 0.0
-    a, b, c = a[inside], b[inside], c[inside]
+    a, b, c = corners
     la, lb, lc = (np.linalg.norm(p - q, axis=1) for p, q in ((b, c), (c, a), (a, b)))
     area2 = np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
     radius = np.minimum(la * lb * lc / np.maximum(2.0 * area2, 1e-300),
                         0.5 * np.maximum.reduce([la, lb, lc]))
     return float(2.0 * np.percentile(radius, 90))
+
+
+def row_spacing(points: np.ndarray, loop: np.ndarray) -> float:
+    """The points' spacing in their coarser direction (mm): the median longest edge of the
+    Delaunay triangles inside the rim over sqrt(2), the spacing of a square grid with such
+    diagonals. About the nearest-neighbour spacing on an evenly measured plate; on a plate
+    measured line by line, three times finer along the lines than across, about 2.2 times
+    it (0.0 where no triangle lies inside the rim)."""
+    corners = _inside_triangles(points, loop)
+    if corners is None:
+        return 0.0
+    a, b, c = corners
+    longest = np.maximum.reduce([np.linalg.norm(p - q, axis=1) for p, q in ((b, c), (c, a), (a, b))])
+    return float(np.median(longest) / np.sqrt(2.0))
