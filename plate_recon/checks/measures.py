@@ -482,9 +482,10 @@ def bare_notch(points: np.ndarray, chains: Sequence[np.ndarray], angles_deg: np.
 
 
 def _inside_triangles(points: np.ndarray, loop: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """The Delaunay triangles of the points in the plate plane whose centroids lie inside the
-    rim loop: their corners ``a, b, c``, each ``(t, 2)`` mm; None where there are none."""
+    rim loop: their corners ``a, b, c``, each ``(t, 2)`` mm, and their edge lengths ``(t, 3)``
+    mm (opposite ``a``, ``b``, ``c``); None where there are none."""
     centroid, frame = plate_frame(points)
     xy = (points - centroid) @ frame[:2].T
     try:
@@ -495,7 +496,9 @@ def _inside_triangles(points: np.ndarray, loop: np.ndarray
     inside = points_in_polygon((a + b + c) / 3.0, xy[loop])
     if not inside.any():
         return None
-    return a[inside], b[inside], c[inside]
+    a, b, c = a[inside], b[inside], c[inside]
+    lengths = np.stack([np.linalg.norm(p - q, axis=1) for p, q in ((b, c), (c, a), (a, b))], axis=1)
+    return a, b, c, lengths
 
 
 def widest_gaps(points: np.ndarray, loop: np.ndarray) -> float:
@@ -504,14 +507,14 @@ def widest_gaps(points: np.ndarray, loop: np.ndarray) -> float:
     the rim loop, a sliver's capped by its longest edge. Rows of points measured along
     frames leave gaps between the rows that the distance to the nearest neighbours (all in
     the same row) does not see."""
-    corners = _inside_triangles(points, loop)
-    if corners is None:
+    inside = _inside_triangles(points, loop)
+    if inside is None:
         return 0.0
-    a, b, c = corners
-    la, lb, lc = (np.linalg.norm(p - q, axis=1) for p, q in ((b, c), (c, a), (a, b)))
+    a, b, c, lengths = inside
+    la, lb, lc = lengths.T
     area2 = np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
     radius = np.minimum(la * lb * lc / np.maximum(2.0 * area2, 1e-300),
-                        0.5 * np.maximum.reduce([la, lb, lc]))
+                        0.5 * lengths.max(axis=1))
     return float(2.0 * np.percentile(radius, 90))
 
 
@@ -521,9 +524,7 @@ def row_spacing(points: np.ndarray, loop: np.ndarray) -> float:
     diagonals. About the nearest-neighbour spacing on an evenly measured plate; on a plate
     measured line by line, three times finer along the lines than across, about 2.2 times
     it (0.0 where no triangle lies inside the rim)."""
-    corners = _inside_triangles(points, loop)
-    if corners is None:
+    inside = _inside_triangles(points, loop)
+    if inside is None:
         return 0.0
-    a, b, c = corners
-    longest = np.maximum.reduce([np.linalg.norm(p - q, axis=1) for p, q in ((b, c), (c, a), (a, b))])
-    return float(np.median(longest) / np.sqrt(2.0))
+    return float(np.median(inside[3].max(axis=1)) / np.sqrt(2.0))
