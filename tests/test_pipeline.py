@@ -257,3 +257,26 @@ def test_classify_an_l_shaped_plate_whose_rim_cuts_to_the_convex_corner(shift, t
     result = classify(points)
     np.testing.assert_array_equal(result.labels, labels)
     assert len(result.corners) == 6
+
+
+def test_a_long_plate_bent_further_than_it_is_wide_is_one_plate():
+    # 14 m long, 2.2 m wide, bent 100 deg along its length round an 8 m radius: its sagitta
+    # (3.1 m) exceeds its width, so the cloud's thinnest principal axis lies in the plate
+    # (across it). Taken for the plate normal, the plate was seen edge-on: "not one plate".
+    from plate_recon.checks.measures import normal_spread_deg
+    from plate_recon.geometry.frames import principal_frame
+
+    radius, length, width = 8000.0, 14000.0, 2200.0
+    s, t = np.meshgrid(np.linspace(0.0, length, 26), np.linspace(0.0, width, 5), indexing="ij")
+    ang = s.ravel() / radius - 0.5 * length / radius
+    points = np.c_[radius * np.sin(ang), t.ravel(), radius * (1.0 - np.cos(ang))]
+    _, axes, _ = principal_frame(points)
+    assert abs(axes[2] @ [0.0, 0.0, 1.0]) == pytest.approx(1.0, abs=1e-6)   # the middle normal
+    assert 40.0 < normal_spread_deg(points) < 50.0      # +-50 deg about it, not 90
+    result = reconstruct(points)
+    assert result.status == "ok" and len(result.corners) == 4 and not result.trimmed
+    # every point of the face on the cylinder
+    face = result.world_surface().evaluate(np.stack(np.meshgrid(np.linspace(0, 1, 9),
+                                                                np.linspace(0, 1, 9)), -1).reshape(-1, 2))
+    r = np.hypot(face[:, 0], radius - face[:, 2])
+    assert np.max(np.abs(r - radius)) < 1.0

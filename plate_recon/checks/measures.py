@@ -21,7 +21,13 @@ from plate_recon.fitting import SurfaceFit, TrimmedSurfaceFit, surface_distances
 from plate_recon.fitting.loo import LeaveOneOut, interior_loo  # with the fit: it sizes nets by them
 from plate_recon.fitting.trimmed import face_uv_sample
 from plate_recon.geometry.bspline import curve_points, interpolating_curve, surface_derivatives
-from plate_recon.geometry.frames import knn, local_frames, planar_hull_area, plate_frame
+from plate_recon.geometry.frames import (
+    knn,
+    local_normals,
+    planar_hull_area,
+    plate_frame,
+    sheet_normal,
+)
 from plate_recon.geometry.polygons import point_polyline_distances, points_in_polygon
 
 __all__ = [
@@ -116,17 +122,15 @@ def normal_spread_deg(points: np.ndarray, *, k: int = 10) -> float:
     """The 95th percentile angle (deg) between the local normals and the plate normal.
 
     Each point's normal is the smallest principal axis of its ``k`` nearest neighbours
-    (unsigned); the plate normal that of the whole cloud. A plate, however bent, can be
-    seen from one side: its normals stay within about 60 deg of the mean even on a bilge
-    plate turning 90 deg; a sphere, a closed shell or a random cloud has normals in every
-    direction, many near 90 deg.
+    (unsigned); the plate normal their mean: the largest principal axis of the normals'
+    scatter, which the normals' signs do not change. (Not the smallest principal axis of the
+    whole cloud: a long plate bent along its length, its sagitta larger than its width, has
+    that axis in its own plane.) A plate, however bent, can be seen from one side: its normals
+    stay within about 60 deg of the mean even on a bilge plate turning 90 deg; a sphere, a
+    closed shell or a random cloud has normals in every direction, many near 90 deg.
     """
-    p = np.asarray(points, dtype=float)
-    k = int(min(k, len(p) - 1))
-    _, idx = knn(p, k)
-    frames = local_frames(np.concatenate([p[:, None, :], p[idx]], axis=1))
-    _, frame = plate_frame(p)
-    cos = np.abs(frames[:, 2] @ frame[2])
+    normals = local_normals(points, int(min(k, len(points) - 1)))
+    cos = np.abs(normals @ sheet_normal(normals))
     return float(np.degrees(np.arccos(np.clip(np.percentile(cos, 5), 0.0, 1.0))))
 
 

@@ -58,7 +58,41 @@ def principal_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
         raise InputError(
             "points are degenerate (all equal or collinear): no plane to project them on"
         )
+    if sv[2] > _THICK_REL * sv[1] and len(points) > _SHEET_NEIGHBOURS:
+        normal = sheet_normal(local_normals(points, _SHEET_NEIGHBOURS))
+        if abs(normal @ vt[2]) < _EDGE_ON_COS:
+            # a long plate bent along its length further than it is wide: its cloud's
+            # thinnest axis lies in the plate; the local normals' mean is the plate's normal
+            e1 = vt[0] - (vt[0] @ normal) * normal
+            e1 /= np.linalg.norm(e1)
+            vt = np.vstack([e1, np.cross(normal, e1), normal])
+            sv = np.linalg.norm((points - centroid) @ vt.T, axis=0)
     return centroid, vt, sv
+
+
+#: principal_frame looks at the local normals only when the cloud's thinnest extent is more
+#: than this fraction of its middle one (a flat or gently curved plate is far thinner) ...
+_THICK_REL = 0.3
+#: ... and takes their mean for the normal when it is more than acos(_EDGE_ON_COS) = 60 deg
+#: from the cloud's thinnest axis: the plane of the cloud's two largest axes then sees the
+#: plate edge-on.
+_EDGE_ON_COS = 0.5
+#: Neighbours of each point for its local normal (sheet_normal).
+_SHEET_NEIGHBOURS = 10
+
+
+def local_normals(points: np.ndarray, k: int) -> np.ndarray:
+    """``(n, 3)`` unit normals, unsigned: the smallest principal axis of each point with its
+    ``k`` nearest neighbours (``points`` ``(n, 3)`` mm)."""
+    p = np.asarray(points, dtype=float)
+    _, idx = knn(p, k)
+    return local_frames(np.concatenate([p[:, None, :], p[idx]], axis=1))[:, 2]
+
+
+def sheet_normal(normals: np.ndarray) -> np.ndarray:
+    """The mean ``(3,)`` of unsigned unit normals ``(n, 3)``: the largest principal axis of
+    their scatter, which their signs do not change."""
+    return np.linalg.eigh(normals.T @ normals)[1][:, -1]
 
 
 def knn(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
