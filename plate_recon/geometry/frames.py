@@ -47,7 +47,11 @@ def principal_frame(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     Returns:
         ``(centroid (3,), axes (3, 3), extents (3,))``: rows of ``axes`` are the principal
         directions by decreasing spread, the last row is the normal of the plane that
-        maximises the projected area; ``extents`` are the singular values.
+        maximises the projected area; ``extents`` are the singular values. Except for a
+        plate bent along its length further than it is wide, whose thinnest axis lies in the
+        plate: its normal is then the mean of its local normals (:func:`sheet_normal`), the
+        first axis the largest one made square to it, and ``extents`` the root sum of
+        squares of the points along the three.
 
     Raises:
         InputError: the points are (numerically) all equal or collinear.
