@@ -495,3 +495,27 @@ def test_trim_curves_follow_noise_free_rim_points():
     fit = fit_labelled_trimmed(plate)
     assert len(fit.outer) == 6 and not fit.holes
     assert fit.rim_max_error < 0.5
+
+
+def test_a_sparse_trimmed_face_takes_its_fairing_weight_by_leave_one_out():
+    # An independent-generator dev plate (lab.fieldplates, dev seed 9191, outline-five-corner-011:
+    # 21 points about 1 m apart, noise-free) and 200 samples of its true surface. With as many
+    # control points as points GCV cannot decide, and the unbiased risk at the outline's (zero)
+    # noise took the floor weight: a face through every point that swings between them. The
+    # leave-one-out weight of the default "hybrid" criterion, as on the four-sided path, does not.
+    from pathlib import Path
+
+    from plate_recon import reconstruct
+    from plate_recon.fitting import surface_distances
+    from plate_recon.io import read_points
+
+    data = Path(__file__).resolve().parent / "data"
+    truth = np.loadtxt(data / "dev_five_corner_sparse_truth.csv", delimiter=",", skiprows=2)
+    cloud = read_points(data / "dev_five_corner_sparse.csv")
+
+    def true_rms(criterion):
+        result = reconstruct(cloud, config=ReconConfig(fairing_criterion=criterion))
+        assert result.trimmed and len(result.corners) == 5
+        return float(np.sqrt(np.mean(surface_distances(result.world_surface(), truth)[0] ** 2)))
+
+    assert true_rms("hybrid") < 3.0 < 8.0 < true_rms("gcv")

@@ -14,7 +14,9 @@ points:
    interior) with the minimum-jerk fairing of the four-sided path
    (:func:`plate_recon.fitting.fairing.surface_fairing_matrix`, isotropic on the plate): round 1
    by point-distance least squares on the flattened parameters at the floor weight, round 2 on
-   the re-projected foot points with the weight chosen by GCV, then tangent-distance rounds
+   the re-projected foot points with the weight chosen as ``config.fairing_criterion`` says
+   (by default ``"hybrid"``, as on the four-sided path: leave-one-out where it sees no noise,
+   else GCV; ``"gcv"``: GCV, or the unbiased risk where it cannot decide), then tangent-distance rounds
    (each point's linearised orthogonal distance, Levenberg-Marquardt damped,
    :func:`plate_recon.fitting.joint._solve_joint`) on re-projected foot points until the RMS
    settles (``config.tau_mm``, ``config.fit_min_gain``, ``config.max_iterations``). Where no
@@ -67,6 +69,8 @@ from .fairing import (
     GCV_GRID,
     _check_relative,
     _gcv_relative,
+    _hybrid_relative,
+    _loo_relative,
     _noise_variance,
     _PenalisedLstsq,
     _ubre_relative,
@@ -387,12 +391,14 @@ def net_size(n_points: int, n_interior: int, area_mm2: float, lengths: tuple[flo
 
 
 def _point_fit(pts: np.ndarray, uv: np.ndarray, ku: np.ndarray, kv: np.ndarray, g: np.ndarray,
-               relative: float | None, sigma2: float | None = None
+               relative: float | None, sigma2: float | None = None, criterion: str = "gcv"
                ) -> tuple[np.ndarray, float, float]:
-    """Point-distance least squares of the whole net at parameters ``uv``, faired; the weight
-    by GCV when ``relative`` is None, or where GCV cannot decide (a net with about as many
-    control points as points) by the unbiased risk at the rim's noise variance ``sigma2``.
-    Returns ``(poles, absolute weight, relative weight)``."""
+    """Point-distance least squares of the whole net at parameters ``uv``, faired; where
+    ``relative`` is None the weight by ``criterion`` (:data:`~.fairing.FAIRING_CRITERIA`):
+    ``"hybrid"`` (:func:`~.fairing._hybrid_relative`), ``"loo"``, or ``"gcv"``: GCV, or
+    where GCV cannot decide (a net with about as many control points as points) the
+    unbiased risk at the rim's noise variance ``sigma2``. Returns ``(poles, absolute weight,
+    relative weight)``."""
     nu, nv = ku.size - DEGREE - 1, kv.size - DEGREE - 1
     a = _interior_design(uv, ku, kv, nu, nv)[0]
     if relative is not None and relative > 0:
@@ -402,6 +408,10 @@ def _point_fit(pts: np.ndarray, uv: np.ndarray, ku: np.ndarray, kv: np.ndarray, 
     problem = _PenalisedLstsq(a, pts, g, np.zeros((nu * nv, 3)))
     if relative is not None:
         rel = float(relative)
+    elif criterion == "hybrid":
+        rel = _hybrid_relative([problem])
+    elif criterion == "loo":
+        rel = _loo_relative([problem])
     elif _noise_variance([problem], GCV_GRID[0]) is None and sigma2 is not None:
         rel = _ubre_relative(problem, sigma2)
     else:
@@ -429,7 +439,7 @@ def _fit_surface(pts: np.ndarray, uv0: np.ndarray, nu: int, nv: int,
     history.append(float(np.sqrt(np.mean(dist ** 2))))
     # Round 2: foot points, the weight chosen by GCV.
     poles, lam, rel = _point_fit(pts, uv, ku, kv, g_dense, None if auto else config.fairing_weight,
-                                 sigma2)
+                                 sigma2, config.fairing_criterion)
     uv = _project(poles, ku, kv, pts, uv, iterations=REPROJECT_ITERATIONS)
     dist = _signed_distances(poles, ku, kv, pts, uv)
     rms = float(np.sqrt(np.mean(dist ** 2)))
