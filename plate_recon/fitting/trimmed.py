@@ -437,7 +437,7 @@ def _fit_surface(pts: np.ndarray, uv0: np.ndarray, nu: int, nv: int,
     uv = _project(poles, ku, kv, pts, uv0)
     dist = _signed_distances(poles, ku, kv, pts, uv)
     history.append(float(np.sqrt(np.mean(dist ** 2))))
-    # Round 2: foot points, the weight chosen by GCV.
+    # Round 2: foot points, the weight chosen by config.fairing_criterion.
     poles, lam, rel = _point_fit(pts, uv, ku, kv, g_dense, None if auto else config.fairing_weight,
                                  sigma2, config.fairing_criterion)
     uv = _project(poles, ku, kv, pts, uv, iterations=REPROJECT_ITERATIONS)

@@ -617,14 +617,12 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         ring = _ring_measures(uv, tris, comp, alive, spacing)
         if ring is None:
             continue
-        measured = (ring.points >= HOLE_EVEN_RING_POINTS and ring.evenness <= HOLE_EVEN_RING_EVENNESS
-                    and ring.roundness >= HOLE_EVEN_RING_ROUNDNESS
-                    and ring.density <= HOLE_EVEN_RING_SPACING)
-        even_enough = ring.evenness <= (HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS)
-        if (measured or _dense_ring(ring) or _large_ring(ring) or _long_ring(ring)
-                or _regular_ring(ring)
-                or (ring.roundness >= HOLE_ROUNDNESS and even_enough
-                    and ring.density <= HOLE_RING_SPACING)):
+        measured = ring.within(points=HOLE_EVEN_RING_POINTS, evenness=HOLE_EVEN_RING_EVENNESS,
+                               roundness=HOLE_EVEN_RING_ROUNDNESS, density=HOLE_EVEN_RING_SPACING)
+        round_enough = ring.within(evenness=HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS,
+                                   roundness=HOLE_ROUNDNESS, density=HOLE_RING_SPACING)
+        if (measured or round_enough or _dense_ring(ring) or _large_ring(ring)
+                or _long_ring(ring) or _regular_ring(ring)):
             holes[comp] = True
             taken[comp] = True
     # A small cut-out ringed densely by 6-8 unevenly spread points: chords across it may be no
@@ -655,6 +653,19 @@ class _Ring:
     roundness: float
     min_turn: float
 
+    @property
+    def mean_turn(self) -> float:
+        """The turn (rad) at each point of a regular polygon of as many points, 2 pi / n."""
+        return 2.0 * np.pi / self.points
+
+    def within(self, *, evenness: float, roundness: float, density: float, points: int = 0
+               ) -> bool:
+        """At least ``points`` points, gaps at most ``evenness`` medians, roundness at least
+        ``roundness``, at most ``density`` spacings of its neighbours: the limits every hole
+        rule sets (each rule adds its own on the turns)."""
+        return (self.points >= points and self.evenness <= evenness
+                and self.roundness >= roundness and self.density <= density)
+
 
 def _ring_measures(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, alive: np.ndarray,
                    spacing: np.ndarray) -> _Ring | None:
@@ -683,33 +694,30 @@ def _ring_measures(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, alive: np
 def _dense_ring(ring: _Ring) -> bool:
     """A small cut-out's rim measured at about half the plate's spacing
     (:data:`HOLE_DENSE_RING_SPACING`)."""
-    return (ring.density <= HOLE_DENSE_RING_SPACING and ring.evenness <= HOLE_RIM_EVENNESS
-            and ring.roundness >= HOLE_DENSE_RING_ROUNDNESS)
+    return ring.within(evenness=HOLE_RIM_EVENNESS, roundness=HOLE_DENSE_RING_ROUNDNESS,
+                       density=HOLE_DENSE_RING_SPACING)
 
 
 def _large_ring(ring: _Ring) -> bool:
     """A large cut-out's rim measured as closely as the plate (:data:`HOLE_LARGE_RING_POINTS`)."""
-    return (ring.points >= HOLE_LARGE_RING_POINTS and ring.evenness <= HOLE_LARGE_RING_EVENNESS
-            and ring.roundness >= HOLE_LARGE_RING_ROUNDNESS
-            and ring.density <= HOLE_LARGE_RING_SPACING
-            and ring.min_turn >= HOLE_LARGE_RING_TURN * 2.0 * np.pi / ring.points)
+    return (ring.within(points=HOLE_LARGE_RING_POINTS, evenness=HOLE_LARGE_RING_EVENNESS,
+                        roundness=HOLE_LARGE_RING_ROUNDNESS, density=HOLE_LARGE_RING_SPACING)
+            and ring.min_turn >= HOLE_LARGE_RING_TURN * ring.mean_turn)
 
 
 def _long_ring(ring: _Ring) -> bool:
     """An elongated cut-out's rim measured by many points (:data:`HOLE_LONG_RING_POINTS`)."""
-    return (ring.points >= HOLE_LONG_RING_POINTS and ring.evenness <= HOLE_LONG_RING_EVENNESS
-            and ring.density <= HOLE_LONG_RING_SPACING
-            and ring.roundness >= HOLE_LONG_RING_ROUNDNESS
+    return (ring.within(points=HOLE_LONG_RING_POINTS, evenness=HOLE_LONG_RING_EVENNESS,
+                        roundness=HOLE_LONG_RING_ROUNDNESS, density=HOLE_LONG_RING_SPACING)
             and ring.min_turn >= -HOLE_LONG_RING_REVERSE)
 
 
 def _regular_ring(ring: _Ring) -> bool:
     """A cut-out's rim walked round at even steps: a nearly regular polygon
     (:data:`HOLE_REGULAR_RING_TURN`), denser than the plate (:data:`HOLE_REGULAR_RING_SPACING`)."""
-    return (ring.evenness <= HOLE_REGULAR_RING_EVENNESS
-            and ring.roundness >= HOLE_REGULAR_RING_ROUNDNESS
-            and ring.density <= HOLE_REGULAR_RING_SPACING
-            and ring.min_turn >= HOLE_REGULAR_RING_TURN * 2.0 * np.pi / ring.points)
+    return (ring.within(evenness=HOLE_REGULAR_RING_EVENNESS,
+                        roundness=HOLE_REGULAR_RING_ROUNDNESS, density=HOLE_REGULAR_RING_SPACING)
+            and ring.min_turn >= HOLE_REGULAR_RING_TURN * ring.mean_turn)
 
 
 def _region_rim_gaps(lengths: np.ndarray, nbrs: np.ndarray, region: np.ndarray,
