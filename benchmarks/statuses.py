@@ -303,11 +303,13 @@ def intro() -> list[str]:
         f"normal (hat matrix of the face's own fairing least squares), RMS, noise taken out | "
         f"<= check_rms_mm ({c.check_rms_mm:g}) | the points do not pin the face between them | "
         "review |",
-        f"| `sampling` | {lim.BEND_FRACTION:g} x how far the face bends between neighbouring "
-        "points (sagitta of its 90th-percentile curvature over the 90th-percentile gap: the "
-        "mean distance to 4 neighbours, or the empty circles between rows of points, whichever "
-        f"is wider) | <= check_rms_mm ({c.check_rms_mm:g}) | too few points for the plate's "
-        "curvature | review |",
+        f"| `sampling` | {lim.CURVATURE_CHANGE_FRACTION:g} x how far the change of the face's "
+        "bend takes it over a gap between neighbouring points (its 90th-percentile change of "
+        "curvature x gap^3, over the 90th-percentile gap: the mean distance to 4 neighbours, "
+        f"or the empty circles between rows of points, whichever is wider), or {lim.BEND_FRACTION:g} "
+        "x how far it bends there (the sagitta of its 90th-percentile curvature over that gap), "
+        f"whichever is larger | <= check_rms_mm ({c.check_rms_mm:g}) | too few points for the "
+        "plate's curvature | review |",
         f"| `edges_between_points` | largest distance between each face edge and the C2 spline "
         f"through its boundary points | <= check_max_mm + {lim.EDGE_NOISE_FACTOR:g} x noise "
         f"({c.check_max_mm:g} + ...) | an edge that "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -16,8 +17,14 @@ from plate_recon.checks import FAILED, OK, REVIEW, check_face, cloud_checks, sta
 from plate_recon.checks.base import Check
 from plate_recon.checks.cloud import single_cloud
 from plate_recon.checks.face import edges_between_points, face_shape, sampling
-from plate_recon.checks.limits import CLOUD_GAP_RATIO
-from plate_recon.checks.measures import cloud_gap, inside_margins, normal_spread_deg
+from plate_recon.checks.limits import BEND_FRACTION, CLOUD_GAP_RATIO, CURVATURE_CHANGE_FRACTION
+from plate_recon.checks.measures import (
+    bend_between_points,
+    cloud_gap,
+    curvature_change,
+    inside_margins,
+    normal_spread_deg,
+)
 from plate_recon.cli import EXIT_ERROR, EXIT_OK, EXIT_REVIEW, main
 from plate_recon.config import ReconConfig
 from plate_recon.errors import CheckError
@@ -214,6 +221,38 @@ def test_a_folded_face_is_seen():
     assert not fold.passed and fold.value < 0 and "folds" in fold.message
 
 
+def _bezier_height(heights: list[float], size: float = 1000.0) -> SimpleNamespace:
+    """A bicubic Bezier patch over ``size x size`` mm whose height along x has the Bernstein
+    coefficients ``heights`` (mm) and does not vary along y."""
+    t = np.linspace(0.0, 1.0, 4)
+    poles = np.stack(np.meshgrid(size * t, size * t, indexing="ij"), axis=-1)
+    poles = np.concatenate([poles, np.broadcast_to(np.asarray(heights)[:, None, None],
+                                                   (4, 4, 1))], axis=-1)
+    knots = np.r_[np.zeros(4), np.ones(4)]
+    return SimpleNamespace(poles=poles, knots_u=knots, knots_v=knots)
+
+
+def test_curvature_change_is_the_third_derivative_of_a_shallow_face():
+    # z = a x^3 over a 1 m square (a = 1e-9 / mm^2, slopes under 0.3 %): the curvature
+    # 6 a x changes by 6 a per mm everywhere.
+    cubic = _bezier_height([0.0, 0.0, 0.0, 1.0])
+    uv = np.random.default_rng(1).uniform(0.05, 0.95, size=(40, 2))
+    assert np.allclose(curvature_change(cubic, uv), 6e-9, rtol=1e-3)
+    # z = c x^2 (c = 1e-6 / mm): bent almost the same everywhere; its curvature
+    # 2 c / (1 + 4 c^2 x^2)^1.5 changes by only 24 c^3 x / (1 + 4 c^2 x^2)^2.5 per mm.
+    parabola = _bezier_height([0.0, 0.0, 1.0 / 3.0, 1.0])
+    x = 1000.0 * np.clip(uv[:, 0], 1e-3, 1 - 1e-3)
+    exact = 24e-18 * x / (1 + 4e-12 * x ** 2) ** 2.5
+    assert np.allclose(curvature_change(parabola, uv), exact, rtol=1e-3)
+    points = np.column_stack([np.random.default_rng(2).uniform(0, 1000, (30, 2)), np.zeros(30)])
+    bend = bend_between_points(parabola, points)
+    assert bend.kappa == pytest.approx(2e-6, rel=1e-4)
+    assert bend.sagitta == pytest.approx(bend.kappa * bend.gap ** 2 / 8)
+    assert bend.change_over_gap < 1e-4 * bend.sagitta
+    assert bend_between_points(cubic, points).change_over_gap == pytest.approx(
+        6e-9 * bend.gap ** 3, rel=1e-3)
+
+
 def test_a_sparse_bilge_plate_is_put_to_review():
     # A quarter cylinder of 2.5 m radius, 6 m long, measured on a 4 x 4 grid: every point
     # lies on the face, but between them it bends by ~100 mm.
@@ -232,6 +271,23 @@ def test_a_sparse_bilge_plate_is_put_to_review():
     assert reconstruct(dense).status == OK
     assert sampling(_evidence(result, result.surface, result.distances[result.dedup.kept]),
                     ReconConfig(check_rms_mm=1e3)).passed
+
+
+def test_a_sparse_plate_whose_bend_changes_between_its_points_is_put_to_review():
+    # Dev seed 8080 hull-side-008 (independent generator, Wigley side, 36 points, gaps up to
+    # 1.4 m): the face passes through its points, bends only 32 mm between them, and is
+    # 3.4 mm RMS from the true plate: the change of its bend shows it, the bend alone not.
+    data = Path(__file__).resolve().parent / "data"
+    truth = np.loadtxt(data / "dev_sparse_side_bend_truth.csv", delimiter=",", skiprows=2)
+    result = reconstruct(read_points(data / "dev_sparse_side_bend.csv"))
+    assert np.sqrt(np.mean(surface_distances(result.world_surface(), truth)[0] ** 2)) > 3.0
+    assert result.status == REVIEW and result.reason.startswith("sampling:")
+    check = next(c for c in result.checks if c.name == "sampling")
+    evidence = _evidence(result, result.surface, result.distances[result.dedup.kept])
+    bend = bend_between_points(evidence.fit, evidence.points, evidence.loop)
+    assert BEND_FRACTION * bend.sagitta < check.limit < check.value
+    assert check.value == pytest.approx(CURVATURE_CHANGE_FRACTION * bend.change_over_gap)
+    assert "change of its bend" in check.message
 
 
 def test_an_outlier_point_puts_the_plate_to_review():

@@ -15,6 +15,7 @@ from .base import Check, check
 from .limits import (
     BARE_EDGE_RADIUS_MM,
     BEND_FRACTION,
+    CURVATURE_CHANGE_FRACTION,
     CORNER_MAX_DEG,
     CORNER_MIN_DEG,
     EDGE_BOW_FRACTION,
@@ -169,14 +170,17 @@ def between_points(loo: LeaveOneOut, noise: float, config: ReconConfig) -> Check
 
 def sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
     """The points dense enough for the plate's curvature: the face's error between points is
-    estimated as ``BEND_FRACTION`` of how far it bends between neighbouring points
-    (:func:`~plate_recon.checks.measures.bend_between_points`), within ``check_rms_mm``."""
-    sag, kappa, gap = bend_between_points(ev.fit, ev.points, ev.loop)
-    value = BEND_FRACTION * sag
+    estimated from how it bends between neighbouring points
+    (:func:`~plate_recon.checks.measures.bend_between_points`) as ``CURVATURE_CHANGE_FRACTION``
+    of how far the change of its bend takes it over a gap, or ``BEND_FRACTION`` of the bend
+    itself, whichever is larger, within ``check_rms_mm``."""
+    bend = bend_between_points(ev.fit, ev.points, ev.loop)
+    value = max(CURVATURE_CHANGE_FRACTION * bend.change_over_gap, BEND_FRACTION * bend.sagitta)
     ok = value <= config.check_rms_mm
-    radius = f"{1e-3 / kappa:.2g} m" if kappa > 0 else "flat"
-    message = (f"the face bends {sag:.1f} mm between neighbouring points (gaps up to "
-               f"{gap / 1000:.2g} m, bend radius {radius}): estimated {value:.2f} mm between "
+    radius = f"{1e-3 / bend.kappa:.2g} m" if bend.kappa > 0 else "flat"
+    message = (f"the face bends {bend.sagitta:.1f} mm between neighbouring points, and the "
+               f"change of its bend {bend.change_over_gap:.0f} mm (gaps up to "
+               f"{bend.gap / 1000:.2g} m, bend radius {radius}): estimated {value:.2f} mm between "
                "points")
     if not ok:
         message += "; too few points for this curvature"

@@ -41,13 +41,21 @@ MAX_REPAIRS = 2
 #: A single point may be this many noise sigmas plus check_max_mm from the face.
 POINTS_MAX_NOISE_FACTOR = 4.0
 
-#: The face's error between points is estimated as this fraction of how far it bends between
-#: neighbouring points (``measures.bend_between_points``: the sagitta over the wider gaps,
-#: the gaps between rows included). On the dev plates the true RMS error of the sparse
-#: curved plates was 2-4 % of it (the fit reproduces every quadric, so only the change of
-#: curvature between points is missed), of a plate measured in three rows 36 %; 5 % keeps
-#: every dev plate over 2 mm RMS from passing.
-BEND_FRACTION = 0.05
+#: The face's error between points is estimated from how it bends there
+#: (``measures.bend_between_points``, over the wider gaps between points, the gaps between
+#: rows included) as the larger of two parts. The fit reproduces the bend of a quadric through
+#: its points, so what it can miss between them is mostly the change of that bend: this
+#: fraction of ``change x gap^3`` (the third-order term of the face's height over a gap). On
+#: the six dev seeds (1,728 plates) the true RMS of the faces that bend was a median 0.23 %
+#: of it, 1.1 % at the 95th percentile; 1.25 % puts to review 10 of the 15 faces more than
+#: 2 mm off whose error only this check can show, the lowest at 1.3 x the limit.
+CURVATURE_CHANGE_FRACTION = 0.0125
+#: ... and, for faces too sparse to show a change of bend at all, this fraction of the
+#: sagitta ``kappa x gap^2 / 8``. The true RMS was a median 0.56 % of it, 4.4 % at the 90th
+#: percentile; at 3.5 % it alone keeps one more dev face 2.2 mm off (1.2 x the limit) from
+#: passing. Both parts at 0.05 x the sagitta alone put to review 140 right dev faces
+#: and 7 of those 15; both parts as here, 94 and 10.
+BEND_FRACTION = 0.035
 #: The smoothest curve through an edge's points interpolates their noise and swings with it
 #: between them: the edge test allows this many noise sigmas on top of check_max_mm.
 EDGE_NOISE_FACTOR = 4.0

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from functools import singledispatch
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
@@ -31,8 +32,11 @@ from plate_recon.geometry.frames import (
 from plate_recon.geometry.polygons import point_polyline_distances, points_in_polygon
 
 __all__ = [
+    "Bend",
     "LeaveOneOut",
     "bend_between_points",
+    "curvature_change",
+    "largest_curvature",
     "cloud_gap",
     "edge_deviation",
     "edge_sagitta",
@@ -369,22 +373,33 @@ def _(fit: TrimmedSurfaceFit, chains_xyz: Sequence[np.ndarray], *, per_segment: 
     return np.asarray(out)
 
 
-def bend_between_points(fit, points: np.ndarray, loop: np.ndarray | None = None, *,
-                        grid: int = 15) -> tuple[float, float, float]:
-    """How much the face bends between neighbouring points: ``(sagitta, kappa, gap)``.
+class Bend(NamedTuple):
+    """How a face bends between neighbouring points (:func:`bend_between_points`).
 
-    ``kappa``: the 90th percentile of the face's largest principal curvature (1/mm) on a
-    ``grid x grid`` sample; ``gap``: the 90th percentile over the points of the mean distance
-    to their 4 nearest neighbours, or (given the rim ``loop``) of the widest empty circles
-    between the points (:func:`widest_gaps`: the gaps between rows), whichever is larger
-    (mm, the wider gaps between points); ``sagitta``:
-    ``kappa gap^2 / 8``, how far the face curves away from a chord between two such
-    neighbours (mm). The points fix the face at themselves; between them its shape is the
-    fit's continuation, and the more it bends there, the less the points pin it (a sparse
-    bilge plate bends tens of mm between its points, a flat or densely measured plate
-    almost nothing).
+    Attributes:
+        sagitta: ``kappa gap^2 / 8`` (mm): how far the face curves away from a chord between
+            two neighbouring points.
+        kappa: the 90th percentile of the face's largest principal curvature (1/mm).
+        gap: the wider gaps between points (mm).
+        change: the 90th percentile of how fast that curvature changes along the face
+            (1/mm per mm).
     """
-    uv = face_uv_sample(fit, grid)
+
+    sagitta: float
+    kappa: float
+    gap: float
+    change: float
+
+    @property
+    def change_over_gap(self) -> float:
+        """``change gap^3`` (mm): how far the face's change of curvature alone takes it from
+        the quadric through two neighbouring points and the bend between them."""
+        return self.change * self.gap ** 3
+
+
+def largest_curvature(fit, uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The face's largest principal curvature (absolute, 1/mm) at ``uv`` ``(m, 2)``, and
+    ``(m, 2)`` the lengths of its parameter derivatives there (mm per unit parameter)."""
     d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
     n = np.cross(d["Su"], d["Sv"])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
@@ -395,14 +410,50 @@ def bend_between_points(fit, points: np.ndarray, loop: np.ndarray | None = None,
     mean = (e * n_ - 2 * f * m_ + gg * l_) / (2 * det)
     gauss = (l_ * n_ - m_ * m_) / det
     k1 = np.abs(mean) + np.sqrt(np.maximum(mean * mean - gauss, 0.0))
-    kappa = float(np.percentile(k1, 90))
+    return k1, np.sqrt(np.column_stack([e, gg]))
+
+
+def curvature_change(fit, uv: np.ndarray, *, step: float = 1e-3) -> np.ndarray:
+    """``(m,)`` how fast the face's largest principal curvature changes along it at ``uv``
+    ``(m, 2)`` (1/mm per mm): the length of its gradient, by central differences of ``step``
+    in each parameter over the arc length they span (the samples kept ``step`` inside the
+    parameter square)."""
+    uv = np.clip(np.asarray(uv, dtype=float).reshape(-1, 2), step, 1.0 - step)
+    _, speed = largest_curvature(fit, uv)
+    slopes = []
+    for axis in range(2):
+        shift = np.zeros(2)
+        shift[axis] = step
+        ahead, behind = largest_curvature(fit, uv + shift)[0], largest_curvature(fit, uv - shift)[0]
+        slopes.append((ahead - behind) / np.maximum(2.0 * step * speed[:, axis], 1e-300))
+    return np.hypot(*slopes)
+
+
+def bend_between_points(fit, points: np.ndarray, loop: np.ndarray | None = None, *,
+                        grid: int = 15) -> Bend:
+    """How much the face bends, and how fast its bend changes, between neighbouring points.
+
+    On a ``grid x grid`` sample of the face: ``kappa``, the 90th percentile of its largest
+    principal curvature (1/mm), and ``change``, of how fast that curvature changes
+    (:func:`curvature_change`); ``gap``: the 90th percentile over the points of the mean
+    distance to their 4 nearest neighbours, or (given the rim ``loop``) of the widest empty
+    circles between the points (:func:`widest_gaps`: the gaps between rows), whichever is
+    larger (mm, the wider gaps between points). The points fix the face at themselves;
+    between them its shape is the fit's continuation, and the more it bends there, and the
+    more that bend changes, the less the points pin it (a sparse bilge plate bends tens of mm
+    between its points, a flat or densely measured plate almost nothing; a cylinder's bend is
+    the same everywhere, a bilge turning into the flat side changes it).
+    """
+    uv = face_uv_sample(fit, grid)
+    kappa = float(np.percentile(largest_curvature(fit, uv)[0], 90))
+    change = float(np.percentile(curvature_change(fit, uv), 90))
     pts = np.asarray(points, dtype=float)
     k = int(min(4, len(pts) - 1))
     dist = cKDTree(pts).query(pts, k=k + 1)[0][:, 1:]
     gap = float(np.percentile(dist.mean(axis=1), 90))
     if loop is not None:
         gap = max(gap, widest_gaps(pts, loop))
-    return kappa * gap * gap / 8.0, kappa, gap
+    return Bend(kappa * gap * gap / 8.0, kappa, gap, change)
 
 
 def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> tuple[float, int]:
