@@ -47,14 +47,14 @@ POINTS_MAX_NOISE_FACTOR = 4.0
 #: its points, so what it can miss between them is mostly the change of that bend: this
 #: fraction of ``change x gap^3`` (the third-order term of the face's height over a gap). On
 #: the six dev seeds (1,728 plates) the true RMS of the faces that bend was a median 0.23 %
-#: of it, 1.1 % at the 95th percentile; 1.25 % puts to review 10 of the 15 faces more than
+#: of it, 1.1 % at the 95th percentile; 1.25 % puts to review 9 of the 15 faces more than
 #: 2 mm off whose error only this check can show, the lowest at 1.3 x the limit.
 CURVATURE_CHANGE_FRACTION = 0.0125
 #: ... and, for faces too sparse to show a change of bend at all, this fraction of the
 #: sagitta ``kappa x gap^2 / 8``. The true RMS was a median 0.56 % of it, 4.4 % at the 90th
 #: percentile; at 3.5 % it alone keeps one more dev face 2.2 mm off (1.2 x the limit) from
-#: passing. Both parts at 0.05 x the sagitta alone put to review 140 right dev faces
-#: and 7 of those 15; both parts as here, 94 and 10.
+#: passing. The sagitta alone at 5 % (before stop 25) put to review 140 right dev faces
+#: that no other check doubts and 7 of those 15; both parts as here, 94 and 10.
 BEND_FRACTION = 0.035
 #: The smoothest curve through an edge's points interpolates their noise and swings with it
 #: between them: the edge test allows this many noise sigmas on top of check_max_mm.

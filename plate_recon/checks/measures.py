@@ -392,8 +392,9 @@ class Bend(NamedTuple):
 
     @property
     def change_over_gap(self) -> float:
-        """``change gap^3`` (mm): how far the face's change of curvature alone takes it from
-        the quadric through two neighbouring points and the bend between them."""
+        """``change gap^3`` (mm): the scale of how far the change of the face's curvature
+        alone carries it, over one gap, away from a bend of constant curvature through two
+        neighbouring points."""
         return self.change * self.gap ** 3
 
 
