@@ -18,15 +18,10 @@ from plate_recon.geometry.bspline import DEGREE, clamped_uniform_knots, greville
 from .curves import _fit_curves, chord_length_params
 from .fairing import (
     FAIRING_FLOOR_REL,
-    GCV_GRID,
     _check_criterion,
     _check_relative,
-    _gcv_relative,
-    _hybrid_relative,
-    _loo_relative,
-    _noise_variance,
+    _criterion_relative,
     _PenalisedLstsq,
-    _ubre_relative,
     surface_fairing_matrix,
 )
 from .joint import _joint_rounds
@@ -144,16 +139,9 @@ def _solve_interior(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, pts: np.n
             lam = rel = 0.0
         else:
             problem = _PenalisedLstsq(m_in, rhs, g_ii.toarray(), fair_rhs)
-            if relative is not None:
-                rel = float(relative)
-            elif criterion == "loo":
-                rel = _loo_relative([problem])
-            elif criterion == "hybrid":
-                rel = _hybrid_relative([problem])
-            elif _noise_variance([problem], GCV_GRID[0]) is None and sigma2 is not None:
-                rel = _ubre_relative(problem, sigma2)   # GCV cannot decide: the edges can
-            else:
-                rel = _gcv_relative([problem])
+            # where GCV cannot decide, the edges' noise variance sigma2 can
+            rel = (float(relative) if relative is not None
+                   else _criterion_relative(problem, criterion, sigma2))
             x, lam = problem.solve(rel), rel * problem.scale
     else:
         lam = float(weight or 0.0)

@@ -277,6 +277,22 @@ def _hybrid_relative(problems: Sequence[_PenalisedLstsq]) -> float:
     return rel
 
 
+def _criterion_relative(problem: _PenalisedLstsq, criterion: str,
+                        sigma2: float | None = None) -> float:
+    """The relative weight ``criterion`` (:data:`FAIRING_CRITERIA`) chooses for one surface
+    problem: ``"loo"`` :func:`_loo_relative`, ``"hybrid"`` :func:`_hybrid_relative`, ``"gcv"``
+    :func:`_gcv_relative`, or where GCV cannot decide (too few residual degrees of freedom)
+    and the noise variance ``sigma2`` (mm^2, per coordinate) is known, the unbiased risk
+    (:func:`_ubre_relative`)."""
+    if criterion == "loo":
+        return _loo_relative([problem])
+    if criterion == "hybrid":
+        return _hybrid_relative([problem])
+    if _noise_variance([problem], GCV_GRID[0]) is None and sigma2 is not None:
+        return _ubre_relative(problem, sigma2)
+    return _gcv_relative([problem])
+
+
 def _check_criterion(criterion: str) -> None:
     if criterion not in FAIRING_CRITERIA:
         raise FitError(f"fairing criterion must be one of {FAIRING_CRITERIA}, got {criterion!r}")

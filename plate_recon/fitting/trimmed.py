@@ -66,14 +66,9 @@ from .coons import _prepare_chains
 from .curves import _fit_curves
 from .fairing import (
     FAIRING_FLOOR_REL,
-    GCV_GRID,
     _check_relative,
-    _gcv_relative,
-    _hybrid_relative,
-    _loo_relative,
-    _noise_variance,
+    _criterion_relative,
     _PenalisedLstsq,
-    _ubre_relative,
     penalised_solve,
     surface_fairing_matrix,
 )
@@ -406,16 +401,8 @@ def _point_fit(pts: np.ndarray, uv: np.ndarray, ku: np.ndarray, kv: np.ndarray, 
         if solved is not None:
             return solved[0].reshape(nu, nv, 3), solved[1], float(relative)
     problem = _PenalisedLstsq(a, pts, g, np.zeros((nu * nv, 3)))
-    if relative is not None:
-        rel = float(relative)
-    elif criterion == "hybrid":
-        rel = _hybrid_relative([problem])
-    elif criterion == "loo":
-        rel = _loo_relative([problem])
-    elif _noise_variance([problem], GCV_GRID[0]) is None and sigma2 is not None:
-        rel = _ubre_relative(problem, sigma2)
-    else:
-        rel = _gcv_relative([problem])
+    rel = (float(relative) if relative is not None
+           else _criterion_relative(problem, criterion, sigma2))
     rel = max(rel, 1e-12)          # the extension beyond the points needs some fairing
     x = problem.solve(rel)
     if not np.all(np.isfinite(x)):
