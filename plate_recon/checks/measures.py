@@ -420,13 +420,12 @@ def curvature_change(fit, uv: np.ndarray, *, step: float = 1e-3) -> np.ndarray:
     in each parameter over the arc length they span (the samples kept ``step`` inside the
     parameter square)."""
     uv = np.clip(np.asarray(uv, dtype=float).reshape(-1, 2), step, 1.0 - step)
-    _, speed = largest_curvature(fit, uv)
-    slopes = []
-    for axis in range(2):
-        shift = np.zeros(2)
-        shift[axis] = step
-        ahead, behind = largest_curvature(fit, uv + shift)[0], largest_curvature(fit, uv - shift)[0]
-        slopes.append((ahead - behind) / np.maximum(2.0 * step * speed[:, axis], 1e-300))
+    shifts = step * np.array([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]])
+    # the five samples in one evaluation of the surface (its cost is per call, not per point)
+    k1, speed = largest_curvature(fit, (uv[None] + shifts[:, None]).reshape(-1, 2))
+    k1, speed = k1.reshape(5, -1), speed.reshape(5, -1, 2)[0]
+    slopes = [(k1[1 + 2 * axis] - k1[2 + 2 * axis]) / np.maximum(2.0 * step * speed[:, axis], 1e-300)
+              for axis in range(2)]
     return np.hypot(*slopes)
 
 
