@@ -315,13 +315,16 @@ def intro() -> list[str]:
         f"({c.check_max_mm:g} + ...) | an edge that "
         "wiggles between its points, or a corner the outline missed | review |",
         f"| `edge_sampling` | {lim.EDGE_BOW_FRACTION:g} x the largest bow of that spline from the "
-        f"chord between two neighbouring boundary points | <= check_max_mm ({c.check_max_mm:g}) "
-        "| too few points on an edge: a blunt corner missed, or a curve unpinned | review |",
-        f"| `edge_error` | per edge, the two above in quadrature: sqrt(d^2 + ("
-        f"{lim.EDGE_BOW_FRACTION:g} x bow)^2), d the face edge's distance from the spline | <= "
-        f"check_max_mm + {lim.EDGE_NOISE_FACTOR:g} x noise | an edge off the true one by the sum of "
-        "both, though each is below its own limit (a face through its points that bows between "
-        "them where an S-shaped butt's course is open) | review |",
+        "chord between two neighbouring boundary points, or "
+        f"{lim.EDGE_CHANGE_FRACTION:g} x how far the change of its bend carries it over one "
+        "segment (|C'''| h^3, h the chord), whichever is larger (edge by edge) | <= "
+        f"check_max_mm ({c.check_max_mm:g}) | too few points on an edge: a blunt corner missed, "
+        "a curve unpinned, an S-shaped butt | review |",
+        f"| `edge_error` | per edge, d and that estimate e in quadrature: sqrt(d^2 + e^2), d the "
+        f"face edge's distance from the spline | <= check_max_mm + {lim.EDGE_NOISE_FACTOR:g} x "
+        "noise | an edge off the true one by the sum of both, though each is below its own "
+        "limit (a face through its points that bows between them where an S-shaped butt's "
+        "course is open) | review |",
         f"| `bare_edges` | L^2 / (8 x {lim.BARE_EDGE_RADIUS_MM / 1000:g} m): how far the longest "
         "edge measured only at its two corners (length L) may bow from the straight edge the "
         f"face gives it, were it cut at that radius | <= check_max_mm ({c.check_max_mm:g}) | "

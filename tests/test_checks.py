@@ -470,20 +470,58 @@ def test_edge_sagitta_sees_a_sparse_edge_that_could_hide_a_corner():
     assert edge_sagitta([arc])[0] < 2.0
 
 
+def test_edge_courses_measure_the_bend_and_its_change_between_points():
+    from plate_recon.checks.measures import edge_courses
+
+    # A shallow cubic edge y = a x^3 measured every 500 mm: the not-a-knot cubic through its
+    # points is the cubic itself (to the chord-length parameters' 1e-4), so the change of its
+    # bend over one segment, |C'''| h^3, is 6 a h^3 on every segment.
+    a, h = 1e-9, 500.0
+    x = np.arange(0.0, 3000.0 + 1, h)
+    courses = edge_courses([np.column_stack([x, a * x ** 3, 0 * x])])
+    assert courses.change[0] == pytest.approx(6 * a * h ** 3, rel=2e-3)
+    # A shallow parabola bends, but its bend hardly changes (only by the chord-length
+    # parameters); through three points the curve is a parabola, through two a line.
+    arc = np.column_stack([x, 2e-6 * x ** 2, 0 * x])
+    bent = edge_courses([arc, arc[:3], arc[:2]])
+    assert bent.bow[0] == pytest.approx(2e-6 * h ** 2 / 4, rel=1e-3)
+    assert bent.change[0] < 0.02 * bent.bow[0]
+    assert bent.bow[1] > 0 and bent.change[1] == 0.0
+    assert bent.bow[2] == 0.0 and bent.change[2] == 0.0
+
+
 def test_edge_error_adds_the_two_edge_figures_edge_by_edge():
+    from plate_recon.checks.face import edge_error, edge_sampling
+    from plate_recon.checks.limits import EDGE_BOW_FRACTION
+    from plate_recon.checks.measures import EdgeCourses
+
     # An independent-generator dev plate (lab.fieldplates, dev hull-bow-twisted-002, noise-free):
     # an S-shaped butt whose face passes through every point but runs 15.9 mm off the true
-    # edge near a corner; each edge check alone is just below its 10 mm limit.
+    # edge near a corner. The face strays 9.8 mm from the smoothest curve through the edge's
+    # points; that curve bows 45 mm and the change of its bend carries it 421 mm over a
+    # segment, estimated 12.6 mm off; together 16.0 mm.
     result = reconstruct(Path(__file__).resolve().parent / "data" / "dev_bow_twisted_002.csv")
     checks = {c.name: c for c in result.checks}
-    assert result.status == REVIEW and result.reason.startswith("edge_error")
-    apart = checks["edges_between_points"], checks["edge_sampling"]
-    assert all(c.passed and 9.0 < c.value <= 10.0 for c in apart)
+    assert result.status == REVIEW and result.reason.startswith("edge_sampling")
+    assert checks["edges_between_points"].passed
+    assert checks["edges_between_points"].value == pytest.approx(9.8, abs=0.1)
+    assert not checks["edge_sampling"].passed
+    assert checks["edge_sampling"].value == pytest.approx(12.6, abs=0.1)
     both = checks["edge_error"]
-    assert not both.passed and both.limit == pytest.approx(checks["edges_between_points"].limit)
-    # per edge, never less than either part and at most their sum
-    assert max(c.value for c in apart) <= both.value <= sum(c.value for c in apart)
-    assert both.value == pytest.approx(14.0, abs=0.3)
+    assert not both.passed and both.value == pytest.approx(16.0, abs=0.3)
+    # Per edge, in quadrature: two parts each under the limit fail together, and a large
+    # estimate on one edge does not add to another edge's deviation.
+    ev = _evidence(result, result.surface, result.distances[result.dedup.kept])
+    k = len(result.chains)
+    dev, bow = np.zeros(k), np.zeros(k)
+    dev[1], bow[1], bow[2] = 9.0, 6.0 / EDGE_BOW_FRACTION, 9.0 / EDGE_BOW_FRACTION
+    courses = EdgeCourses(bow, np.zeros(k))
+    joint = edge_error(ev, 0.0, ReconConfig(), deviation=dev, courses=courses)
+    assert not joint.passed and joint.value == pytest.approx(np.hypot(9.0, 6.0))
+    assert edge_sampling(ev, ReconConfig(), courses=courses).value == pytest.approx(9.0)
+    dev[1] = 0.0
+    assert edge_error(ev, 0.0, ReconConfig(), deviation=dev, courses=courses).value == \
+        pytest.approx(9.0)
 
 
 def test_a_trimmed_face_judges_its_interior_points_at_its_own_foot_points():

@@ -19,6 +19,7 @@ from .limits import (
     CORNER_MIN_DEG,
     CURVATURE_CHANGE_FRACTION,
     EDGE_BOW_FRACTION,
+    EDGE_CHANGE_FRACTION,
     EDGE_NOISE_FACTOR,
     FACE_MAX_TURN_DEG,
     FACE_MIN_JACOBIAN,
@@ -29,11 +30,12 @@ from .limits import (
     RIM_MAX_STEP_SPACINGS,
 )
 from .measures import (
+    EdgeCourses,
     LeaveOneOut,
     bare_edge,
     bare_notch,
     bend_between_points,
-    edge_bows,
+    edge_courses,
     edge_deviation,
     face_turning,
     inside_margins,
@@ -207,37 +209,48 @@ def edges_between_points(ev: FaceEvidence, noise: float, config: ReconConfig, *,
     return check("edges_between_points", value, limit, ok=ok, message=message)
 
 
+def edge_unsure(courses: EdgeCourses) -> np.ndarray:
+    """``(k,)`` mm: how far each edge's smoothest curve may be from the true edge between its
+    points, the larger of ``EDGE_BOW_FRACTION`` x its bow and ``EDGE_CHANGE_FRACTION`` x the
+    change of its bend over a segment (:func:`~plate_recon.checks.measures.edge_courses`)."""
+    return np.maximum(EDGE_BOW_FRACTION * courses.bow, EDGE_CHANGE_FRACTION * courses.change)
+
+
 def edge_sampling(ev: FaceEvidence, config: ReconConfig, *,
-                  bows: np.ndarray | None = None) -> Check:
+                  courses: EdgeCourses | None = None) -> Check:
     """The boundary points dense enough to pin each edge: between two neighbouring points an
-    edge may run straight or curved (:func:`~plate_recon.checks.measures.edge_bows`, how
-    far the smoothest curve through the points bows from the chord); the edge's error is
-    estimated as ``EDGE_BOW_FRACTION`` of the largest bow, within ``check_max_mm``. A blunt
-    corner missed on a sparse edge, or a curved edge measured with too few points. ``bows``:
-    the bows already measured (:func:`~plate_recon.checks.measures.edge_bows`)."""
-    bow, chain = worst_bow(edge_bows(ev.chains_xyz()) if bows is None else bows)
-    value = EDGE_BOW_FRACTION * bow
+    edge may run straight or curved, and its bend may change
+    (:func:`~plate_recon.checks.measures.edge_courses`: how far the smoothest curve through
+    the points bows from the chord, and how far the change of its bend carries it over a
+    segment); the edge's error there is estimated by :func:`edge_unsure`, within
+    ``check_max_mm``. A blunt corner missed on a sparse edge, a curved edge measured with too
+    few points, or an S-shaped butt. ``courses``: the figures already measured."""
+    courses = edge_courses(ev.chains_xyz()) if courses is None else courses
+    value, chain = worst_bow(edge_unsure(courses))
     ok = value <= config.check_max_mm
-    message = (f"edge {chain + 1} bows {bow:.1f} mm between two neighbouring points: estimated "
-               f"{value:.1f} mm along the edge")
+    bow = float(courses.bow[chain]) if chain >= 0 else 0.0
+    change = float(courses.change[chain]) if chain >= 0 else 0.0
+    message = (f"edge {chain + 1} bows {bow:.1f} mm between two neighbouring points, and the "
+               f"change of its bend {change:.1f} mm over one: estimated {value:.1f} mm along "
+               "the edge")
     if not ok:
         message += " (too few points on it: a corner missed, or a curve unpinned?)"
     return check("edge_sampling", value, config.check_max_mm, ok=ok, message=message)
 
 
 def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig, *,
-               deviation: np.ndarray | None = None, bows: np.ndarray | None = None) -> Check:
+               deviation: np.ndarray | None = None, courses: EdgeCourses | None = None) -> Check:
     """Each edge's estimated error between its points within ``check_max_mm +
     EDGE_NOISE_FACTOR x noise``: how far the face's edge strays from the smoothest curve
     through its boundary points (:func:`edges_between_points`) and how far that curve may be
-    from the true edge there (``EDGE_BOW_FRACTION`` x its bow, :func:`edge_sampling`), added
-    in quadrature edge by edge. The face is off the true edge by about the one plus the other:
+    from the true edge there (:func:`edge_unsure`, as :func:`edge_sampling`), added in
+    quadrature edge by edge. The face is off the true edge by about the one plus the other:
     an edge with both parts just below their own limits (a face that passes through its
     points and bows between them, where the points leave the course of an S-shaped butt
-    open) is further off than either says. ``deviation``, ``bows``: as the two checks'."""
+    open) is further off than either says. ``deviation``, ``courses``: as the two checks'."""
     chains = ev.chains_xyz()
     dev = edge_deviation(ev.fit, chains) if deviation is None else deviation
-    unsure = EDGE_BOW_FRACTION * (edge_bows(chains) if bows is None else bows)
+    unsure = edge_unsure(edge_courses(chains) if courses is None else courses)
     both = np.hypot(dev, unsure) if dev.size else np.zeros(1)
     worst = int(np.argmax(both))
     value = float(both[worst])
@@ -379,13 +392,13 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
     noise = noise_of(loo, ev)
     inside, offenders = interior_inside(ev, noise)
     chains = ev.chains_xyz()
-    deviation, bows = edge_deviation(ev.fit, chains), edge_bows(chains)   # once for three checks
+    deviation, courses = edge_deviation(ev.fit, chains), edge_courses(chains)  # once for three
     geometry = loop_geometry(ev.points, ev.loop, ev.corners)              # once for two
     checks = (inside, points_rms(ev, noise, config), points_max(ev, noise, config),
               between_points(loo, noise, config), sampling(ev, config),
               edges_between_points(ev, noise, config, deviation=deviation),
-              edge_sampling(ev, config, bows=bows),
-              edge_error(ev, noise, config, deviation=deviation, bows=bows),
+              edge_sampling(ev, config, courses=courses),
+              edge_error(ev, noise, config, deviation=deviation, courses=courses),
               bare_edges(ev, config), *rim_loop(ev, geometry), bare_notches(ev, geometry[1]),
               *face_shape(ev))
     if isinstance(ev.fit, TrimmedSurfaceFit):

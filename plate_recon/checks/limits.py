@@ -60,12 +60,20 @@ BEND_FRACTION = 0.035
 #: between them: the edge test allows this many noise sigmas on top of check_max_mm.
 EDGE_NOISE_FACTOR = 4.0
 
-#: An edge's error between its points is estimated as this fraction of how far the smoothest
-#: curve through them bows from the chord between two neighbours (``measures.edge_sagitta``):
-#: on the dev plates right faces that passed every other check bowed up to 45 mm, faces
-#: that rounded off a missed blunt corner or ran 20 mm past the true outline 47 mm and more;
-#: 0.22 x 45.5 mm = check_max_mm (a thin margin: see docs/statuses.md).
-EDGE_BOW_FRACTION = 0.22
+#: An edge's error between its points is estimated as the larger of this fraction of how far
+#: the smoothest curve through them bows from the chord between two neighbours
+#: (``measures.edge_courses``)... At 0.22 (stops 17-25: right dev faces that passed every
+#: other check bowed up to 45 mm) two bow-twisted dev faces 226 and 231 mm off past an
+#: S-shaped butt bowed 44-45 mm, estimated 9.7-9.9 mm, and passed. At 0.25 (stop 26) they and
+#: a third (6464 hull-bow-twisted-002, 15.8 mm off, by `edge_error`) go to `review`, and two
+#: right dev faces (bows of 41 and 43 mm).
+EDGE_BOW_FRACTION = 0.25
+#: ...and this fraction of how far the change of its bend carries it over one segment
+#: (``|C'''| h^3``). Chosen on the six independent dev seeds (stop 26): three bow-twisted
+#: faces 11.1-15.9 mm off near a corner bowed only 22-34 mm (estimated 5.5-8.4 mm) where the
+#: change of the bend read 365-607 mm (estimated 10.9-18.2 mm); this part puts them to
+#: `review`, and two right faces (4.9 and 5.0 mm off at an edge).
+EDGE_CHANGE_FRACTION = 0.03
 
 #: An edge measured only at its two corners may run straight or curved between them; an edge
 #: cut along a curve of this radius (mm, in the plate's plane) bows ``L^2 / (8 R)`` from the

@@ -38,6 +38,8 @@ __all__ = [
     "curvature_change",
     "largest_curvature",
     "cloud_gap",
+    "EdgeCourses",
+    "edge_courses",
     "edge_deviation",
     "edge_sagitta",
     "face_turning",
@@ -459,7 +461,7 @@ def bend_between_points(fit, points: np.ndarray, loop: np.ndarray | None = None,
 def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> tuple[float, int]:
     """How far the smoothest curve through an edge's points bows away from the straight line
     between two neighbouring points: ``(sagitta_mm, chain)`` of the worst segment
-    (:func:`edge_bows`; ``(0.0, -1)`` where no chain has three points).
+    (:func:`edge_courses`; ``(0.0, -1)`` where no chain has three points).
 
     Between two measured points an edge may run straight (a corner at each point) or
     smoothly curved (the C2 spline through its points); where the two differ by more than
@@ -467,23 +469,42 @@ def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> t
     edge, or a curved edge measured too sparsely. Densely measured edges bow little between
     neighbours however curved they are.
     """
-    return worst_bow(edge_bows(chains_xyz, per_segment=per_segment))
+    return worst_bow(edge_courses(chains_xyz, per_segment=per_segment).bow)
 
 
 def worst_bow(bows: np.ndarray) -> tuple[float, int]:
-    """``(bow_mm, chain)`` of the largest of :func:`edge_bows`' figures, ``(0.0, -1)`` where
-    every edge is straight."""
+    """``(figure, chain)`` of the largest of a ``(k,)`` per-chain figure (mm; the bows of
+    :func:`edge_courses`, or an estimate made of them), ``(0.0, -1)`` where every one is 0."""
     if not bows.size or not bows.max() > 0:
         return 0.0, -1
     where = int(np.argmax(bows))
     return float(bows[where]), where
 
 
-def edge_bows(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> np.ndarray:
-    """``(k,)`` float mm: for each chain, the largest bow of the C2 interpolating cubic through
-    its points (chord-length parameters) from the chord between two neighbouring points (0 for
-    a chain of fewer than 3 points or with coinciding neighbours: a straight edge)."""
-    out = np.zeros(len(chains_xyz))
+class EdgeCourses(NamedTuple):
+    """How the smoothest curve through an edge's points runs between them, one figure per
+    chain (:func:`edge_courses`).
+
+    Attributes:
+        bow: ``(k,)`` mm, the largest bow of the curve from the chord between two
+            neighbouring points (the second-order term: the edge's bend).
+        change: ``(k,)`` mm, the largest ``|C'''| h^3`` over its segments (``h`` the
+            segment's chord, ``C'''`` the third derivative by arc length there): how far
+            the change of the bend alone carries the curve over one segment. Points placed
+            on a bend show it; they do not show the bend changing between them (an
+            S-shaped butt, an edge that tightens towards a corner).
+    """
+
+    bow: np.ndarray
+    change: np.ndarray
+
+
+def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> EdgeCourses:
+    """:class:`EdgeCourses` of the C2 interpolating cubic through each chain's points
+    (chord-length parameters, not-a-knot ends): both 0 for a chain of fewer than 3 points or
+    with coinciding neighbours (a straight edge), and the change 0 for one of 3 (a
+    parabola)."""
+    bow, change = np.zeros(len(chains_xyz)), np.zeros(len(chains_xyz))
     for i, chain in enumerate(chains_xyz):
         pts = np.asarray(chain, dtype=float)
         seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
@@ -495,8 +516,12 @@ def edge_bows(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> np.n
         s = (t[:-1, None] + f[None, :] * seg[:, None]).ravel()
         chord = (pts[:-1, None, :] + f[None, :, None] * (pts[1:] - pts[:-1])[:, None, :]).reshape(-1, 3)
         spline = curve_points(ctrl, knots, s, degree=degree)
-        out[i] = float(np.linalg.norm(spline - chord, axis=1).max())
-    return out
+        bow[i] = float(np.linalg.norm(spline - chord, axis=1).max())
+        if degree == 3:
+            # C''' is constant on each cubic piece: taken at the segments' middles
+            jerk = curve_points(ctrl, knots, t[:-1] + 0.5 * seg, degree=degree, derivatives=3)[3]
+            change[i] = float((np.linalg.norm(jerk, axis=1) * seg ** 3).max())
+    return EdgeCourses(bow, change)
 
 
 def bare_edge(chains_xyz: Sequence[np.ndarray]) -> tuple[float, int]:
