@@ -370,12 +370,13 @@ def test_bare_edges_asks_for_a_point_on_a_long_edge_measured_only_at_its_corners
                             chains=tuple(c % len(points) for c in chains), fit=None,
                             distances=None, input_index=None, spacing=1000.0)
 
-    cut = 1300.0 / np.sqrt(2.0)          # a bare edge 1.3 m long: may bow 11.7 mm
+    cut = 1300.0 / np.sqrt(2.0)          # a bare edge 1.3 m long: may bow 15.1 mm
     failing = bare_edges(evidence(cut), ReconConfig())
     assert not failing.passed and "edge 3" in failing.message
     assert failing.value == pytest.approx(1300.0 ** 2 / (8 * BARE_EDGE_RADIUS_MM))
-    assert bare_edges(evidence(cut), ReconConfig(check_max_mm=12.0)).passed
-    assert bare_edges(evidence(800.0 / np.sqrt(2.0)), ReconConfig()).passed   # 0.8 m: 4.4 mm
+    assert failing.value == pytest.approx(15.09, abs=0.01)
+    assert bare_edges(evidence(cut), ReconConfig(check_max_mm=16.0)).passed
+    assert bare_edges(evidence(800.0 / np.sqrt(2.0)), ReconConfig()).passed   # 0.8 m: 5.7 mm
 
 
 def test_bare_notches_doubts_a_notch_one_spacing_wide_measured_only_at_its_corners():
@@ -448,9 +449,10 @@ def test_a_false_notch_on_a_sparse_plate_is_put_to_review():
     # edge there while passing through every point.
     result = reconstruct(Path(__file__).resolve().parent / "data" / "dev_false_notch.csv")
     assert len(result.corners) == 8
-    assert result.status == REVIEW and result.reason.startswith("bare_notches")
+    assert result.status == REVIEW and "bare_notches" in result.reason
     failing = [c.name for c in result.checks if not c.passed]
-    assert failing == ["bare_notches"]
+    # the notch's sides, 1.2 m and bare, are doubted too (bare_edges, since stop 26)
+    assert failing == ["bare_edges", "bare_notches"]
     assert {c.name: c for c in result.checks}["bare_notches"].value == pytest.approx(1.03, abs=0.01)
 
 

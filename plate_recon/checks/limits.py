@@ -78,9 +78,12 @@ EDGE_CHANGE_FRACTION = 0.03
 #: An edge measured only at its two corners may run straight or curved between them; an edge
 #: cut along a curve of this radius (mm, in the plate's plane) bows ``L^2 / (8 R)`` from the
 #: chord over its length L, and the check allows that bow up to check_max_mm (10 mm: L up to
-#: 1.2 m). On the independent dev plates the bare edges of right faces were 0.46-1.25 m long,
-#: those of faces 23-65 mm past a curved true edge 1.2-1.45 m (docs/statuses.md).
-BARE_EDGE_RADIUS_MM = 18_000.0
+#: 1.06 m). 18 m (1.2 m) from stop 17 to 25. At stop 26, on the six independent dev seeds, a
+#: bare edge of dev 9191 outline-five-corner-002, 1.13 m long, was 11.0 mm off the true
+#: outline (a curve of 14.5 m) and its face `ok`: at 14 m it goes to `review`, and 9 right dev
+#: faces with it (bare notch sides and L-shapes' inner edges 1.06-1.19 m long, 8 of them
+#: within 1 mm of the true plate: bare edges do not show how they run).
+BARE_EDGE_RADIUS_MM = 14_000.0
 
 #: A notch measured only at its four corners (its three sides bare) and at most this many
 #: spacings wide cannot be told from an ordinary plate whose edge passes the notch's mouth:
