@@ -515,12 +515,13 @@ def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> E
         f = np.linspace(0.0, 1.0, per_segment + 1)[1:-1]
         s = (t[:-1, None] + f[None, :] * seg[:, None]).ravel()
         chord = (pts[:-1, None, :] + f[None, :, None] * (pts[1:] - pts[:-1])[:, None, :]).reshape(-1, 3)
-        spline = curve_points(ctrl, knots, s, degree=degree)
-        bow[i] = float(np.linalg.norm(spline - chord, axis=1).max())
+        # points and third derivatives in one evaluation (C''' is constant on each cubic
+        # piece, so any sample of a segment gives its value)
+        curve = curve_points(ctrl, knots, s, degree=degree, derivatives=degree)
+        bow[i] = float(np.linalg.norm(curve[0] - chord, axis=1).max())
         if degree == 3:
-            # C''' is constant on each cubic piece: taken at the segments' middles
-            jerk = curve_points(ctrl, knots, t[:-1] + 0.5 * seg, degree=degree, derivatives=3)[3]
-            change[i] = float((np.linalg.norm(jerk, axis=1) * seg ** 3).max())
+            jerk = np.linalg.norm(curve[3], axis=1).reshape(len(seg), -1).max(axis=1)
+            change[i] = float((jerk * seg ** 3).max())
     return EdgeCourses(bow, change)
 
 
