@@ -42,7 +42,7 @@ from .measures import (
     interior_loo,
     loop_geometry,
     row_spacing,
-    worst_bow,
+    worst_edge,
 )
 
 
@@ -226,7 +226,7 @@ def edge_sampling(ev: FaceEvidence, config: ReconConfig, *,
     ``check_max_mm``. A blunt corner missed on a sparse edge, a curved edge measured with too
     few points, or an S-shaped butt. ``courses``: the figures already measured."""
     courses = edge_courses(ev.chains_xyz()) if courses is None else courses
-    value, chain = worst_bow(edge_unsure(courses))
+    value, chain = worst_edge(edge_unsure(courses))
     ok = value <= config.check_max_mm
     bow = float(courses.bow[chain]) if chain >= 0 else 0.0
     change = float(courses.change[chain]) if chain >= 0 else 0.0

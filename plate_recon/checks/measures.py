@@ -469,16 +469,16 @@ def edge_sagitta(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> t
     edge, or a curved edge measured too sparsely. Densely measured edges bow little between
     neighbours however curved they are.
     """
-    return worst_bow(edge_courses(chains_xyz, per_segment=per_segment).bow)
+    return worst_edge(edge_courses(chains_xyz, per_segment=per_segment).bow)
 
 
-def worst_bow(bows: np.ndarray) -> tuple[float, int]:
+def worst_edge(figures: np.ndarray) -> tuple[float, int]:
     """``(figure, chain)`` of the largest of a ``(k,)`` per-chain figure (mm; the bows of
     :func:`edge_courses`, or an estimate made of them), ``(0.0, -1)`` where every one is 0."""
-    if not bows.size or not bows.max() > 0:
+    if not figures.size or not figures.max() > 0:
         return 0.0, -1
-    where = int(np.argmax(bows))
-    return float(bows[where]), where
+    where = int(np.argmax(figures))
+    return float(figures[where]), where
 
 
 class EdgeCourses(NamedTuple):
