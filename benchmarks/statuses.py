@@ -317,7 +317,7 @@ def intro() -> list[str]:
         f"| `edge_sampling` | {lim.EDGE_BOW_FRACTION:g} x the largest bow of that spline from the "
         "chord between two neighbouring boundary points, or "
         f"{lim.EDGE_CHANGE_FRACTION:g} x how far the change of its bend carries it over one "
-        "segment (|C'''| h^3, h the chord), whichever is larger (edge by edge) | <= "
+        "segment (\\|C'''\\| h^3, h the chord), whichever is larger (edge by edge) | <= "
         f"check_max_mm ({c.check_max_mm:g}) | too few points on an edge: a blunt corner missed, "
         "a curve unpinned, an S-shaped butt | review |",
         f"| `edge_error` | per edge, d and that estimate e in quadrature: sqrt(d^2 + e^2), d the "
