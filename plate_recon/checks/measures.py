@@ -340,16 +340,29 @@ def _(fit: SurfaceFit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 6
     return np.asarray(out)
 
 
-def _chain_reference(chain: np.ndarray, per_segment: int) -> np.ndarray | None:
-    """The C2 interpolating cubic through a chain (chord-length parameters), sampled; None for
-    a chain too short to have one."""
+def _chain_spline(chain: np.ndarray) -> tuple[np.ndarray, np.ndarray, tuple] | None:
+    """The smoothest curve through a chain's points: the C2 interpolating cubic (chord-length
+    parameters in mm, not-a-knot ends; a parabola through three points), as ``(seg, t,
+    (control_points, knots, degree))`` with ``seg`` ``(k - 1,)`` the chords and ``t``
+    ``(k,)`` the parameters; None for a chain of fewer than 3 points or with coinciding
+    neighbours (a straight edge). Shared by :func:`edge_deviation` and :func:`edge_courses`,
+    which judge the face's edge and the edge's course against the same curve."""
     pts = np.asarray(chain, dtype=float)
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     if len(pts) < 3 or not np.all(seg > 0):
         return None
-    t = np.concatenate([[0.0], np.cumsum(seg)]) / seg.sum()
-    ctrl, knots, degree = interpolating_curve(t, pts)
-    return curve_points(ctrl, knots, np.linspace(0.0, 1.0, per_segment * (len(pts) - 1) + 1),
+    t = np.concatenate([[0.0], np.cumsum(seg)])
+    return seg, t, interpolating_curve(t, pts)
+
+
+def _chain_reference(chain: np.ndarray, per_segment: int) -> np.ndarray | None:
+    """The C2 interpolating cubic through a chain (:func:`_chain_spline`), sampled; None for
+    a chain too short to have one."""
+    spline = _chain_spline(chain)
+    if spline is None:
+        return None
+    seg, t, (ctrl, knots, degree) = spline
+    return curve_points(ctrl, knots, np.linspace(0.0, t[-1], per_segment * len(seg) + 1),
                         degree=degree)
 
 
@@ -501,17 +514,17 @@ class EdgeCourses(NamedTuple):
 
 def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> EdgeCourses:
     """:class:`EdgeCourses` of the C2 interpolating cubic through each chain's points
-    (chord-length parameters, not-a-knot ends): both 0 for a chain of fewer than 3 points or
+    (:func:`_chain_spline`, the curve :func:`edge_deviation` measures the face's edges
+    against): both 0 for a chain of fewer than 3 points or
     with coinciding neighbours (a straight edge), and the change 0 for one of 3 (a
     parabola)."""
     bow, change = np.zeros(len(chains_xyz)), np.zeros(len(chains_xyz))
     for i, chain in enumerate(chains_xyz):
-        pts = np.asarray(chain, dtype=float)
-        seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-        if len(pts) < 3 or not np.all(seg > 0):
+        spline = _chain_spline(chain)
+        if spline is None:
             continue
-        t = np.concatenate([[0.0], np.cumsum(seg)])
-        ctrl, knots, degree = interpolating_curve(t, pts)
+        seg, t, (ctrl, knots, degree) = spline
+        pts = np.asarray(chain, dtype=float)
         f = np.linspace(0.0, 1.0, per_segment + 1)[1:-1]
         s = (t[:-1, None] + f[None, :] * seg[:, None]).ravel()
         chord = (pts[:-1, None, :] + f[None, :, None] * (pts[1:] - pts[:-1])[:, None, :]).reshape(-1, 3)
