@@ -217,6 +217,25 @@ def test_pick_corners_takes_neighbouring_corners_of_a_chamfer_and_a_notch():
     assert len(pick_corners(uv, loop, n=4)) == 4
 
 
+def test_pick_corners_leaves_an_inward_bend_beside_a_corner_but_takes_an_obtuse_concave_corner():
+    # a 7 x 2.4 m plate whose short left edge (a butt cut along a curve) is measured by two
+    # points bowed into the plate: the first turns concave by 35 deg beside a 112 deg
+    # corner, the second hardly turns (it was taken as a fifth corner)
+    uv, truth = polygon_loop(np.array([[0, 0], [7000, 0], [7000, 2400], [0, 2400]], float))
+    uv = np.vstack([uv[:13], [[330.0, 1600.0], [150.0, 800.0]]])
+    loop = np.arange(len(uv))
+    turn = np.degrees(loop_turning(uv, loop))
+    assert -40 < turn[13] < -30 and abs(turn[14]) < 5 and turn[12] > 100
+    np.testing.assert_array_equal(pick_corners(uv, loop), truth)
+    # an obtuse concave corner (45 deg) between straight edges is a corner
+    corners = np.array([[0, 0], [8000, 0], [8000, 3000], [5000, 3000], [3000, 1000],
+                        [0, 1000]], float)
+    uv, truth = polygon_loop(corners)
+    loop = np.arange(len(uv))
+    assert np.degrees(loop_turning(uv, loop))[truth[4]] == pytest.approx(-45.0)
+    np.testing.assert_array_equal(pick_corners(uv, loop), truth)
+
+
 def _scattered(rng, count, box, keep_out, *, gap=380.0):
     """``count`` points (list of (2,) arrays) in ``box`` (x0, y0, x1, y1) mm, none within
     ``gap`` of another nor inside a ``keep_out`` box."""
