@@ -267,6 +267,29 @@ def test_noisy_fit_iterates_and_keeps_best():
     assert np.sqrt(np.mean(true_dev ** 2)) < 1.0       # mm from the true plate
 
 
+def test_a_fit_within_tau_at_round_one_is_redone_smoother_where_it_stays_within_tau():
+    from plate_recon.fitting.coons import SMOOTH_WITHIN_TAU_REL
+    from plate_recon.fitting.fairing import FAIRING_FLOOR_REL
+
+    chains, interior = chains_of(dome, 8), scattered(dome, 40, seed=2)
+    cfg = DEFAULT_CONFIG.with_(n_ctrl=7)
+    fit = fit_coons_surface(chains, interior, config=cfg)
+    floor = fit_coons_surface(chains, interior, config=cfg.with_(fairing_weight=FAIRING_FLOOR_REL))
+    # noise-free points: round 1 at the floor weight is already within tau_mm, so the fit is
+    # redone at the larger weight, which follows the points less closely but within tau_mm
+    assert floor.iterations == 1 and floor.rmse < fit.rmse < cfg.tau_mm
+    assert fit.iterations == 1 and fit.fairing_weight == SMOOTH_WITHIN_TAU_REL
+    # where the smoother fit would leave tau_mm, the floor-weight fit is kept
+    tight = cfg.with_(tau_mm=0.5 * (floor.rmse + fit.rmse))
+    kept = fit_coons_surface(chains, interior, config=tight)
+    assert kept.fairing_weight == FAIRING_FLOOR_REL and kept.rmse == pytest.approx(floor.rmse)
+    # noisy points never come within tau_mm at round 1: the criterion chooses the weight
+    rng = np.random.default_rng(6)
+    noisy = fit_coons_surface([c + rng.normal(0, 0.3, c.shape) for c in chains],
+                              interior + rng.normal(0, 0.3, interior.shape), config=cfg)
+    assert noisy.iterations > 1 and noisy.fairing_weight != SMOOTH_WITHIN_TAU_REL
+
+
 def test_sparse_fit_is_kept_smooth_by_fairing():
     chains, interior = chains_of(dome, 5), scattered(dome, 12, seed=8)
     cfg = DEFAULT_CONFIG.with_(n_ctrl=10)            # 64 unknown control points, 12 points

@@ -38,6 +38,18 @@ from .surface import (
 )
 
 MAX_CTRL = 40
+#: Relative fairing weight of a fit whose first round (at ``FAIRING_FLOOR_REL``) already
+#: comes within ``tau_mm`` of its points, the automatic weight having no noise to judge by
+#: (noise-free points): the fit is redone at this weight and kept where it stays within
+#: ``tau_mm``, the smoothest of the two that the points allow. Measured on the six dev seeds
+#: of the independent generator (1,368 four-cornered plates, true boundary): median true
+#: RMS 0.007 -> 0.005 mm on the analytic plates and 0.071 -> 0.059 mm on the hard ones, hull
+#: plates within 1.25 x make_surface + 0.1 mm 93.1 -> 94.2 % (their median stays 0.042 mm,
+#: make_surface's 0.035), plates off by more than 2 mm 94 -> 95. (1e-3 as round 1's weight
+#: for every automatic fit did about as well there but made a sparse bilge plate whose
+#: round 1 misses its points 1.7 -> 2.2-2.4 mm off the true plate; the criterion choosing
+#: on noise-free plates too was worse: hull median 0.048 mm, 88.6 % within.)
+SMOOTH_WITHIN_TAU_REL = 1e-3
 #: Ways of choosing the net size when ``ReconConfig.n_ctrl`` is None (``ReconConfig.sizing``).
 SIZINGS = ("cv", "eq4")
 
@@ -221,6 +233,17 @@ def _plate_lengths(chains: Sequence[np.ndarray]) -> tuple[float, float]:
             0.5 * (_polyline_length(chains[1]) + _polyline_length(chains[3])))
 
 
+def _placed(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, pts: np.ndarray,
+            n_boundary: int, uv_in: np.ndarray, uv_b: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """The points ``pts`` (boundary rows first) re-projected on a net from their parameters
+    ``uv_b`` / ``uv_in``: ``(uv_in, uv_b, signed distances (n,) mm, RMS mm)``."""
+    new_uv_in = _project(poles, ku, kv, pts[n_boundary:], uv_in)
+    new_uv_b = _project(poles, ku, kv, pts[:n_boundary], uv_b)
+    dist = _signed_distances(poles, ku, kv, pts, np.vstack([new_uv_b, new_uv_in]))
+    return new_uv_in, new_uv_b, dist, float(np.sqrt(np.mean(dist ** 2)))
+
+
 def _fit_fixed_size(chains: list[np.ndarray], interior: np.ndarray, pts: np.ndarray,
                     n_boundary: int, uv_boundary: np.ndarray, nu: int, nv: int,
                     config: ReconConfig) -> SurfaceFit:
@@ -260,11 +283,16 @@ def _fit_fixed_size(chains: list[np.ndarray], interior: np.ndarray, pts: np.ndar
                 criterion=config.fairing_criterion)
         else:
             new_poles = poles
-        new_uv_in = _project(new_poles, ku, kv, interior, uv_in)
-        new_uv_b = _project(new_poles, ku, kv, pts[:n_boundary], uv_b)
+        new_uv_in, new_uv_b, dist, rms = _placed(new_poles, ku, kv, pts, n_boundary, uv_in, uv_b)
+        if auto and best is None and interior.shape[0] and rms < config.tau_mm:
+            # Round 1 already within tau_mm (noise-free points): the smoother fit at
+            # SMOOTH_WITHIN_TAU_REL, where it stays within tau_mm too.
+            smooth = _solve_interior(poles, ku, kv, interior, uv_in, g, SMOOTH_WITHIN_TAU_REL,
+                                     None)
+            placed = _placed(smooth[0], ku, kv, pts, n_boundary, uv_in, uv_b)
+            if placed[3] < config.tau_mm:
+                (new_poles, weight, relative), (new_uv_in, new_uv_b, dist, rms) = smooth, placed
         uv = np.vstack([new_uv_b, new_uv_in])
-        dist = _signed_distances(new_poles, ku, kv, pts, uv)
-        rms = float(np.sqrt(np.mean(dist ** 2)))
         history.append(rms)
         if best is not None and rms >= best.rmse and not choose:
             damping *= 10.0                                # reject the round, damp more
