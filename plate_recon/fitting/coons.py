@@ -233,7 +233,7 @@ def _plate_lengths(chains: Sequence[np.ndarray]) -> tuple[float, float]:
             0.5 * (_polyline_length(chains[1]) + _polyline_length(chains[3])))
 
 
-def _placed(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, pts: np.ndarray,
+def _reprojected(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, pts: np.ndarray,
             n_boundary: int, uv_in: np.ndarray, uv_b: np.ndarray
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """The points ``pts`` (boundary rows first) re-projected on a net from their parameters
@@ -283,15 +283,15 @@ def _fit_fixed_size(chains: list[np.ndarray], interior: np.ndarray, pts: np.ndar
                 criterion=config.fairing_criterion)
         else:
             new_poles = poles
-        new_uv_in, new_uv_b, dist, rms = _placed(new_poles, ku, kv, pts, n_boundary, uv_in, uv_b)
+        new_uv_in, new_uv_b, dist, rms = _reprojected(new_poles, ku, kv, pts, n_boundary, uv_in, uv_b)
         if auto and best is None and interior.shape[0] and rms < config.tau_mm:
             # Round 1 already within tau_mm (noise-free points): the smoother fit at
             # SMOOTH_WITHIN_TAU_REL, where it stays within tau_mm too.
             smooth = _solve_interior(poles, ku, kv, interior, uv_in, g, SMOOTH_WITHIN_TAU_REL,
                                      None)
-            placed = _placed(smooth[0], ku, kv, pts, n_boundary, uv_in, uv_b)
-            if placed[3] < config.tau_mm:
-                (new_poles, weight, relative), (new_uv_in, new_uv_b, dist, rms) = smooth, placed
+            moved = _reprojected(smooth[0], ku, kv, pts, n_boundary, uv_in, uv_b)
+            if moved[3] < config.tau_mm:
+                (new_poles, weight, relative), (new_uv_in, new_uv_b, dist, rms) = smooth, moved
         uv = np.vstack([new_uv_b, new_uv_in])
         history.append(rms)
         if best is not None and rms >= best.rmse and not choose:

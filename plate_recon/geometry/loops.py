@@ -96,17 +96,18 @@ def corner_like(turn: np.ndarray, convex: np.ndarray | None = None) -> np.ndarra
     corner where the chamfer and the edge beyond it are single gaps (no point between the
     corners): its neighbours turn sharply because they are corners themselves, not because the
     edge bends there. (A concave point between two corners may be the middle of a concave edge
-    sampled by one point, which turns up to ~35 deg: it is not taken.) A concave point short
-    of sharp must stand out from *both* neighbours. A short edge that bends inwards (a butt or
-    seam cut along a curve, measured by a few points) turns concave at one or two points,
-    beside a corner or beside each other: 31-40 deg on five dev hull plates, next to corners
-    of 95-115 deg or to a -27 deg neighbour. An obtuse concave corner between straight edges
-    stands out from both."""
+    sampled by one point, which turns up to ~35 deg: it is not taken.) With ``convex``, a
+    concave point short of sharp must stand out from *both* neighbours. A short edge that
+    bends inwards (a butt or seam cut along a curve, measured by a few points) turns concave
+    at one or two points, beside a corner or beside each other: 31-40 deg on five dev hull
+    plates, next to corners of 95-115 deg or to a -27 deg neighbour. An obtuse concave
+    corner between straight edges stands out from both."""
     sharp = turn >= np.deg2rad(CORNER_SHARP_DEG)
-    beside = np.minimum(np.roll(turn, 1), np.roll(turn, -1))
+    before, after = np.roll(turn, 1), np.roll(turn, -1)
+    beside = np.minimum(before, after)
     if convex is not None:
         # a concave turn short of sharp must stand out from both neighbours (docstring)
-        beside = np.where(convex, beside, np.maximum(np.roll(turn, 1), np.roll(turn, -1)))
+        beside = np.where(convex, beside, np.maximum(before, after))
     like = sharp | ((turn >= np.deg2rad(CORNER_TURN_DEG))
                     & (turn - beside >= np.deg2rad(CORNER_EXCESS_DEG)))
     if convex is not None:
