@@ -234,8 +234,8 @@ def _plate_lengths(chains: Sequence[np.ndarray]) -> tuple[float, float]:
 
 
 def _reprojected(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, pts: np.ndarray,
-            n_boundary: int, uv_in: np.ndarray, uv_b: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+                 n_boundary: int, uv_in: np.ndarray, uv_b: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """The points ``pts`` (boundary rows first) re-projected on a net from their parameters
     ``uv_b`` / ``uv_in``: ``(uv_in, uv_b, signed distances (n,) mm, RMS mm)``."""
     new_uv_in = _project(poles, ku, kv, pts[n_boundary:], uv_in)
