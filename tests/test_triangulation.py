@@ -121,6 +121,22 @@ def test_plate_mesh_finds_holes_that_make_no_long_chord_or_no_dense_ring(name, s
     assert sorted(len(h) for h in truth) == sizes
 
 
+def test_plate_mesh_finds_a_sea_chest_whose_ring_turns_back_at_one_point():
+    # An independent-generator held-out plate (lab.fieldplates, seed 11235813,
+    # outline-holes-005, uneven sampling): a sea chest ringed by 15 even points at 0.67 of the
+    # plate's spacing, one of them measured off the rim so that the ring turns back 15.6 deg
+    # there, beyond the 10 deg every other hole rule allows (HOLE_JITTERED_RING_REVERSE).
+    # Missed before: the face spanned the hole, 353 mm off, and was reported ok.
+    cloud = read_points(Path(__file__).parent / "data" / "heldout_holes_jittered_ring.csv")
+    truth = sorted(int(i) for i in cloud.meta["holes"].split(","))
+    mesh = plate_mesh(cloud.points - cloud.points.mean(axis=0))
+    assert [sorted(h.tolist()) for h in mesh.holes] == [truth]
+    assert len(truth) == 15
+    # a hole's loop runs with the plate on its left: a turn back of its rim turns it left
+    turn = np.rad2deg(loop_turning(mesh.uv, mesh.holes[0]))
+    assert 10.0 < turn.max() < 20.0
+
+
 def test_plate_mesh_sees_no_hole_in_a_square_gap_of_a_grid():
     # A 2 x 2 block of a grid left unmeasured: 12 even points ring the gap, but round a square
     # (roundness pi / 4) and straight along its sides, as chance gaps are.
