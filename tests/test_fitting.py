@@ -744,23 +744,13 @@ def test_curves_loo_weight_is_not_chosen_by_sparse_curved_short_edges():
         assert np.abs(fit.evaluate(fit.params) - chain).max() < 0.5          # mm (was 17)
 
 
-def test_net_refinement_grows_the_net_of_a_twisted_bow_plate():
-    """A bow plate with S-shaped butts (independent generator, dev split; 84 points, true
-    boundary): the size search keeps eq. 4's 7 x 7 net, whose own leave-one-out error says it
-    is too coarse; the refined 11 x 11 face predicts its points better and is about 4 times
-    truer to the true surface (300 of its true samples bundled)."""
+def _bundled_dev_plate(name: str):
+    """A bundled independent-generator dev plate (``tests/data/<name>.csv``, its true loop
+    and corners in the header) and its 300 bundled true-surface samples ``(300, 3)`` mm."""
     from dataclasses import dataclass
     from pathlib import Path
 
-    from plate_recon.config import DEFAULT_CONFIG
-    from plate_recon.fitting import surface_distances
-    from plate_recon.fitting.coons import REFINE_STEPS
-    from plate_recon.fitting.loo import interior_loo
     from plate_recon.io import read_points
-    from plate_recon.lab.labelled import fit_labelled
-
-    data = Path(__file__).parent / "data"
-    cloud = read_points(data / "dev_bow_twisted_005.csv")
 
     @dataclass
     class Plate:
@@ -768,17 +758,54 @@ def test_net_refinement_grows_the_net_of_a_twisted_bow_plate():
         loop: np.ndarray
         corners: np.ndarray
 
+    data = Path(__file__).parent / "data"
+    cloud = read_points(data / f"{name}.csv")
     plate = Plate(cloud.points, np.array([int(v) for v in cloud.meta["loop"].split(",")]),
                   np.array([int(v) for v in cloud.meta["corners"].split(",")]))
-    truth = np.load(data / "dev_bow_twisted_005_truth.npz")["surface_points"]
+    return plate, np.load(data / f"{name}_truth.npz")["surface_points"]
+
+
+def _rms_to(fit, samples: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(surface_distances(fit, samples)[0] ** 2)))
+
+
+def test_net_refinement_grows_the_net_of_a_twisted_bow_plate():
+    """A bow plate with S-shaped butts (independent generator, dev split; 84 points, true
+    boundary): the size search keeps eq. 4's 7 x 7 net, whose own leave-one-out error says it
+    is too coarse; the refined 11 x 11 face predicts its points better and is about 4 times
+    truer to the true surface (300 of its true samples bundled)."""
+    from plate_recon.fitting.coons import REFINE_STEPS
+    from plate_recon.fitting.loo import interior_loo
+    from plate_recon.lab.labelled import fit_labelled
+
+    plate, truth = _bundled_dev_plate("dev_bow_twisted_005")
     coarse = fit_labelled(plate, config=DEFAULT_CONFIG.with_(n_ctrl=7))
     refined = fit_labelled(plate)
     assert coarse.n_ctrl == (7, 7)
     assert refined.n_ctrl == (7 + REFINE_STEPS[-1],) * 2
     assert interior_loo(refined).rms() < interior_loo(coarse).rms() / 1.1
+    assert _rms_to(coarse, truth) > 1.0
+    assert _rms_to(refined, truth) < 0.5
 
-    def true_rms(fit):
-        return float(np.sqrt(np.mean(surface_distances(fit, truth)[0] ** 2)))
 
-    assert true_rms(coarse) > 1.0
-    assert true_rms(refined) < 0.5
+def test_a_face_far_from_noise_free_points_gets_a_larger_net(monkeypatch):
+    """A sparse plate turning 75 deg (independent generator, dev seed 4040,
+    hard-sparse-curved-004; 36 noise-free points, true boundary): the size search keeps a
+    4 x 4 net, which misses its own points by about 0.7 mm while its boundary curves show no
+    noise; the criterion then stiffens it further. The underfit refinement refits it with 6 x 6
+    control points, chosen by their interior leave-one-out error: through the points and
+    about 7 times truer (measured: 7.75 -> 1.07 mm RMS)."""
+    import plate_recon.fitting.coons as coons
+    from plate_recon.fitting.loo import interior_loo
+    from plate_recon.lab.labelled import fit_labelled
+
+    plate, truth = _bundled_dev_plate("dev_sparse_curved_004")
+    refined = fit_labelled(plate)
+    monkeypatch.setattr(coons, "UNDERFIT_NOISE_FACTOR", float("inf"))
+    kept = fit_labelled(plate)
+    assert kept.n_ctrl == (4, 4) and kept.rmse > 0.3
+    assert refined.n_ctrl == (4 + coons.UNDERFIT_STEPS[0],) * 2
+    assert refined.rmse < 0.1
+    assert interior_loo(refined).rms() * coons.REFINE_GAIN < interior_loo(kept).rms()
+    assert _rms_to(kept, truth) > 5.0
+    assert _rms_to(refined, truth) < 1.5

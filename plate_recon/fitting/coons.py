@@ -367,6 +367,53 @@ def _refine_size(fit: SurfaceFit, chains: list[np.ndarray], interior: np.ndarray
     return best
 
 
+#: Underfit refinement (:func:`_refine_underfit`): a face further from its points (RMS) than
+#: tau_mm and UNDERFIT_NOISE_FACTOR times the noise of its boundary points...
+UNDERFIT_NOISE_FACTOR = 4.0
+#: ...is refitted with UNDERFIT_STEPS more control points per direction, and a refit is taken
+#: when its interior leave-one-out error is REFINE_GAIN below the best so far.
+UNDERFIT_STEPS = (2, 4)
+
+
+def _refine_underfit(fit: SurfaceFit, chains: list[np.ndarray], interior: np.ndarray,
+                     pts: np.ndarray, n_boundary: int, uv_boundary: np.ndarray,
+                     config: ReconConfig) -> SurfaceFit:
+    """A larger net where the face misses its points by far more than the noise.
+
+    On a sparse, strongly curved plate the size search may keep a net too small for the
+    plate's shape (its surrogate's leave-one-out scores are unstable with 20-40 points); the
+    fairing criterion then reads the misfit as noise and stiffens the face further, and
+    :func:`_refine_size` cannot tell, since it compares the error with the noise the same face
+    measures. Here the noise is told by curves of about half as many control points as each
+    boundary chain has points (as :func:`.curves._fit_curves` measures it where the net
+    leaves no slack), which a net too small for the plate does not touch; the larger nets
+    compete by their interior leave-one-out error.
+
+    Measured on the six independent dev seeds (1,368 four-cornered plates, true boundary):
+    noise-free, 12 nets changed, 7 faces truer by more than 10 % (hard-sparse-curved 5.8-7.7
+    -> 1.1-1.3 mm RMS, hard-sparse-uneven 4.5 -> 0.6 mm), 4 less true (0.26 -> 0.46 up to
+    0.74 -> 1.57 mm), faces more than 2 mm off 95 -> 91; with 1 mm noise added 4 nets changed
+    (174 -> 173 faces more than 2 mm off). Taking the refit closest to its points instead
+    changed 39 nets: 19 faces truer, 13 less true (hard-sparse-hull 0.28 -> 1.56 mm,
+    2.1 -> 7.4 mm), the hard-sparse-hull median 1.10 -> 1.22 mm.
+    """
+    if not interior.shape[0] or fit.rmse <= config.tau_mm:
+        return fit
+    sigma2 = _fit_curves(chains, n_ctrl=[max(DEGREE + 1, (len(c) + 1) // 2) for c in chains],
+                         fairing=FAIRING_FLOOR_REL)[1]
+    if sigma2 is None or fit.rmse <= UNDERFIT_NOISE_FACTOR * float(np.sqrt(sigma2)):
+        return fit
+    best, best_error = fit, interior_loo(fit).rms()
+    nu, nv = fit.n_ctrl
+    for step in UNDERFIT_STEPS:
+        mu, mv = min(nu + step, config.max_ctrl), min(nv + step, config.max_ctrl)
+        trial = _fit_fixed_size(chains, interior, pts, n_boundary, uv_boundary, mu, mv, config)
+        error = interior_loo(trial).rms()
+        if error * REFINE_GAIN < best_error:
+            best, best_error = trial, error
+    return best
+
+
 def fit_coons_surface(chains_xyz: Sequence[np.ndarray], interior: np.ndarray, *,
                       config: ReconConfig = DEFAULT_CONFIG) -> SurfaceFit:
     """Fit a bicubic B-spline surface to classified plate points (paper section 2.4).
@@ -378,7 +425,9 @@ def fit_coons_surface(chains_xyz: Sequence[np.ndarray], interior: np.ndarray, *,
         interior: ``(n, 3)`` float mm interior points (may be empty).
         config: ``n_ctrl`` (control points per direction; default ``sizing``: ``"cv"``
             fits the eq. 4 net first, then the net size with the smallest leave-one-out
-            error, :func:`.sizing.choose_net_size`; ``"eq4"`` the paper's eq. 4),
+            error, :func:`.sizing.choose_net_size`, grown where the face's own
+            leave-one-out error or its distance from its points says it is too coarse,
+            :func:`_refine_size`, :func:`_refine_underfit`; ``"eq4"`` the paper's eq. 4),
             ``fairing_weight`` (default chosen by ``fairing_criterion``; 0 = the paper's
             plain least squares), ``tau_mm`` / ``max_iterations`` (re-parametrisation loop) and
             ``fit_tolerance_mm`` (if set: add control points, from the eq. 4 / ``n_ctrl``
@@ -425,6 +474,7 @@ def fit_coons_surface(chains_xyz: Sequence[np.ndarray], interior: np.ndarray, *,
             fit = _fit_fixed_size(chains, inner, pts, n_boundary, uv_boundary, size.nu,
                                   size.nv, config)
         fit = _refine_size(fit, chains, inner, pts, n_boundary, uv_boundary, config)
+        fit = _refine_underfit(fit, chains, inner, pts, n_boundary, uv_boundary, config)
     if tol is not None:
         best = fit
         # Larger nets keep the fairing weight chosen at the starting size (the noise is the
