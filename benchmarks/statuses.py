@@ -257,6 +257,7 @@ def intro() -> list[str]:
     """The statuses, the checks and their limits (from plate_recon.checks.limits)."""
     from plate_recon.checks import limits as lim
     from plate_recon.config import ReconConfig
+    from plate_recon.geometry.triangulation import HOLE_LIKE_RING_SPACING
 
     c = ReconConfig()
     return [
@@ -335,6 +336,17 @@ def intro() -> list[str]:
         f"| `corner_angles` | interior angles at the corners (deg); on a trimmed face a concave "
         f"corner's exterior angle | {lim.CORNER_MIN_DEG:g} to {lim.CORNER_MAX_DEG:g} | a corner "
         "on a straight edge, or a spike | review |",
+        f"| `bare_notches` | width of the narrowest notch measured only at its four corners (two "
+        "neighbouring concave corners, its bottom and both sides bare chains), in spacings; 0 "
+        f"where there is none | none, or wider than {lim.NOTCH_BARE_MAX_WIDTH:g} | two points of "
+        "the row next to an edge taken for a notch's inner corners: the face stops a spacing "
+        "short of the true edge there (a true notch so narrow and so measured is drawn by the "
+        "same points) | review |",
+        "| `hole_like_rings` | median gap of the densest ring of interior points round an empty "
+        "region that looks like a small hole's rim (6 or more points, even, round, convex all "
+        "round) but that no hole rule takes, over the spacing of the points beside it; 0 where "
+        f"there is none | none (such rings are closer than {HOLE_LIKE_RING_SPACING:g}) | a small "
+        "cut-out measured on its rim but labelled interior: the face spans the hole | review |",
         f"| `face_folds` | smallest area element of the face / its median (on a trimmed face: "
         f"inside its trim loops) | >= {lim.FACE_MIN_JACOBIAN:g} | a fold, or a pinched (180 deg) "
         "corner | review |",

@@ -24,6 +24,7 @@ from .threads import single_blas_thread
 if TYPE_CHECKING:
     from .checks import Check
     from .fitting import SurfaceFit
+    from .geometry.triangulation import HoleLikeRing
 
 #: Fewest distinct points a plate can be fitted with: four corners, at least one more point on
 #: each edge and one inside (a 3 x 3 sampling).
@@ -73,6 +74,10 @@ class Classification:
         source: input file path, or None.
         timings_s: seconds per step.
         checks: the self-checks passed so far (the cloud is one plate; docs/statuses.md).
+        hole_like_rings: rings of points round an empty region that look like a small hole's
+            rim but that the triangulation's hole rules do not take, in unique-point indices
+            as ``ordering`` (:class:`plate_recon.geometry.triangulation.HoleLikeRing`; the
+            face check ``hole_like_rings``).
     """
 
     points: np.ndarray
@@ -90,6 +95,7 @@ class Classification:
     config: ReconConfig = DEFAULT_CONFIG
     timings_s: dict[str, float] = field(default_factory=dict)
     checks: tuple[Check, ...] = ()
+    hole_like_rings: tuple[HoleLikeRing, ...] = ()
 
     @property
     def is_boundary(self) -> np.ndarray:
@@ -407,6 +413,7 @@ def classify(
         config=config,
         timings_s=timer.seconds,
         checks=cloud_checks,
+        hole_like_rings=mesh.hole_like_rings,
     )
 
 
@@ -504,7 +511,8 @@ def _evidence(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray):
     return FaceEvidence(points=local, labels=cls.labels[cls.dedup.kept],
                         loop=cls.ordering.loop, corners=cls.ordering.corners,
                         chains=chains, fit=fit, distances=distances_u,
-                        input_index=cls.dedup.kept, spacing=point_spacing(local))
+                        input_index=cls.dedup.kept, spacing=point_spacing(local),
+                        hole_like_rings=cls.hole_like_rings)
 
 
 @single_blas_thread

@@ -69,7 +69,7 @@ def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
     assert names == ["single_cloud", "one_sided", "interior_inside", "points_rms", "points_max",
                      "between_points", "sampling", "edges_between_points", "edge_sampling",
                      "edge_error", "bare_edges", "rim_loop", "corner_angles", "bare_notches",
-                     "face_folds", "face_turn"]
+                     "hole_like_rings", "face_folds", "face_turn"]
     assert all(c.passed for c in result.checks)
     report = result.report()
     assert report["status"] == "ok" and report["reason"] == ""
@@ -77,6 +77,26 @@ def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
     assert all({"value", "limit", "unit", "passed", "message"} <= set(c) for c in report["checks"])
     json.dumps(report)  # JSON-ready (no NaN or numpy scalars)
     assert "checks" in result.timings_s
+
+
+def test_a_hole_ring_labelled_interior_puts_the_face_to_review():
+    # An independent-generator dev plate (lab.fieldplates, seed 8080, outline-holes-004): a
+    # sea chest found as a hole, and a small cut-out ringed by 8 points 0.66 spacings apart
+    # that no hole rule takes (a grown ring 1.33 medians even); its face spans the small hole
+    # (reported ok before). The ring is reported hole-like, and the face is to review.
+    path = Path(__file__).parent / "data" / "dev_holes_missed_ring.csv"
+    rims = [sorted(int(i) for i in h.split(",")) for h in read_points(path).meta["holes"].split(";")]
+    result = reconstruct(path)
+    assert [sorted(h.tolist()) for h in result.holes] == [rims[0]]
+    ring = next(c for c in result.checks if c.name == "hole_like_rings")
+    assert not ring.passed and ring.value == pytest.approx(0.66, abs=0.01)
+    assert result.status == REVIEW and "hole_like_rings" in result.reason
+    assert "8 points" in ring.message
+    # the ring's points are the small hole's rim, all labelled interior
+    (like,) = result.hole_like_rings
+    kept = result.dedup.kept
+    assert sorted(kept[like.loop].tolist()) == rims[1]
+    assert np.all(result.labels[rims[1]] == 0)
 
 
 def test_self_checks_off_gives_no_checks():

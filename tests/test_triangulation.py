@@ -76,10 +76,12 @@ def test_plate_mesh_sees_no_hole_between_measuring_lines_or_in_a_gap():
     # line-by-line measuring: points 3x closer along the lines than across them
     xs, ys = np.linspace(0, 8000, 41), np.linspace(0, 3000, 6)
     x, y = np.meshgrid(xs, ys, indexing="ij")
-    assert plate_mesh(lift(np.c_[x.ravel(), y.ravel()])).holes == ()
+    lines = plate_mesh(lift(np.c_[x.ravel(), y.ravel()]))
+    assert lines.holes == () and lines.hole_like_rings == ()
     # an ordinary grid with one point missing
     uv = grid()
-    assert plate_mesh(lift(np.delete(uv, len(uv) // 2, axis=0))).holes == ()
+    gap = plate_mesh(lift(np.delete(uv, len(uv) // 2, axis=0)))
+    assert gap.holes == () and gap.hole_like_rings == ()
 
 
 def test_plate_mesh_finds_a_small_hole_ringed_densely_but_unevenly():

@@ -10,6 +10,8 @@ import numpy as np
 
 from plate_recon.config import ReconConfig
 from plate_recon.fitting import TrimmedSurfaceFit
+from plate_recon.geometry.triangulation import HOLE_LIKE_RING_SPACING
+from plate_recon.labels import INTERIOR
 
 from .base import Check, check
 from .limits import (
@@ -61,6 +63,10 @@ class FaceEvidence:
         distances: ``(u,)`` signed distance of every distinct point to the face.
         input_index: ``(u,)`` int the input index of each distinct point (for messages).
         spacing: median nearest-neighbour distance of the points.
+        hole_like_rings: rings round an empty region that look like a small hole's rim and
+            that the triangulation did not take for one
+            (:class:`plate_recon.geometry.triangulation.HoleLikeRing`, indices into
+            ``points``).
     """
 
     points: np.ndarray
@@ -72,6 +78,7 @@ class FaceEvidence:
     distances: np.ndarray
     input_index: np.ndarray
     spacing: float
+    hole_like_rings: tuple = ()
 
     @property
     def interior(self) -> np.ndarray:
@@ -306,6 +313,26 @@ def bare_notches(ev: FaceEvidence, angles_deg: np.ndarray) -> Check:
     return check("bare_notches", value, NOTCH_BARE_MAX_WIDTH, ok=ok, message=message, unit="")
 
 
+def hole_like_rings(ev: FaceEvidence) -> Check:
+    """No ring of interior points round an empty region that looks like a small hole's rim
+    (:data:`plate_recon.geometry.triangulation.HOLE_LIKE_RING_SPACING`): where a hole is
+    measured so, its rim points look like ordinary points around a gap and the face spans the
+    hole. The figure is the densest such ring's median gap over the spacing of the points
+    beside it (0: none); a ring the classifier labelled as a hole or an outline does not
+    count."""
+    rings = [r for r in ev.hole_like_rings if np.all(ev.labels[r.loop] == INTERIOR)]
+    if not rings:
+        return check("hole_like_rings", 0.0, HOLE_LIKE_RING_SPACING, ok=True, unit="",
+                     message="no ring of interior points round an empty region")
+    ring = min(rings, key=lambda r: r.density)
+    first = ", ".join(str(int(i)) for i in ev.input_index[np.sort(ring.loop)][:4])
+    message = (f"{len(rings)} ring(s) of interior points round an empty region, the densest "
+               f"{len(ring.loop)} points (input {first}, ...) {ring.density:.2f} spacings "
+               "apart: a small hole's rim? If the plate has a hole there, the face spans it")
+    return check("hole_like_rings", ring.density, HOLE_LIKE_RING_SPACING, ok=False,
+                 message=message, unit="")
+
+
 def rim_loop(ev: FaceEvidence, geometry: tuple | None = None) -> tuple[Check, Check]:
     """One closed rim loop that does not cross itself and takes no step longer than
     ``RIM_MAX_STEP_SPACINGS`` spacings (the spacing of the points' coarser direction where
@@ -400,7 +427,7 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
               edge_sampling(ev, config, courses=courses),
               edge_error(ev, noise, config, deviation=deviation, courses=courses),
               bare_edges(ev, config), *rim_loop(ev, geometry), bare_notches(ev, geometry[1]),
-              *face_shape(ev))
+              hole_like_rings(ev), *face_shape(ev))
     if isinstance(ev.fit, TrimmedSurfaceFit):
         checks = (*checks, hole_rims(ev, noise, config))
     return checks, offenders

@@ -5,7 +5,7 @@ what is left walked as a closed loop (:func:`rim_loop`). Shared by the index
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -563,11 +563,49 @@ HOLE_JITTERED_RING_EVENNESS = 1.25
 HOLE_JITTERED_RING_ROUNDNESS = 0.8
 HOLE_JITTERED_RING_SPACING = 0.75
 HOLE_JITTERED_RING_REVERSE = np.deg2rad(20.0)
+#: A candidate region that no rule takes for a hole but whose ring of at least
+#: HOLE_MIN_POINTS points is even (HOLE_LIKE_RING_EVENNESS), round (HOLE_LIKE_RING_ROUNDNESS),
+#: convex all round (every turn at least HOLE_LIKE_RING_TURN of the mean turn 2 pi / n) and
+#: closer than HOLE_LIKE_RING_SPACING spacings of its neighbours is kept as *hole-like*
+#: (:attr:`PlateMesh.hole_like_rings`): the face check ``hole_like_rings`` puts such a plate to
+#: review. Small cut-outs ringed by 6-8 points at 0.6-0.7 spacings fall between the rules
+#: (dev seeds 4040 outline-holes-009, 8080 -004, 9191 -010 and held-out 11235813
+#: outline-holes-002 and -010: rings 1.29-1.37 medians even, 0.61-0.69 spacings, faces across
+#: the holes 250-353 mm off and ok), while a chance ring as convex and round is ringed at 0.77
+#: spacings or more on the 1,728 dev plates (no chance ring on them, nor on the 288 of seed
+#: 11235813, passes all four limits). Labelling such rings holes would trade a face across a
+#: hole for a hole cut in a plate that has none; the review asks the user instead.
+HOLE_LIKE_RING_EVENNESS = 1.4
+HOLE_LIKE_RING_ROUNDNESS = 0.8
+HOLE_LIKE_RING_SPACING = 0.75
+HOLE_LIKE_RING_TURN = 0.5
+
+
+@dataclass(frozen=True)
+class HoleLikeRing:
+    """A ring of points round an empty region that looks like a hole's rim but that no hole
+    rule takes (:data:`HOLE_LIKE_RING_SPACING`).
+
+    Attributes:
+        loop: ``(h,) int`` its points in loop order (indices into the mesh's points).
+        density: its median gap over the median spacing of the plate points beside it.
+    """
+
+    loop: np.ndarray
+    density: float
 
 
 def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
                    alive: np.ndarray) -> np.ndarray:
-    """Triangles of a peeled triangulation that span a hole of the plate.
+    """Triangles of a peeled triangulation that span a hole of the plate
+    (:func:`hole_search`'s first part)."""
+    return hole_search(uv, tris, nbrs, alive)[0]
+
+
+def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
+                alive: np.ndarray) -> tuple[np.ndarray, tuple[HoleLikeRing, ...]]:
+    """Triangles of a peeled triangulation that span a hole of the plate, and the hole-like
+    rings no rule takes.
 
     A hole (a cut-out measured on its rim) is an empty region inside the plate ringed by its rim
     points; the Delaunay triangles inside it join rim points only, across chords that are long
@@ -588,11 +626,14 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         alive: ``(m,) bool`` the triangles left by the outer peeling (:func:`surface_triangles`).
 
     Returns:
-        ``(m,) bool``, True for the triangles inside a hole.
+        ``(m,) bool``, True for the triangles inside a hole, and the hole-like rings
+        (:class:`HoleLikeRing`, :data:`HOLE_LIKE_RING_SPACING`) of the candidate regions
+        left.
     """
     holes = np.zeros(len(tris), dtype=bool)
     if not alive.any():
-        return holes
+        return holes, ()
+    hole_like: list[HoleLikeRing] = []
     lengths = _edge_lengths(uv, tris)
     spacing = _second_shortest_edge(tris, nbrs, lengths, len(uv))
     ends = np.stack([np.maximum(spacing[tris[:, (j + 1) % 3]], spacing[tris[:, (j + 2) % 3]])
@@ -639,6 +680,8 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
                 or _long_ring(ring) or _regular_ring(ring) or _jittered_ring(ring)):
             holes[comp] = True
             taken[comp] = True
+        elif _hole_like(ring):
+            hole_like.append(HoleLikeRing(ring.loop, ring.density))
     # A small cut-out ringed densely by 6-8 unevenly spread points: chords across it may be no
     # longer than its longest gaps, so it makes no region above. Its inside is the triangles
     # between the ring's points alone, each much closer to its neighbours than the plate's
@@ -652,7 +695,11 @@ def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         if ring is not None and _dense_ring(ring):
             holes[comp] = True
             taken[comp] = True
-    return holes
+    # a ring the second search took, or that another candidate region shares, is no longer
+    # hole-like
+    rings = {tuple(sorted(r.loop.tolist())): r for r in hole_like
+             if not holes[np.any(np.isin(tris, r.loop), axis=1) & alive].any()}
+    return holes, tuple(rings.values())
 
 
 @dataclass(frozen=True)
@@ -666,6 +713,7 @@ class _Ring:
     density: float
     roundness: float
     min_turn: float
+    loop: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int), compare=False)
 
     @property
     def mean_turn(self) -> float:
@@ -705,7 +753,7 @@ def _ring_measures(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, alive: np
     return _Ring(points=len(ring), evenness=float(gaps.max() / np.median(gaps)),
                  density=float(np.median(gaps) / np.median(spacing[beside])),
                  roundness=4.0 * np.pi * abs(signed_area(uv, ring)) / float(gaps.sum()) ** 2,
-                 min_turn=float(np.min(turn)))
+                 min_turn=float(np.min(turn)), loop=ring)
 
 
 def _dense_ring(ring: _Ring) -> bool:
@@ -734,6 +782,13 @@ def _jittered_ring(ring: _Ring) -> bool:
     return ring.within(points=HOLE_JITTERED_RING_POINTS, evenness=HOLE_JITTERED_RING_EVENNESS,
                        roundness=HOLE_JITTERED_RING_ROUNDNESS,
                        density=HOLE_JITTERED_RING_SPACING, reverse=HOLE_JITTERED_RING_REVERSE)
+
+
+def _hole_like(ring: _Ring) -> bool:
+    """A ring as a small cut-out's, that no hole rule takes (:data:`HOLE_LIKE_RING_SPACING`)."""
+    return (ring.within(evenness=HOLE_LIKE_RING_EVENNESS, roundness=HOLE_LIKE_RING_ROUNDNESS,
+                        density=HOLE_LIKE_RING_SPACING)
+            and ring.min_turn >= HOLE_LIKE_RING_TURN * ring.mean_turn)
 
 
 def _regular_ring(ring: _Ring) -> bool:
@@ -848,6 +903,8 @@ class PlateMesh:
         outer: ``(k,) int`` the rim loop of ``surface``, counter-clockwise
             (:func:`rim_loops`).
         holes: one ``(h,) int`` rim loop per hole, clockwise (the plate on its left).
+        hole_like_rings: rings round an empty region that look like a small hole's rim but
+            that no hole rule takes (:class:`HoleLikeRing`; the check ``hole_like_rings``).
     """
 
     uv: np.ndarray
@@ -860,6 +917,7 @@ class PlateMesh:
     surface: np.ndarray
     outer: np.ndarray
     holes: tuple[np.ndarray, ...]
+    hole_like_rings: tuple[HoleLikeRing, ...] = ()
 
 
 def _delaunay(uv: np.ndarray):
@@ -912,9 +970,9 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
                        length_factor=PLATE_LENGTH_FACTOR)
     alive = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
                                  length_factor=PLATE_LENGTH_FACTOR, points=p)
-    hole = hole_triangles(uv, tri.simplices, tri.neighbors, alive)
+    hole, hole_like = hole_search(uv, tri.simplices, tri.neighbors, alive)
     surface = alive & ~hole
     outer, holes = rim_loops(uv, tri.simplices[surface])
     return PlateMesh(uv=uv, simplices=tri.simplices, neighbors=tri.neighbors,
                      coplanar=tri.coplanar, unrolled=unrolled, normal_turn_deg=turn, hole=hole,
-                     surface=surface, outer=outer, holes=holes)
+                     surface=surface, outer=outer, holes=holes, hole_like_rings=hole_like)
