@@ -207,7 +207,7 @@ def topo_boundary(
             break
         corners = again
     # Hole loops are not dent-tested: the mesh's hole regions are convex rings of closely
-    # measured points with no point inside (hole_triangles), and a rim's tight bends (the
+    # measured points with no point inside (hole_search), and a rim's tight bends (the
     # rounded corners of a sea chest) would read as dents into the plate.
     kept_holes = [hole for hole in holes if len(hole) >= 3]
     is_boundary = np.zeros(len(p), dtype=bool)

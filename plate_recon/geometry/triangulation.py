@@ -595,13 +595,6 @@ class HoleLikeRing:
     density: float
 
 
-def hole_triangles(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
-                   alive: np.ndarray) -> np.ndarray:
-    """Triangles of a peeled triangulation that span a hole of the plate
-    (:func:`hole_search`'s first part)."""
-    return hole_search(uv, tris, nbrs, alive)[0]
-
-
 def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
                 alive: np.ndarray) -> tuple[np.ndarray, tuple[HoleLikeRing, ...]]:
     """Triangles of a peeled triangulation that span a hole of the plate, and the hole-like
@@ -895,7 +888,7 @@ class PlateMesh:
             ``Delaunay.coplanar``.
         unrolled: True when ``uv`` is the conformal unrolling.
         normal_turn_deg: spread of the plate's triangle normals (deg) that decided it.
-        hole: ``(m,) bool`` triangles spanning a hole (:func:`hole_triangles`); the steps
+        hole: ``(m,) bool`` triangles spanning a hole (:func:`hole_search`); the steps
             leave them out of the plate however they peel its outer rim.
         surface: ``(m,) bool`` the plate's triangles: peeled with :data:`PLATE_FLAT_DEG`,
             :data:`PLATE_LENGTH_FACTOR`, knees (:func:`open_knees`) and concave corners opened
