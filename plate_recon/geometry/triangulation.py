@@ -699,14 +699,15 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
 class _Ring:
     """A candidate hole's rim: its point count, largest gap over the median gap
     (*evenness*), median gap over the median spacing of the plate points beside it
-    (*density*), ``4 pi area / perimeter^2`` (*roundness*) and smallest turn (rad)."""
+    (*density*), ``4 pi area / perimeter^2`` (*roundness*), smallest turn (rad) and its points
+    in loop order (*loop*, mesh indices)."""
 
     points: int
     evenness: float
     density: float
     roundness: float
     min_turn: float
-    loop: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int), compare=False)
+    loop: np.ndarray = field(compare=False)
 
     @property
     def mean_turn(self) -> float:
