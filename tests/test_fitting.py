@@ -809,23 +809,3 @@ def test_a_face_far_from_noise_free_points_gets_a_larger_net(monkeypatch):
     assert interior_loo(refined).rms() * coons.REFINE_GAIN < interior_loo(kept).rms()
     assert _rms_to(kept, truth) > 5.0
     assert _rms_to(refined, truth) < 1.5
-
-
-def test_the_underfit_noise_is_told_by_the_chain_that_fits_best(monkeypatch):
-    """A plate with a concave edge (independent generator, dev seed 4040, analytic-concave-006;
-    44 interior points, true boundary): a short chain of 7 points bends so sharply that a curve
-    of 4 control points misses it by 6.4 mm, and the pooled boundary noise (3.1 mm) hides the
-    face's misfit (0.09 mm from its noise-free points). The chain its curve follows best tells
-    the noise (0.004 mm), and the refit's larger net is about 7 times truer (measured 0.099 ->
-    0.013 mm RMS)."""
-    import plate_recon.fitting.coons as coons
-    from plate_recon.lab.labelled import fit_labelled
-
-    plate, truth = _bundled_dev_plate("dev_concave_006")
-    refined = fit_labelled(plate)
-    monkeypatch.setattr(coons, "UNDERFIT_MIN_INTERIOR", 10**6)   # always pooled
-    pooled = fit_labelled(plate)
-    assert pooled.n_ctrl == (7, 7) and pooled.rmse > coons.DEFAULT_CONFIG.tau_mm
-    assert min(refined.n_ctrl) > 7
-    assert _rms_to(pooled, truth) > 0.05
-    assert _rms_to(refined, truth) < 0.03

@@ -368,29 +368,11 @@ def _refine_size(fit: SurfaceFit, chains: list[np.ndarray], interior: np.ndarray
 
 
 #: Underfit refinement (:func:`_refine_underfit`): a face further from its points (RMS) than
-#: tau_mm and UNDERFIT_NOISE_FACTOR times the noise of its boundary points (the least that a
-#: chain of at least UNDERFIT_MIN_CHAIN points shows; pooled over the chains where the plate
-#: has fewer than UNDERFIT_MIN_INTERIOR interior points)...
+#: tau_mm and UNDERFIT_NOISE_FACTOR times the noise of its boundary points...
 UNDERFIT_NOISE_FACTOR = 4.0
-UNDERFIT_MIN_CHAIN = 5
-UNDERFIT_MIN_INTERIOR = 10
 #: ...is refitted with UNDERFIT_STEPS more control points per direction, and a refit is taken
 #: when its interior leave-one-out error is REFINE_GAIN below the best so far.
 UNDERFIT_STEPS = (2, 4)
-
-
-def _boundary_noise(chains: list[np.ndarray], *, chain_by_chain: bool) -> float | None:
-    """Noise variance of the boundary points (mm^2 per coordinate; None where it cannot be
-    told) from curves of about half as many control points as each chain has points: pooled
-    over the chains, or (``chain_by_chain``) the least of the chains of at least
-    ``UNDERFIT_MIN_CHAIN`` points."""
-    sizes = [max(DEGREE + 1, (len(c) + 1) // 2) for c in chains]
-    if not chain_by_chain:
-        return _fit_curves(chains, n_ctrl=sizes, fairing=FAIRING_FLOOR_REL)[1]
-    each = [_fit_curves([c], n_ctrl=[m], fairing=FAIRING_FLOOR_REL)[1]
-            for c, m in zip(chains, sizes, strict=True) if len(c) >= UNDERFIT_MIN_CHAIN]
-    each = [v for v in each if v is not None]
-    return min(each) if each else None
 
 
 def _refine_underfit(fit: SurfaceFit, chains: list[np.ndarray], interior: np.ndarray,
@@ -404,30 +386,21 @@ def _refine_underfit(fit: SurfaceFit, chains: list[np.ndarray], interior: np.nda
     :func:`_refine_size` cannot tell, since it compares the error with the noise the same face
     measures. Here the noise is told by curves of about half as many control points as each
     boundary chain has points (as :func:`.curves._fit_curves` measures it where the net
-    leaves no slack), which a net too small for the plate does not touch, chain by chain
-    (:func:`_boundary_noise`): one instrument measured the whole boundary, and the chain its
-    curve follows best tells the noise where a short, sharply bent chain's misfit would swell
-    a pooled figure (dev 4040 analytic-concave-006: 3.1 mm pooled, 0.004 mm from its best
-    chain, the face 0.09 mm from its noise-free points). With fewer than
-    UNDERFIT_MIN_INTERIOR interior points the pooled figure is kept: so few points cannot tell
-    nets apart by their leave-one-out errors (the tests' sparse bilge plate, 8 interior
-    points, went 1.7 -> 3.8 mm RMS chain by chain). The larger nets compete by their interior
-    leave-one-out error.
+    leaves no slack), which a net too small for the plate does not touch; the larger nets
+    compete by their interior leave-one-out error.
 
-    Measured on the six independent dev seeds (1,368 four-cornered plates, true boundary),
-    against no refinement: pooled noise only, 12 nets changed, 7 faces truer by more than
-    10 % (hard-sparse-curved 5.8-7.7 -> 1.1-1.3 mm RMS), 4 less true (at most 0.74 -> 1.57
-    mm), faces more than 2 mm off 95 -> 91; chain by chain (as now) 39 more nets changed
-    against that, 33 faces truer (analytic-concave 0.099 -> 0.013 mm, hull-bow-twisted 0.346
-    -> 0.077 mm), 2 less true (0.82 -> 0.94, 0.013 -> 0.019 mm), faces more than 2 mm off
-    91 -> 89, hull plates within 1.25 x make_surface + 0.1 mm 94.2 -> 96.4 %; with 0.3 or
-    1 mm noise added 2-5 nets changed and no median or count. Taking the refit closest to its
-    points instead of the best-predicting one changed 39 nets (pooled): 19 faces truer, 13
-    less true (hard-sparse-hull 0.28 -> 1.56 mm, 2.1 -> 7.4 mm).
+    Measured on the six independent dev seeds (1,368 four-cornered plates, true boundary):
+    noise-free, 12 nets changed, 7 faces truer by more than 10 % (hard-sparse-curved 5.8-7.7
+    -> 1.1-1.3 mm RMS, hard-sparse-uneven 4.5 -> 0.6 mm), 4 less true (0.26 -> 0.46 up to
+    0.74 -> 1.57 mm), faces more than 2 mm off 95 -> 91; with 1 mm noise added 4 nets changed
+    (174 -> 173 faces more than 2 mm off). Taking the refit closest to its points instead
+    changed 39 nets: 19 faces truer, 13 less true (hard-sparse-hull 0.28 -> 1.56 mm,
+    2.1 -> 7.4 mm), the hard-sparse-hull median 1.10 -> 1.22 mm.
     """
     if not interior.shape[0] or fit.rmse <= config.tau_mm:
         return fit
-    sigma2 = _boundary_noise(chains, chain_by_chain=interior.shape[0] >= UNDERFIT_MIN_INTERIOR)
+    sigma2 = _fit_curves(chains, n_ctrl=[max(DEGREE + 1, (len(c) + 1) // 2) for c in chains],
+                         fairing=FAIRING_FLOOR_REL)[1]
     if sigma2 is None or fit.rmse <= UNDERFIT_NOISE_FACTOR * float(np.sqrt(sigma2)):
         return fit
     best, best_error = fit, interior_loo(fit).rms()
