@@ -15,7 +15,7 @@ from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import FitError
 from plate_recon.geometry.bspline import DEGREE, clamped_uniform_knots, greville_abscissae
 
-from .curves import _fit_curves, chord_length_params
+from .curves import _fit_curves, _rim_noise_variance, chord_length_params
 from .fairing import (
     FAIRING_FLOOR_REL,
     _check_criterion,
@@ -385,8 +385,8 @@ def _refine_underfit(fit: SurfaceFit, chains: list[np.ndarray], interior: np.nda
     fairing criterion then reads the misfit as noise and stiffens the face further, and
     :func:`_refine_size` cannot tell, since it compares the error with the noise the same face
     measures. Here the noise is told by curves of about half as many control points as each
-    boundary chain has points (as :func:`.curves._fit_curves` measures it where the net
-    leaves no slack), which a net too small for the plate does not touch; the larger nets
+    boundary chain has points (:func:`.curves._rim_noise_variance`, as the trimmed path
+    measures its rim), which a net too small for the plate does not touch; the larger nets
     compete by their interior leave-one-out error.
 
     Measured on the six independent dev seeds (1,368 four-cornered plates, true boundary):
@@ -399,8 +399,7 @@ def _refine_underfit(fit: SurfaceFit, chains: list[np.ndarray], interior: np.nda
     """
     if not interior.shape[0] or fit.rmse <= config.tau_mm:
         return fit
-    sigma2 = _fit_curves(chains, n_ctrl=[max(DEGREE + 1, (len(c) + 1) // 2) for c in chains],
-                         fairing=FAIRING_FLOOR_REL)[1]
+    sigma2 = _rim_noise_variance(chains)
     if sigma2 is None or fit.rmse <= UNDERFIT_NOISE_FACTOR * float(np.sqrt(sigma2)):
         return fit
     best, best_error = fit, interior_loo(fit).rms()

@@ -212,3 +212,14 @@ def _fit_curves(chains: Sequence[np.ndarray], *, n_ctrl: Sequence[int],
     curves = [_curve_from(pts, t, knots, pb, fairing) for pts, t, knots, pb in prepared]
     lams = [0.0 if pb is None else float(fairing) * pb.scale for *_, pb in prepared]
     return curves, sigma2, lams
+
+
+def _rim_noise_variance(chains: Sequence[np.ndarray]) -> float | None:
+    """Noise variance (mm^2 per coordinate; None where it cannot be told) of ordered rim
+    chains ``(k_i, 3)``, from curves of about half as many control points as each chain has
+    points at the floor weight: slack enough to leave the noise in the residuals, where a
+    net-sized curve may interpolate its points (as :func:`_fit_curves` measures it where the
+    net leaves no slack)."""
+    small = [max(DEGREE + 1, (len(c) + 1) // 2) for c in chains]
+    return _fit_curves(chains, n_ctrl=small, fairing=FAIRING_FLOOR_REL)[1]
+

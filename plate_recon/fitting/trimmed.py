@@ -63,7 +63,7 @@ from plate_recon.geometry.polygons import (
 )
 
 from .coons import _prepare_chains
-from .curves import _fit_curves
+from .curves import _rim_noise_variance
 from .fairing import (
     FAIRING_FLOOR_REL,
     _check_relative,
@@ -548,8 +548,7 @@ def _prepare_plate(chains_xyz, holes_xyz, interior) -> _Plate:
     area = abs(signed_area(flat[outer_idx])) - sum(abs(signed_area(flat[h])) for h in hole_idx)
     # The rim's noise as the four-sided path measures it where GCV cannot decide
     # (curves._fit_curves): 3-D curves of about half as many control points as points.
-    small = [max(DEGREE + 1, (len(c) + 1) // 2) for c in chains]
-    sigma2 = _fit_curves(chains, n_ctrl=small, fairing=FAIRING_FLOOR_REL)[1]
+    sigma2 = _rim_noise_variance(chains)
     return _Plate(chains=chains, points=pts, n_outline=n_out, hole_index=hole_idx,
                   n_interior=len(inner), uv0=(flat - lo) / (hi - lo),
                   lengths=(float(hi[0] - lo[0]), float(hi[1] - lo[1])),
