@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
+from itertools import takewhile
 
 import numpy as np
 import scipy.linalg
@@ -354,16 +355,24 @@ def _refine_size(fit: SurfaceFit, chains: list[np.ndarray], interior: np.ndarray
     best_error = loo.rms()
     if loo.noise is None or best_error <= max(config.tau_mm, REFINE_NOISE_FACTOR * loo.noise):
         return fit
-    best = fit
     top = max(fit.n_ctrl)
-    for step in REFINE_STEPS:
-        m = min(top + step, config.max_ctrl)
-        if m <= top:
-            break
-        trial = _fit_fixed_size(chains, interior, pts, n_boundary, uv_boundary, m, m, config)
-        error = interior_loo(trial).rms()
-        if error * REFINE_GAIN < best_error:
-            best, best_error = trial, error
+    grown = takewhile(lambda m: m > top, (min(top + step, config.max_ctrl) for step in REFINE_STEPS))
+    return _best_by_loo(fit, best_error, [(m, m) for m in grown], chains, interior, pts,
+                        n_boundary, uv_boundary, config)
+
+
+def _best_by_loo(fit: SurfaceFit, error: float, sizes: Sequence[tuple[int, int]],
+                 chains: list[np.ndarray], interior: np.ndarray, pts: np.ndarray,
+                 n_boundary: int, uv_boundary: np.ndarray, config: ReconConfig) -> SurfaceFit:
+    """``fit`` (interior leave-one-out error ``error`` mm) or a refit at one of ``sizes``
+    (``(nu, nv)``, tried in order), whichever predicts its interior points best; a refit is
+    taken only where its error is ``REFINE_GAIN`` times below the best so far."""
+    best = fit
+    for nu, nv in sizes:
+        trial = _fit_fixed_size(chains, interior, pts, n_boundary, uv_boundary, nu, nv, config)
+        trial_error = interior_loo(trial).rms()
+        if trial_error * REFINE_GAIN < error:
+            best, error = trial, trial_error
     return best
 
 
@@ -402,15 +411,11 @@ def _refine_underfit(fit: SurfaceFit, chains: list[np.ndarray], interior: np.nda
     sigma2 = _rim_noise_variance(chains)
     if sigma2 is None or fit.rmse <= UNDERFIT_NOISE_FACTOR * float(np.sqrt(sigma2)):
         return fit
-    best, best_error = fit, interior_loo(fit).rms()
     nu, nv = fit.n_ctrl
-    for step in UNDERFIT_STEPS:
-        mu, mv = min(nu + step, config.max_ctrl), min(nv + step, config.max_ctrl)
-        trial = _fit_fixed_size(chains, interior, pts, n_boundary, uv_boundary, mu, mv, config)
-        error = interior_loo(trial).rms()
-        if error * REFINE_GAIN < best_error:
-            best, best_error = trial, error
-    return best
+    sizes = [(min(nu + step, config.max_ctrl), min(nv + step, config.max_ctrl))
+             for step in UNDERFIT_STEPS]
+    return _best_by_loo(fit, interior_loo(fit).rms(), sizes, chains, interior, pts, n_boundary,
+                        uv_boundary, config)
 
 
 def fit_coons_surface(chains_xyz: Sequence[np.ndarray], interior: np.ndarray, *,
