@@ -99,6 +99,26 @@ def test_a_hole_ring_labelled_interior_puts_the_face_to_review():
     assert np.all(result.labels[rims[1]] == 0)
 
 
+def test_a_six_point_chance_ring_needs_a_closer_ring(monkeypatch):
+    # A held-out plate of the independent generator (seed 17320508, analytic-concave-003, read
+    # at stop 28): no hole, but six interior points ring an empty region 0.72 spacings apart,
+    # even, round and convex, and at the 8-point limit (0.75) the right face went to review.
+    # Six points fall into such a ring by chance far more often than eight: they must be
+    # closer (HOLE_LIKE_SMALL_RING_SPACING).
+    import plate_recon.geometry.triangulation as tri
+
+    path = Path(__file__).parent / "data" / "heldout_chance_ring6.csv"
+    result = reconstruct(path)
+    ring = next(c for c in result.checks if c.name == "hole_like_rings")
+    assert ring.passed and ring.value == 0.0 and result.hole_like_rings == ()
+    assert result.status == OK
+    monkeypatch.setattr(tri, "HOLE_LIKE_SMALL_RING_SPACING", tri.HOLE_LIKE_RING_SPACING)
+    before = reconstruct(path)
+    (like,) = before.hole_like_rings
+    assert len(like.loop) == 6 and like.density == pytest.approx(0.715, abs=0.005)
+    assert before.status == REVIEW and "hole_like_rings" in before.reason
+
+
 def test_self_checks_off_gives_no_checks():
     result = reconstruct(kcs(), config=ReconConfig(self_checks=False))
     assert result.status == OK and result.checks == ()

@@ -10,7 +10,7 @@ import numpy as np
 
 from plate_recon.config import ReconConfig
 from plate_recon.fitting import TrimmedSurfaceFit
-from plate_recon.geometry.triangulation import HOLE_LIKE_RING_SPACING
+from plate_recon.geometry.triangulation import HOLE_LIKE_RING_SPACING, hole_like_spacing
 from plate_recon.labels import INTERIOR
 
 from .base import Check, check
@@ -315,7 +315,7 @@ def bare_notches(ev: FaceEvidence, angles_deg: np.ndarray) -> Check:
 
 def hole_like_rings(ev: FaceEvidence) -> Check:
     """No ring of interior points round an empty region that looks like a small hole's rim
-    (:data:`plate_recon.geometry.triangulation.HOLE_LIKE_RING_SPACING`): where a hole is
+    (:func:`plate_recon.geometry.triangulation.hole_like_spacing`): where a hole is
     measured so, its rim points look like ordinary points around a gap and the face spans the
     hole. The figure is the densest such ring's median gap over the spacing of the points
     beside it (0: none); a ring the classifier labelled as a hole or an outline does not
@@ -329,7 +329,7 @@ def hole_like_rings(ev: FaceEvidence) -> Check:
     message = (f"{len(rings)} ring(s) of interior points round an empty region, the densest "
                f"{len(ring.loop)} points (input {first}, ...) {ring.density:.2f} spacings "
                "apart: a small hole's rim? If the plate has a hole there, the face spans it")
-    return check("hole_like_rings", ring.density, HOLE_LIKE_RING_SPACING, ok=False,
+    return check("hole_like_rings", ring.density, hole_like_spacing(len(ring.loop)), ok=False,
                  message=message, unit="")
 
 
