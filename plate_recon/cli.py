@@ -31,6 +31,21 @@ def _columns(text: str) -> tuple[int, int, int]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
+def _at_least(minimum: int):
+    """An ``int`` argument of at least ``minimum``; another value is a usage error (exit
+    status 2, not a failed plate)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            raise argparse.ArgumentTypeError(
+                f"expected a whole number of at least {minimum}, got {text!r}")
+        return value
+    return parse
+
+
 def _point(text: str) -> tuple[float, float, float]:
     """``--normal-towards``: ``X,Y,Z`` in mm; a bad value is a usage error (exit status 2)."""
     try:
@@ -54,8 +69,11 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    help="corners: shape (where the outline turns, convex or concave, as many as it "
                         "has), lowest-index (the paper's four), turning (four of largest |I - 0.5|) "
                         "(default: %(default)s)")
-    p.add_argument("--corners", type=int, default=None, metavar="N",
+    p.add_argument("--corners", type=_at_least(3), default=None, metavar="N",
                    help="the outline has N corners (default: as many as it turns at)")
+    p.add_argument("--holes", type=_at_least(0), default=None, metavar="N",
+                   help="the plate has N holes: the N rings of points round an empty region "
+                        "most like a hole's rim are holes (default: those the hole rules find)")
     p.add_argument("--seed", type=int, default=0, help="seed of the boundary tour")
     p.add_argument("--columns", default=None, metavar="X,Y,Z", type=_columns,
                    help="which columns of a text point file are x, y, z (from 1): 2,3,4 or "
@@ -260,6 +278,7 @@ def _config(args: argparse.Namespace):
     for attr, name in (("tau", "tau_mm"), ("control_points", "n_ctrl"),
                        ("fit_tolerance", "fit_tolerance_mm"), ("fairing", "fairing_weight"),
                        ("max_rmse", "max_rmse_mm"), ("corners", "n_corners"),
+                       ("holes", "n_holes"),
                        ("outline", "outline"), ("check_rms", "check_rms_mm"),
                        ("check_max", "check_max_mm"), ("normal_towards", "normal_towards"),
                        ("sizing", "sizing"), ("fairing_criterion", "fairing_criterion")):

@@ -51,6 +51,11 @@ class ReconConfig:
             batch jobs.
         n_corners: corners of the outline; None = as many as the outline turns at (three or
             more; four on an ordinary plate), see :func:`plate_recon.geometry.loops.pick_corners`.
+        n_holes: holes of the plate, as the user counts them (a sea chest the self-checks
+            call a hole-like ring, or a ring taken for a hole that is none); None = those the
+            hole rules find. With N the N rings round an empty region that look most like a
+            hole's rim are holes, the rules' own first
+            (:func:`plate_recon.geometry.triangulation.counted_holes`).
         outline: the face's shape: ``"coons"`` (the paper's four-sided Coons-based face; needs
             four corners and no hole), ``"trimmed"`` (one surface over the plate trimmed by its
             outline and holes), or ``"auto"`` (Coons for four corners and no hole, else
@@ -93,6 +98,7 @@ class ReconConfig:
     joint_boundary: bool = True
     max_rmse_mm: float | None = None
     n_corners: int | None = None
+    n_holes: int | None = None
     outline: str = "auto"
     normal_towards: tuple[float, float, float] | None = None
 
@@ -107,6 +113,8 @@ class ReconConfig:
             raise ValueError(f"outline must be one of {', '.join(OUTLINES)}, got {self.outline!r}")
         if self.n_corners is not None and self.n_corners < 3:
             raise ValueError(f"n_corners must be at least 3, got {self.n_corners}")
+        if self.n_holes is not None and self.n_holes < 0:
+            raise ValueError(f"n_holes must be 0 or more, got {self.n_holes}")
         if self.normal_towards is not None and (
                 len(self.normal_towards) != 3
                 or not all(math.isfinite(float(c)) for c in self.normal_towards)):

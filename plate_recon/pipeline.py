@@ -14,7 +14,7 @@ import numpy as np
 
 from .config import DEFAULT_CONFIG, DEFAULT_CORNER_RULE, DEFAULT_METHOD, ReconConfig
 from .dedup import Dedup, point_spacing, remove_duplicates
-from .errors import FitError, InputError
+from .errors import ClassificationError, FitError, InputError
 from .geometry.frames import plate_frame
 from .io import PointCloud, as_point_array, read_points
 from .labels import BOUNDARY, CORNER, HOLE, INTERIOR, label_names
@@ -366,7 +366,6 @@ def classify(
         InputError, ClassificationError, OrderingError.
     """
     from .classifiers import classify_boundary
-    from .geometry.triangulation import plate_mesh
     from .index import topological_index
 
     timer = _Timer()
@@ -384,7 +383,7 @@ def classify(
         local = dedup.points - origin
     with timer.step("index"):
         # one triangulation of the plate for the index, the classifier and the ordering
-        mesh = plate_mesh(local)
+        mesh = _plate_mesh(local, source, config)
         index_u = topological_index(local, config=config, mesh=mesh)
     with timer.step("classify"):
         boundary_u = np.asarray(
@@ -417,6 +416,19 @@ def classify(
     )
 
 
+def _plate_mesh(local: np.ndarray, source: str | None, config: ReconConfig):
+    """The plate's triangulation (:func:`plate_recon.geometry.triangulation.plate_mesh`) with
+    the holes the user counts (``config.n_holes``); its ClassificationError names the file."""
+    from .geometry.triangulation import plate_mesh
+
+    try:
+        return plate_mesh(local, n_holes=config.n_holes)
+    except ClassificationError as exc:
+        if source is None:
+            raise
+        raise ClassificationError(f"{source}: {exc}") from exc
+
+
 def _labels_u(n: int, chains_u: BoundaryChains) -> np.ndarray:
     """``(n,) int8`` labels of the distinct points from their ordered boundary."""
     labels_u = np.full(n, INTERIOR, dtype=np.int8)
@@ -442,12 +454,11 @@ def _with_boundary(cls: Classification, boundary_u: np.ndarray, corner_rule: str
     """``cls`` re-ordered with another boundary (distinct-point mask ``boundary_u``)."""
     from dataclasses import replace
 
-    from .geometry.triangulation import plate_mesh
-
     local = cls.dedup.points - cls.origin
     index_u = cls.index[cls.dedup.kept]
     chains_u = boundary_chains(local, index_u, boundary_u, seed=cls.config.seed,
-                               corner_rule=corner_rule, mesh=plate_mesh(local),
+                               corner_rule=corner_rule,
+                               mesh=_plate_mesh(local, cls.source, cls.config),
                                n_corners=cls.config.n_corners)
     kept = cls.dedup.kept
     return replace(cls, labels=_labels_u(len(local), chains_u)[cls.dedup.inverse],

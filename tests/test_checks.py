@@ -27,9 +27,10 @@ from plate_recon.checks.measures import (
 )
 from plate_recon.cli import EXIT_ERROR, EXIT_OK, EXIT_REVIEW, main
 from plate_recon.config import ReconConfig
-from plate_recon.errors import CheckError
+from plate_recon.errors import CheckError, ClassificationError
 from plate_recon.fitting import surface_distances
 from plate_recon.io import read_points
+from plate_recon.labels import HOLE
 from plate_recon.pipeline import _evidence, reconstruct
 
 SAMPLE = Path(__file__).resolve().parent / "data" / "kcs_bilge_plate.csv"
@@ -97,6 +98,25 @@ def test_a_hole_ring_labelled_interior_puts_the_face_to_review():
     kept = result.dedup.kept
     assert sorted(kept[like.loop].tolist()) == rims[1]
     assert np.all(result.labels[rims[1]] == 0)
+
+
+def test_the_user_can_say_how_many_holes_the_plate_has(tmp_path):
+    # The plate above: told it has two holes, the hole-like ring is the second hole's rim, the
+    # face is trimmed by both and ok; told it has none, both are covered, by the user's word.
+    path = Path(__file__).parent / "data" / "dev_holes_missed_ring.csv"
+    rims = sorted(sorted(int(i) for i in h.split(","))
+                  for h in read_points(path).meta["holes"].split(";"))
+    two = reconstruct(path, config=ReconConfig(n_holes=2))
+    assert sorted(sorted(h.tolist()) for h in two.holes) == rims
+    assert two.status == OK and two.hole_like_rings == () and two.trimmed
+    assert np.all(two.labels[np.concatenate([np.array(r) for r in rims])] == HOLE)
+    from plate_recon.fitting.occ_trimmed import wire_counts
+
+    assert wire_counts(two.occ_face()) == (1, 2)
+    none = reconstruct(path, config=ReconConfig(n_holes=0))
+    assert none.holes == () and none.hole_like_rings == () and not none.trimmed
+    with pytest.raises(ClassificationError, match=f"{path}: the plate is said to have 3 hole"):
+        reconstruct(path, config=ReconConfig(n_holes=3))
 
 
 def test_a_six_point_chance_ring_needs_a_closer_ring(monkeypatch):

@@ -106,3 +106,19 @@ def test_sizing_and_fairing_criterion_options_reach_the_config():
     assert (default.sizing, default.fairing_criterion) == (ReconConfig().sizing, "hybrid")
     with pytest.raises(SystemExit):
         build_parser().parse_args(["reconstruct", "p.csv", "-o", "p.step", "--sizing", "eq5"])
+
+
+@pytest.mark.parametrize(("option", "value"), [("--corners", "2"), ("--holes", "-1"),
+                                               ("--holes", "two")])
+def test_a_bad_count_is_a_usage_error(option, value, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["reconstruct", "p.csv", "-o", "p.step", option, value])
+    assert exc.value.code == 2
+    assert f"argument {option}: expected a whole number" in capsys.readouterr().err
+
+
+def test_holes_option_reaches_the_config():
+    from plate_recon.cli import _config, build_parser
+
+    args = build_parser().parse_args(["batch", "plates", "-o", "out", "--holes", "1"])
+    assert _config(args).n_holes == 1

@@ -72,6 +72,32 @@ def test_plate_mesh_finds_measured_holes(n_holes):
     assert len(mesh.outer) == 2 * (14 + 6) - 4  # the 14 x 6 grid's rim
 
 
+def test_counted_holes_take_the_rules_holes_first_then_the_hole_like_rings():
+    from plate_recon.errors import ClassificationError
+    from plate_recon.geometry.triangulation import HoleLikeRing, counted_holes
+
+    def ring(density, first):
+        return HoleLikeRing(np.arange(first, first + 6), density, np.array([first]))
+
+    found = (ring(0.5, 0), ring(0.3, 10))
+    like = (ring(0.7, 20), ring(0.6, 30))
+    for n, firsts in [(0, []), (1, [10]), (2, [10, 0]), (3, [10, 0, 30]), (4, [10, 0, 30, 20])]:
+        holes, left = counted_holes(found, like, n)
+        assert [int(h.loop[0]) for h in holes] == firsts and left == ()
+    with pytest.raises(ClassificationError, match="said to have 5 hole.*only 4 ring"):
+        counted_holes(found, like, 5)
+
+
+@pytest.mark.parametrize("n_holes", [0, 1, 2])
+def test_plate_mesh_takes_as_many_holes_as_it_is_told(n_holes):
+    # the grid with two measured holes: told fewer, the rest of the plate is whole
+    holes = ((2200.0, 1500.0, 450.0), (5800.0, 1400.0, 600.0))
+    uv, _ = holed_grid(holes)
+    mesh = plate_mesh(lift(uv), n_holes=n_holes)
+    assert len(mesh.holes) == n_holes and mesh.hole_like_rings == ()
+    assert int(mesh.hole.sum()) == 0 if n_holes == 0 else mesh.hole.any()
+
+
 def test_plate_mesh_sees_no_hole_between_measuring_lines_or_in_a_gap():
     # line-by-line measuring: points 3x closer along the lines than across them
     xs, ys = np.linspace(0, 8000, 41), np.linspace(0, 3000, 6)

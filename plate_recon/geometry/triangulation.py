@@ -591,22 +591,25 @@ HOLE_LIKE_SMALL_RING_SPACING = 0.64
 
 @dataclass(frozen=True)
 class HoleLikeRing:
-    """A ring of points round an empty region that looks like a hole's rim but that no hole
-    rule takes (:data:`HOLE_LIKE_RING_SPACING`).
+    """A ring of points round an empty region: a hole's rim, or one that looks like a hole's
+    rim but that no hole rule takes (:data:`HOLE_LIKE_RING_SPACING`).
 
     Attributes:
         loop: ``(h,) int`` its points in loop order (indices into the mesh's points).
         density: its median gap over the median spacing of the plate points beside it.
+        triangles: ``(t,) int`` the Delaunay triangles inside the ring (indices into the
+            mesh's ``simplices``): what a hole there leaves out of the plate.
     """
 
     loop: np.ndarray
     density: float
+    triangles: np.ndarray
 
 
-def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
-                alive: np.ndarray) -> tuple[np.ndarray, tuple[HoleLikeRing, ...]]:
-    """Triangles of a peeled triangulation that span a hole of the plate, and the hole-like
-    rings no rule takes.
+def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray
+                ) -> tuple[tuple[HoleLikeRing, ...], tuple[HoleLikeRing, ...]]:
+    """The holes of a peeled triangulation (the rings round them and the triangles that span
+    them), and the hole-like rings no rule takes.
 
     A hole (a cut-out measured on its rim) is an empty region inside the plate ringed by its rim
     points; the Delaunay triangles inside it join rim points only, across chords that are long
@@ -627,13 +630,13 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         alive: ``(m,) bool`` the triangles left by the outer peeling (:func:`surface_triangles`).
 
     Returns:
-        ``(m,) bool``, True for the triangles inside a hole, and the hole-like rings
-        (:class:`HoleLikeRing`, :data:`HOLE_LIKE_RING_SPACING`) of the candidate regions
-        left.
+        ``(holes, hole_like)``: the rings (:class:`HoleLikeRing`) the hole rules take, and
+        the hole-like rings (:data:`HOLE_LIKE_RING_SPACING`) of the candidate regions left.
     """
     holes = np.zeros(len(tris), dtype=bool)
     if not alive.any():
-        return holes, ()
+        return (), ()
+    found: list[HoleLikeRing] = []
     hole_like: list[HoleLikeRing] = []
     lengths = _edge_lengths(uv, tris)
     spacing = _second_shortest_edge(tris, nbrs, lengths, len(uv))
@@ -681,8 +684,9 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
                 or _long_ring(ring) or _regular_ring(ring) or _jittered_ring(ring)):
             holes[comp] = True
             taken[comp] = True
+            found.append(HoleLikeRing(ring.loop, ring.density, comp))
         elif _hole_like(ring):
-            hole_like.append(HoleLikeRing(ring.loop, ring.density))
+            hole_like.append(HoleLikeRing(ring.loop, ring.density, comp))
     # A small cut-out ringed densely by 6-8 unevenly spread points: chords across it may be no
     # longer than its longest gaps, so it makes no region above. Its inside is the triangles
     # between the ring's points alone, each much closer to its neighbours than the plate's
@@ -696,11 +700,34 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray,
         if ring is not None and _dense_ring(ring):
             holes[comp] = True
             taken[comp] = True
+            found.append(HoleLikeRing(ring.loop, ring.density, comp))
     # a ring the second search took, or that another candidate region shares, is no longer
     # hole-like
     rings = {tuple(sorted(r.loop.tolist())): r for r in hole_like
              if not holes[np.any(np.isin(tris, r.loop), axis=1) & alive].any()}
-    return holes, tuple(rings.values())
+    return tuple(found), tuple(rings.values())
+
+
+def counted_holes(holes: tuple[HoleLikeRing, ...], hole_like: tuple[HoleLikeRing, ...],
+                  n_holes: int) -> tuple[tuple[HoleLikeRing, ...], tuple[HoleLikeRing, ...]]:
+    """The ``n_holes`` holes a user says the plate has, from what :func:`hole_search` found:
+    the rings the hole rules take first, then the hole-like rings, each the closest-ringed
+    (lowest ``density``) first. Returns ``(holes, ())``: the holes, and no hole-like ring
+    (the user has said how many holes there are: a ring beyond them is none, nor is a found
+    hole beyond ``n_holes``).
+
+    Raises:
+        ClassificationError: fewer rings than ``n_holes`` round an empty region.
+    """
+    from plate_recon.errors import ClassificationError
+
+    ranked = sorted(holes, key=lambda r: r.density) + sorted(hole_like, key=lambda r: r.density)
+    if len(ranked) < n_holes:
+        raise ClassificationError(
+            f"the plate is said to have {n_holes} hole(s), but only {len(ranked)} ring(s) of "
+            "points round an empty region could be a hole's rim: measure each hole's rim "
+            "more closely than the plate (0.6 spacings or less), or give fewer holes")
+    return tuple(ranked[:n_holes]), ()
 
 
 @dataclass(frozen=True)
@@ -943,7 +970,8 @@ def _delaunay(uv: np.ndarray):
         raise InputError(f"points cannot be triangulated: {exc}") from exc
 
 
-def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
+def plate_mesh(points: np.ndarray, *, unroll: bool = True, n_holes: int | None = None
+               ) -> PlateMesh:
     """Plane picture and Delaunay triangulation of a plate (:class:`PlateMesh`).
 
     The points are projected on their principal plane and triangulated; the triangles outside
@@ -954,6 +982,11 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
 
     Args:
         points: ``(n, 3)`` float mm, duplicates removed, not collinear.
+        n_holes: the plate's holes as the user counts them (:func:`counted_holes`); None =
+            those the hole rules find (:func:`hole_search`).
+
+    Raises:
+        ClassificationError: fewer rings round an empty region than ``n_holes``.
     """
     from .flatten import FLAT_TURN_DEG, lscm_uv, normal_turn_deg, pca_uv
     from .frames import principal_frame
@@ -981,7 +1014,12 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True) -> PlateMesh:
                        length_factor=PLATE_LENGTH_FACTOR)
     alive = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
                                  length_factor=PLATE_LENGTH_FACTOR, points=p)
-    hole, hole_like = hole_search(uv, tri.simplices, tri.neighbors, alive)
+    rings, hole_like = hole_search(uv, tri.simplices, tri.neighbors, alive)
+    if n_holes is not None:
+        rings, hole_like = counted_holes(rings, hole_like, n_holes)
+    hole = np.zeros(len(tri.simplices), dtype=bool)
+    for ring in rings:
+        hole[ring.triangles] = True
     surface = alive & ~hole
     outer, holes = rim_loops(uv, tri.simplices[surface])
     return PlateMesh(uv=uv, simplices=tri.simplices, neighbors=tri.neighbors,
