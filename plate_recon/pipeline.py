@@ -24,7 +24,7 @@ from .threads import single_blas_thread
 if TYPE_CHECKING:
     from .checks import Check
     from .fitting import SurfaceFit
-    from .geometry.triangulation import HoleLikeRing
+    from .geometry.triangulation import EmptyRing
 
 #: Fewest distinct points a plate can be fitted with: four corners, at least one more point on
 #: each edge and one inside (a 3 x 3 sampling).
@@ -76,7 +76,7 @@ class Classification:
         checks: the self-checks passed so far (the cloud is one plate; docs/statuses.md).
         hole_like_rings: rings of points round an empty region that look like a small hole's
             rim but that the triangulation's hole rules do not take, in unique-point indices
-            as ``ordering`` (:class:`plate_recon.geometry.triangulation.HoleLikeRing`; the
+            as ``ordering`` (:class:`plate_recon.geometry.triangulation.EmptyRing`; the
             face check ``hole_like_rings``).
     """
 
@@ -95,7 +95,7 @@ class Classification:
     config: ReconConfig = DEFAULT_CONFIG
     timings_s: dict[str, float] = field(default_factory=dict)
     checks: tuple[Check, ...] = ()
-    hole_like_rings: tuple[HoleLikeRing, ...] = ()
+    hole_like_rings: tuple[EmptyRing, ...] = ()
 
     @property
     def is_boundary(self) -> np.ndarray:

@@ -74,16 +74,15 @@ def test_plate_mesh_finds_measured_holes(n_holes):
 
 def test_counted_holes_take_the_rules_holes_first_then_the_hole_like_rings():
     from plate_recon.errors import ClassificationError
-    from plate_recon.geometry.triangulation import HoleLikeRing, counted_holes
+    from plate_recon.geometry.triangulation import EmptyRing, counted_holes
 
     def ring(density, first):
-        return HoleLikeRing(np.arange(first, first + 6), density, np.array([first]))
+        return EmptyRing(np.arange(first, first + 6), density, np.array([first]))
 
     found = (ring(0.5, 0), ring(0.3, 10))
     like = (ring(0.7, 20), ring(0.6, 30))
     for n, firsts in [(0, []), (1, [10]), (2, [10, 0]), (3, [10, 0, 30]), (4, [10, 0, 30, 20])]:
-        holes, left = counted_holes(found, like, n)
-        assert [int(h.loop[0]) for h in holes] == firsts and left == ()
+        assert [int(h.loop[0]) for h in counted_holes(found, like, n)] == firsts
     with pytest.raises(ClassificationError, match="said to have 5 hole.*only 4 ring"):
         counted_holes(found, like, 5)
 

@@ -65,7 +65,7 @@ class FaceEvidence:
         spacing: median nearest-neighbour distance of the points.
         hole_like_rings: rings round an empty region that look like a small hole's rim and
             that the triangulation did not take for one
-            (:class:`plate_recon.geometry.triangulation.HoleLikeRing`, indices into
+            (:class:`plate_recon.geometry.triangulation.EmptyRing`, indices into
             ``points``).
     """
 

@@ -590,9 +590,10 @@ HOLE_LIKE_SMALL_RING_SPACING = 0.64
 
 
 @dataclass(frozen=True)
-class HoleLikeRing:
-    """A ring of points round an empty region: a hole's rim, or one that looks like a hole's
-    rim but that no hole rule takes (:data:`HOLE_LIKE_RING_SPACING`).
+class EmptyRing:
+    """A ring of points round an empty region inside the plate: a hole's rim
+    (:func:`hole_search`), or one that looks like a hole's rim but that no hole rule takes
+    (*hole-like*, :data:`HOLE_LIKE_RING_SPACING`).
 
     Attributes:
         loop: ``(h,) int`` its points in loop order (indices into the mesh's points).
@@ -607,7 +608,7 @@ class HoleLikeRing:
 
 
 def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray
-                ) -> tuple[tuple[HoleLikeRing, ...], tuple[HoleLikeRing, ...]]:
+                ) -> tuple[tuple[EmptyRing, ...], tuple[EmptyRing, ...]]:
     """The holes of a peeled triangulation (the rings round them and the triangles that span
     them), and the hole-like rings no rule takes.
 
@@ -630,14 +631,14 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
         alive: ``(m,) bool`` the triangles left by the outer peeling (:func:`surface_triangles`).
 
     Returns:
-        ``(holes, hole_like)``: the rings (:class:`HoleLikeRing`) the hole rules take, and
+        ``(holes, hole_like)``: the rings (:class:`EmptyRing`) the hole rules take, and
         the hole-like rings (:data:`HOLE_LIKE_RING_SPACING`) of the candidate regions left.
     """
     holes = np.zeros(len(tris), dtype=bool)
     if not alive.any():
         return (), ()
-    found: list[HoleLikeRing] = []
-    hole_like: list[HoleLikeRing] = []
+    found: list[EmptyRing] = []
+    hole_like: list[EmptyRing] = []
     lengths = _edge_lengths(uv, tris)
     spacing = _second_shortest_edge(tris, nbrs, lengths, len(uv))
     ends = np.stack([np.maximum(spacing[tris[:, (j + 1) % 3]], spacing[tris[:, (j + 2) % 3]])
@@ -684,9 +685,9 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
                 or _long_ring(ring) or _regular_ring(ring) or _jittered_ring(ring)):
             holes[comp] = True
             taken[comp] = True
-            found.append(HoleLikeRing(ring.loop, ring.density, comp))
+            found.append(EmptyRing(ring.loop, ring.density, comp))
         elif _hole_like(ring):
-            hole_like.append(HoleLikeRing(ring.loop, ring.density, comp))
+            hole_like.append(EmptyRing(ring.loop, ring.density, comp))
     # A small cut-out ringed densely by 6-8 unevenly spread points: chords across it may be no
     # longer than its longest gaps, so it makes no region above. Its inside is the triangles
     # between the ring's points alone, each much closer to its neighbours than the plate's
@@ -700,7 +701,7 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
         if ring is not None and _dense_ring(ring):
             holes[comp] = True
             taken[comp] = True
-            found.append(HoleLikeRing(ring.loop, ring.density, comp))
+            found.append(EmptyRing(ring.loop, ring.density, comp))
     # a ring the second search took, or that another candidate region shares, is no longer
     # hole-like
     rings = {tuple(sorted(r.loop.tolist())): r for r in hole_like
@@ -708,13 +709,12 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
     return tuple(found), tuple(rings.values())
 
 
-def counted_holes(holes: tuple[HoleLikeRing, ...], hole_like: tuple[HoleLikeRing, ...],
-                  n_holes: int) -> tuple[tuple[HoleLikeRing, ...], tuple[HoleLikeRing, ...]]:
+def counted_holes(holes: tuple[EmptyRing, ...], hole_like: tuple[EmptyRing, ...],
+                  n_holes: int) -> tuple[EmptyRing, ...]:
     """The ``n_holes`` holes a user says the plate has, from what :func:`hole_search` found:
     the rings the hole rules take first, then the hole-like rings, each the closest-ringed
-    (lowest ``density``) first. Returns ``(holes, ())``: the holes, and no hole-like ring
-    (the user has said how many holes there are: a ring beyond them is none, nor is a found
-    hole beyond ``n_holes``).
+    (lowest ``density``) first. A ring beyond them is no hole, by the user's word, nor
+    hole-like.
 
     Raises:
         ClassificationError: fewer rings than ``n_holes`` round an empty region.
@@ -727,7 +727,7 @@ def counted_holes(holes: tuple[HoleLikeRing, ...], hole_like: tuple[HoleLikeRing
             f"the plate is said to have {n_holes} hole(s), but only {len(ranked)} ring(s) of "
             "points round an empty region could be a hole's rim: measure each hole's rim "
             "more closely than the plate (0.6 spacings or less), or give fewer holes")
-    return tuple(ranked[:n_holes]), ()
+    return tuple(ranked[:n_holes])
 
 
 @dataclass(frozen=True)
@@ -942,7 +942,7 @@ class PlateMesh:
             (:func:`rim_loops`).
         holes: one ``(h,) int`` rim loop per hole, clockwise (the plate on its left).
         hole_like_rings: rings round an empty region that look like a small hole's rim but
-            that no hole rule takes (:class:`HoleLikeRing`; the check ``hole_like_rings``).
+            that no hole rule takes (:class:`EmptyRing`; the check ``hole_like_rings``).
     """
 
     uv: np.ndarray
@@ -955,7 +955,7 @@ class PlateMesh:
     surface: np.ndarray
     outer: np.ndarray
     holes: tuple[np.ndarray, ...]
-    hole_like_rings: tuple[HoleLikeRing, ...] = ()
+    hole_like_rings: tuple[EmptyRing, ...] = ()
 
 
 def _delaunay(uv: np.ndarray):
@@ -1016,7 +1016,7 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True, n_holes: int | None =
                                  length_factor=PLATE_LENGTH_FACTOR, points=p)
     rings, hole_like = hole_search(uv, tri.simplices, tri.neighbors, alive)
     if n_holes is not None:
-        rings, hole_like = counted_holes(rings, hole_like, n_holes)
+        rings, hole_like = counted_holes(rings, hole_like, n_holes), ()
     hole = np.zeros(len(tri.simplices), dtype=bool)
     for ring in rings:
         hole[ring.triangles] = True
