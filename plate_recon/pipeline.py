@@ -386,9 +386,13 @@ def classify(
         mesh = _plate_mesh(local, source, config)
         index_u = topological_index(local, config=config, mesh=mesh)
     with timer.step("classify"):
-        boundary_u = np.asarray(
+        boundary_u = np.array(
             classify_boundary(local, index_u, method=method, config=config, mesh=mesh)
         )
+        if config.n_holes is not None:
+            # the holes the user counts are the mesh's, whichever classifier labelled the rest
+            for hole in mesh.holes:
+                boundary_u[hole] = True
     with timer.step("order"):
         chains_u = boundary_chains(
             local, index_u, boundary_u, seed=config.seed, corner_rule=corner_rule, mesh=mesh,

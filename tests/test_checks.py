@@ -31,7 +31,7 @@ from plate_recon.errors import CheckError, ClassificationError
 from plate_recon.fitting import surface_distances
 from plate_recon.io import read_points
 from plate_recon.labels import HOLE
-from plate_recon.pipeline import _evidence, reconstruct
+from plate_recon.pipeline import _evidence, classify, reconstruct
 
 SAMPLE = Path(__file__).resolve().parent / "data" / "kcs_bilge_plate.csv"
 
@@ -113,6 +113,9 @@ def test_the_user_can_say_how_many_holes_the_plate_has(tmp_path):
     from plate_recon.fitting.occ_trimmed import wire_counts
 
     assert wire_counts(two.occ_face()) == (1, 2)
+    # whichever classifier labels the rest (pointnet-topo finds neither hole by itself)
+    assert len(classify(path, method="pointnet-topo").holes) == 0
+    assert len(classify(path, method="pointnet-topo", config=ReconConfig(n_holes=2)).holes) == 2
     none = reconstruct(path, config=ReconConfig(n_holes=0))
     assert none.holes == () and none.hole_like_rings == () and not none.trimmed
     with pytest.raises(ClassificationError, match=f"{path}: the plate is said to have 3 hole"):
