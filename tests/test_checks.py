@@ -92,7 +92,7 @@ def test_a_hole_ring_labelled_interior_puts_the_face_to_review():
     ring = next(c for c in result.checks if c.name == "hole_like_rings")
     assert not ring.passed and ring.value == pytest.approx(0.66, abs=0.01)
     assert result.status == REVIEW and "hole_like_rings" in result.reason
-    assert "8 points" in ring.message
+    assert "8 points" in ring.message and "--holes N" in ring.message
     # the ring's points are the small hole's rim, all labelled interior
     (like,) = result.hole_like_rings
     kept = result.dedup.kept
