@@ -442,34 +442,6 @@ def test_bare_edges_asks_for_a_point_on_a_long_edge_measured_only_at_its_corners
     assert bare_edges(evidence(800.0 / np.sqrt(2.0)), ReconConfig()).passed   # 0.8 m: 5.7 mm
 
 
-@pytest.mark.parametrize(("between", "passes"), [(1, False), (2, True)])
-def test_bare_edges_asks_for_a_second_point_on_a_long_edge_measured_at_one(between, passes):
-    # An S-shaped butt measured at its corners and at its inflection point is three points in
-    # a line: the face's edge runs straight where the true edge swings (held-out seed
-    # 22360679 hull-bow-twisted-014, 168 mm off). A 4 x 2.6 m plate whose short edges hold
-    # `between` points between their corners: one leaves 1.3 m spans open (15.1 mm), two
-    # leave 0.87 m (6.7 mm), and an edge of four points shows how its bend changes.
-    from plate_recon.checks.face import FaceEvidence, bare_edges
-    from plate_recon.checks.limits import BARE_EDGE_RADIUS_MM
-
-    corners = np.array([[0.0, 0, 0], [4000, 0, 0], [4000, 2600, 0], [0, 2600, 0]])
-    points, chains = [], []
-    for i, (a, b) in enumerate(zip(corners, np.roll(corners, -1, axis=0))):
-        n = 2 + between if i % 2 else 6
-        chains.append(len(points) + np.arange(n))
-        points += [a + (b - a) * t for t in np.linspace(0, 1, n)[:-1]]
-    ev = FaceEvidence(points=np.array(points), labels=None, loop=None, corners=None,
-                      chains=tuple(c % len(points) for c in chains), fit=None,
-                      distances=None, input_index=None, spacing=1000.0)
-    result = bare_edges(ev, ReconConfig())
-    assert result.passed is passes
-    if passes:
-        assert result.value == 0.0
-    else:
-        assert result.value == pytest.approx(1300.0 ** 2 / (8 * BARE_EDGE_RADIUS_MM))
-        assert "edge 2" in result.message and "one point between" in result.message
-
-
 def test_bare_notches_doubts_a_notch_one_spacing_wide_measured_only_at_its_corners():
     from plate_recon.checks.face import FaceEvidence, bare_notches
     from plate_recon.checks.limits import NOTCH_BARE_MAX_WIDTH

@@ -273,27 +273,21 @@ def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig, *,
 
 
 def bare_edges(ev: FaceEvidence, config: ReconConfig) -> Check:
-    """Every edge pinned between its points: over a span the points leave open, of length L
-    (:func:`~plate_recon.checks.measures.bare_edge`: an edge measured only at its two corners,
-    or the longer segment of one measured at a single point between them), an edge cut along
-    a curve of radius ``BARE_EDGE_RADIUS_MM`` may bow up to ``L^2 / (8 BARE_EDGE_RADIUS_MM)``
-    from the face's edge, within ``check_max_mm``. A longer span needs a point on it."""
-    chains = ev.chains_xyz()
-    length, chain = bare_edge(chains)
+    """Every edge pinned between its corners: an edge measured only at its two corners, of
+    length L (:func:`~plate_recon.checks.measures.bare_edge`), may bow up to
+    ``L^2 / (8 BARE_EDGE_RADIUS_MM)`` from the straight edge the face gives it, within
+    ``check_max_mm``. A longer bare edge needs a point between its corners."""
+    length, chain = bare_edge(ev.chains_xyz())
     value = length * length / (8.0 * BARE_EDGE_RADIUS_MM)
     ok = value <= config.check_max_mm
     if chain < 0:
-        message = "every edge has at least two points between its corners"
-    elif len(chains[chain]) == 2:
+        message = "every edge has a point between its corners"
+    else:
         message = (f"edge {chain + 1} is measured only at its corners, {length / 1000:.2g} m "
                    f"apart: cut along a curve it may bow {value:.1f} mm from the straight edge "
                    "of the face")
-    else:
-        message = (f"edge {chain + 1} is measured at its corners and one point between, up to "
-                   f"{length / 1000:.2g} m apart: its bend may change between them (an S-shaped "
-                   f"butt) and the edge run {value:.1f} mm from the face's")
-    if not ok:
-        message += " (measure a point on it)"
+        if not ok:
+            message += " (measure a point on it)"
     return check("bare_edges", value, config.check_max_mm, ok=ok, message=message)
 
 

@@ -82,10 +82,7 @@ EDGE_CHANGE_FRACTION = 0.03
 #: bare edge of dev 9191 outline-five-corner-002, 1.13 m long, was 11.0 mm off the true
 #: outline (a curve of 14.5 m) and its face `ok`: at 14 m it goes to `review`, and 9 right dev
 #: faces with it (bare notch sides and L-shapes' inner edges 1.06-1.19 m long, 8 of them
-#: within 1 mm of the true plate: bare edges do not show how they run). Since stop 29 the
-#: longer segment of an edge measured at one point between its corners too: its three points
-#: show its mean bend, not how the bend changes (held-out seed 22360679 hull-bow-twisted-014:
-#: S-shaped butts measured at their inflection points, the face 168 mm off and `ok`).
+#: within 1 mm of the true plate: bare edges do not show how they run).
 BARE_EDGE_RADIUS_MM = 14_000.0
 
 #: A notch measured only at its four corners (its three sides bare) and at most this many

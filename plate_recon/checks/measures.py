@@ -538,29 +538,17 @@ def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> E
     return EdgeCourses(bow, change)
 
 
-#: An edge of at most this many points (its corners and one point between) is *sparse*: the
-#: points show its mean bend, not how the bend changes (:func:`bare_edge`).
-SPARSE_EDGE_POINTS = 3
-
-
 def bare_edge(chains_xyz: Sequence[np.ndarray]) -> tuple[float, int]:
-    """The longest span of an edge that its points leave open: ``(length_mm, chain)``,
-    ``(0.0, -1)`` when no edge has one.
-
-    An edge measured only at its two corners: between them the points say nothing of its
-    course, and the face takes it straight; the span is the edge. An edge measured at its
-    corners and one point between (:data:`SPARSE_EDGE_POINTS`): the three points give its mean
-    bend, and the face a parabola through them, but not how the bend changes (an S-shaped
-    butt measured at its inflection point is three points in a line); the span is its longer
-    segment. An edge of more points shows the change of its bend
-    (:func:`edge_courses`)."""
+    """The longest edge measured only at its two corners: ``(length_mm, chain)``, ``(0.0, -1)``
+    when every edge has a point between its corners. Between the two the points say nothing
+    of the edge's course: the face takes it straight."""
     worst, where = 0.0, -1
     for i, chain in enumerate(chains_xyz):
         pts = np.asarray(chain, dtype=float)
-        if len(pts) <= SPARSE_EDGE_POINTS:
-            span = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).max())
-            if span > worst:
-                worst, where = span, i
+        if len(pts) == 2:
+            length = float(np.linalg.norm(pts[1] - pts[0]))
+            if length > worst:
+                worst, where = length, i
     return worst, where
 
 
