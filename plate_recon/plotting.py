@@ -48,6 +48,8 @@ CORNER_COLOR = "#d62728"
 INTERIOR_COLOR = "#8c8c8c"
 #: Colour of hole rims (loops and points).
 HOLE_COLOR = "#17becf"
+#: Colour of the rings the self-checks call hole-like (a small hole's rim labelled interior?).
+HOLE_LIKE_COLOR = "#e377c2"
 #: Surface orientation of each chain (architecture.md, fit_coons_surface).
 CHAIN_EDGES = ("v=0", "u=1", "v=1", "u=0")
 #: Samples per boundary curve of the fitted surface's outline.
@@ -87,6 +89,9 @@ class PlateDrawing:
             outline, then each hole, separated by NaN rows), or None.
         distances: ``(n,) float`` signed distances to the face, mm, or None.
         method: classifier name.
+        holes: one ``(h,) int`` rim loop per hole (point indices).
+        hole_like: one ``(h,) int`` loop per ring of interior points the self-checks call
+            hole-like (``hole_like_rings``: a small hole's rim the classifier missed?).
     """
 
     name: str
@@ -98,6 +103,7 @@ class PlateDrawing:
     distances: np.ndarray | None = None
     method: str = ""
     holes: tuple[np.ndarray, ...] = ()
+    hole_like: tuple[np.ndarray, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -207,7 +213,20 @@ def plate_drawing(result: Any, *, name: str | None = None) -> PlateDrawing:
         distances=None if distances is None else np.asarray(distances, dtype=float),
         method=str(getattr(result, "method", "")),
         holes=tuple(np.asarray(h, dtype=int) for h in getattr(result, "holes", ())),
+        hole_like=_hole_like_loops(result),
     )
+
+
+def _hole_like_loops(result: Any) -> tuple[np.ndarray, ...]:
+    """The hole-like rings of a result as input-index loops, those the check
+    ``hole_like_rings`` counts (every point labelled interior)."""
+    rings = getattr(result, "hole_like_rings", ())
+    dedup = getattr(result, "dedup", None)
+    if not rings or dedup is None:
+        return ()
+    labels = np.asarray(result.labels)
+    loops = (np.asarray(dedup.kept)[ring.loop] for ring in rings)
+    return tuple(loop for loop in loops if np.all(labels[loop] == INTERIOR))
 
 
 def plot_plate(result: Any, path: str | os.PathLike, *, title: str | None = None,
@@ -253,6 +272,17 @@ def _plot_holes(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
                 label="hole rim" if j == 0 else None)
         ax.annotate(f"H{j + 1}", xy=plane[hole].mean(axis=0), ha="center", va="center",
                     fontsize=12, fontweight="bold", color=HOLE_COLOR, zorder=8)
+
+
+def _plot_hole_like(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
+    """Each hole-like ring as a closed loop with a question mark at its centre: a hole the
+    user may count (``--holes N``)."""
+    for j, ring in enumerate(drawing.hole_like):
+        xy = plane[np.append(ring, ring[:1])]
+        ax.plot(xy[:, 0], xy[:, 1], "-", color=HOLE_LIKE_COLOR, lw=2.5, alpha=0.9, zorder=2,
+                label="hole-like ring (a hole? --holes N)" if j == 0 else None)
+        ax.annotate("?", xy=plane[ring].mean(axis=0), ha="center", va="center",
+                    fontsize=12, fontweight="bold", color=HOLE_LIKE_COLOR, zorder=8)
 
 
 def _plot_classes(ax, plane: np.ndarray, labels: np.ndarray) -> None:
@@ -341,6 +371,7 @@ def draw_plate(drawing: PlateDrawing, path: str | os.PathLike, *, title: str | N
     plane, labels = drawing.plane, drawing.labels
     _plot_loop(ax, plane, drawing)
     _plot_holes(ax, plane, drawing)
+    _plot_hole_like(ax, plane, drawing)
     if drawing.outline is not None:
         ax.plot(drawing.outline[:, 0], drawing.outline[:, 1], "--", color="black", lw=1.0,
                 zorder=6, label="fitted surface edge")

@@ -20,6 +20,8 @@ from plate_recon.pipeline import Classification, ReconstructionResult  # noqa: E
 from plate_recon.plotting import (  # noqa: E402
     CHAIN_COLORS,
     CORNER_COLOR,
+    HOLE_LIKE_COLOR,
+    plate_drawing,
     plot_plate,
     surface_outline,
 )
@@ -279,3 +281,31 @@ def test_cli_classify_plot(tmp_path, capsys):
     img = _image(tmp_path / "P12.png")
     assert img.shape == (650, 800, 3)
     assert "P12.png" in capsys.readouterr().err
+
+
+def test_a_hole_like_ring_is_drawn_for_the_user_to_count(tmp_path):
+    # The bundled dev plate whose small cut-out the classifier missed (8080 outline-holes-004):
+    # its ring is drawn in its own colour; told the plate has two holes, it is a hole instead.
+    from pathlib import Path
+
+    from plate_recon.config import ReconConfig
+    from plate_recon.io import read_points
+    from plate_recon.pipeline import reconstruct
+
+    path = Path(__file__).parent / "data" / "dev_holes_missed_ring.csv"
+    rim = sorted(int(i) for i in read_points(path).meta["holes"].split(";")[1].split(","))
+    result = reconstruct(path)
+    drawing = plate_drawing(result)
+    (ring,) = drawing.hole_like
+    assert sorted(ring.tolist()) == rim and len(drawing.holes) == 1
+    info = plot_plate(result, tmp_path / "p.png")
+    img = _image(info.path)
+    left, top, right, bottom = info.axes_px
+    (x0, x1), (y0, y1) = info.xlim, info.ylim
+    xy = drawing.plane[ring]
+    mid = 0.5 * (xy[0] + xy[1])
+    px = np.array([left + (mid[0] - x0) / (x1 - x0) * (right - left),
+                   bottom - (mid[1] - y0) / (y1 - y0) * (bottom - top)])
+    assert _colour_near(img, px, HOLE_LIKE_COLOR, radius=3)
+    counted = plate_drawing(reconstruct(path, config=ReconConfig(n_holes=2)))
+    assert counted.hole_like == () and len(counted.holes) == 2
