@@ -634,7 +634,6 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
         ``(holes, hole_like)``: the rings (:class:`EmptyRing`) the hole rules take, and
         the hole-like rings (:data:`HOLE_LIKE_RING_SPACING`) of the candidate regions left.
     """
-    holes = np.zeros(len(tris), dtype=bool)
     if not alive.any():
         return (), ()
     found: list[EmptyRing] = []
@@ -653,7 +652,8 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
     reaches = np.zeros(m, dtype=bool)
     reaches[np.unique(region[rim_tris])] = True
     sizes = np.bincount(region[alive], minlength=m)
-    # regions of several triangles, largest first, each taking in its ears
+    # regions of several triangles, largest first, each taking in its ears; ``taken``: the
+    # triangles of the holes found so far
     taken = np.zeros(m, dtype=bool)
     plate_spacing = float(np.median(spacing[np.unique(tris[alive])]))
     # A region too small to be a hole that may not grow either is no candidate: on a densely
@@ -683,7 +683,6 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
                                    roundness=HOLE_ROUNDNESS, density=HOLE_RING_SPACING)
         if (measured or round_enough or _dense_ring(ring) or _large_ring(ring)
                 or _long_ring(ring) or _regular_ring(ring) or _jittered_ring(ring)):
-            holes[comp] = True
             taken[comp] = True
             found.append(EmptyRing(ring.loop, ring.density, comp))
         elif _hole_like(ring):
@@ -699,13 +698,12 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
             continue
         ring = _ring_measures(uv, tris, comp, alive, spacing)
         if ring is not None and _dense_ring(ring):
-            holes[comp] = True
             taken[comp] = True
             found.append(EmptyRing(ring.loop, ring.density, comp))
     # a ring the second search took, or that another candidate region shares, is no longer
     # hole-like
     rings = {tuple(sorted(r.loop.tolist())): r for r in hole_like
-             if not holes[np.any(np.isin(tris, r.loop), axis=1) & alive].any()}
+             if not taken[np.any(np.isin(tris, r.loop), axis=1) & alive].any()}
     return tuple(found), tuple(rings.values())
 
 
@@ -801,9 +799,9 @@ def _large_ring(ring: _Ring) -> bool:
 
 def _long_ring(ring: _Ring) -> bool:
     """An elongated cut-out's rim measured by many points (:data:`HOLE_LONG_RING_POINTS`)."""
-    return (ring.within(points=HOLE_LONG_RING_POINTS, evenness=HOLE_LONG_RING_EVENNESS,
-                        roundness=HOLE_LONG_RING_ROUNDNESS, density=HOLE_LONG_RING_SPACING)
-            and ring.min_turn >= -HOLE_LONG_RING_REVERSE)
+    return ring.within(points=HOLE_LONG_RING_POINTS, evenness=HOLE_LONG_RING_EVENNESS,
+                       roundness=HOLE_LONG_RING_ROUNDNESS, density=HOLE_LONG_RING_SPACING,
+                       reverse=HOLE_LONG_RING_REVERSE)
 
 
 def _jittered_ring(ring: _Ring) -> bool:
