@@ -366,9 +366,11 @@ def _best_by_loo(fit: SurfaceFit, error: float, sizes: Sequence[tuple[int, int]]
                  n_boundary: int, uv_boundary: np.ndarray, config: ReconConfig) -> SurfaceFit:
     """``fit`` (interior leave-one-out error ``error`` mm) or a refit at one of ``sizes``
     (``(nu, nv)``, tried in order), whichever predicts its interior points best; a refit is
-    taken only where its error is ``REFINE_GAIN`` times below the best so far."""
+    taken only where its error is ``REFINE_GAIN`` times below the best so far. A size already
+    fitted (``fit``'s own, or one given twice where the steps reach ``max_ctrl``) is not
+    refitted: the fit is deterministic, and the same error never gains."""
     best = fit
-    for nu, nv in sizes:
+    for nu, nv in dict.fromkeys(s for s in sizes if s != tuple(fit.n_ctrl)):
         trial = _fit_fixed_size(chains, interior, pts, n_boundary, uv_boundary, nu, nv, config)
         trial_error = interior_loo(trial).rms()
         if trial_error * REFINE_GAIN < error:
