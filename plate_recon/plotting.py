@@ -264,25 +264,29 @@ def _plot_loop(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
                                     "color": color, "lw": 0, "shrinkA": 0, "shrinkB": 0})
 
 
+def _plot_rings(ax, plane: np.ndarray, rings: tuple[np.ndarray, ...], *, color: str,
+                lw: float, label: str, names) -> None:
+    """Closed loops of points (``rings``, point indices), the first one labelled in the
+    legend, each named at its centre (``names(j)``)."""
+    for j, ring in enumerate(rings):
+        xy = plane[np.append(ring, ring[:1])]
+        ax.plot(xy[:, 0], xy[:, 1], "-", color=color, lw=lw, alpha=0.9, zorder=2,
+                label=label if j == 0 else None)
+        ax.annotate(names(j), xy=plane[ring].mean(axis=0), ha="center", va="center",
+                    fontsize=12, fontweight="bold", color=color, zorder=8)
+
+
 def _plot_holes(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
     """Each hole's rim as a closed loop, numbered H1, H2, ... at its centre."""
-    for j, hole in enumerate(drawing.holes):
-        xy = plane[np.append(hole, hole[:1])]
-        ax.plot(xy[:, 0], xy[:, 1], "-", color=HOLE_COLOR, lw=3.0, alpha=0.9, zorder=2,
-                label="hole rim" if j == 0 else None)
-        ax.annotate(f"H{j + 1}", xy=plane[hole].mean(axis=0), ha="center", va="center",
-                    fontsize=12, fontweight="bold", color=HOLE_COLOR, zorder=8)
+    _plot_rings(ax, plane, drawing.holes, color=HOLE_COLOR, lw=3.0, label="hole rim",
+                names=lambda j: f"H{j + 1}")
 
 
 def _plot_hole_like(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
     """Each hole-like ring as a closed loop with a question mark at its centre: a hole the
     user may count (``--holes N``)."""
-    for j, ring in enumerate(drawing.hole_like):
-        xy = plane[np.append(ring, ring[:1])]
-        ax.plot(xy[:, 0], xy[:, 1], "-", color=HOLE_LIKE_COLOR, lw=2.5, alpha=0.9, zorder=2,
-                label="hole-like ring (a hole? --holes N)" if j == 0 else None)
-        ax.annotate("?", xy=plane[ring].mean(axis=0), ha="center", va="center",
-                    fontsize=12, fontweight="bold", color=HOLE_LIKE_COLOR, zorder=8)
+    _plot_rings(ax, plane, drawing.hole_like, color=HOLE_LIKE_COLOR, lw=2.5,
+                label="hole-like ring (a hole? --holes N)", names=lambda j: "?")
 
 
 def _plot_classes(ax, plane: np.ndarray, labels: np.ndarray) -> None:
