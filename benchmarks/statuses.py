@@ -257,7 +257,11 @@ def intro() -> list[str]:
     """The statuses, the checks and their limits (from plate_recon.checks.limits)."""
     from plate_recon.checks import limits as lim
     from plate_recon.config import ReconConfig
-    from plate_recon.geometry.triangulation import HOLE_LIKE_RING_SPACING
+    from plate_recon.geometry.triangulation import (
+        HOLE_LIKE_RING_SPACING,
+        HOLE_LIKE_SMALL_RING_POINTS,
+        HOLE_LIKE_SMALL_RING_SPACING,
+    )
 
     c = ReconConfig()
     return [
@@ -288,7 +292,8 @@ def intro() -> list[str]:
         "(its median link, or sqrt(area / n) of the larger side where larger: measuring lines) | "
         f"<= {lim.CLOUD_GAP_RATIO:g} (or fewer than {lim.CLOUD_MIN_PART} points beyond it) | two "
         "plates in one file | failed |",
-        f"| `one_sided` | 95th percentile angle of the local normals to the plate normal (deg) | "
+        f"| `one_sided` | 95th percentile angle of the local normals to their mean (deg; the "
+        "mean: the largest principal axis of the unsigned normals' scatter) | "
         f"<= {lim.SHEET_NORMAL_SPREAD_DEG:g} | a sphere, a closed shape, a random cloud | failed |",
         f"| `interior_inside` | smallest margin of an interior point's foot inside the face's edge | "
         f">= max({lim.INSIDE_MIN_SPACING:g} x spacing, {lim.INSIDE_NOISE_FACTOR:g} x noise) | a "
@@ -330,8 +335,11 @@ def intro() -> list[str]:
         "edge measured only at its two corners (length L) may bow from the straight edge the "
         f"face gives it, were it cut at that radius | <= check_max_mm ({c.check_max_mm:g}) | "
         "an edge whose course between its corners the points do not show | review |",
-        f"| `rim_loop` | longest step of the rim loop / spacing (and the loop must not cross "
-        f"itself) | <= {lim.RIM_MAX_STEP_SPACINGS:g} | the loop jumps over part of the outline | "
+        f"| `rim_loop` | longest step of the rim loop / spacing (the spacing of the points' "
+        "coarser direction where larger: the median longest edge of the triangles inside the "
+        "rim over sqrt 2, so that a plate measured line by line may step from line to line "
+        "along its butts; and the loop must not cross itself) | "
+        f"<= {lim.RIM_MAX_STEP_SPACINGS:g} | the loop jumps over part of the outline | "
         "review |",
         f"| `corner_angles` | interior angles at the corners (deg); on a trimmed face a concave "
         f"corner's exterior angle | {lim.CORNER_MIN_DEG:g} to {lim.CORNER_MAX_DEG:g} | a corner "
@@ -345,7 +353,8 @@ def intro() -> list[str]:
         "| `hole_like_rings` | median gap of the densest ring of interior points round an empty "
         "region that looks like a small hole's rim (6 or more points, even, round, convex all "
         "round) but that no hole rule takes, over the spacing of the points beside it; 0 where "
-        f"there is none | none (such rings are closer than {HOLE_LIKE_RING_SPACING:g}) | a small "
+        f"there is none | none (such rings are closer than {HOLE_LIKE_RING_SPACING:g}; rings of "
+        f"{HOLE_LIKE_SMALL_RING_POINTS} points, {HOLE_LIKE_SMALL_RING_SPACING:g}) | a small "
         "cut-out measured on its rim but labelled interior: the face spans the hole | review |",
         f"| `face_folds` | smallest area element of the face / its median (on a trimmed face: "
         f"inside its trim loops) | >= {lim.FACE_MIN_JACOBIAN:g} | a fold, or a pinched (180 deg) "
