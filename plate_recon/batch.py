@@ -33,10 +33,10 @@ import threading
 import time
 import uuid
 from collections import deque
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -65,6 +65,8 @@ __all__ = [
 FORMATS = {"step": ".step", "iges": ".igs"}
 REPORT_SUFFIX = ".json"
 SUMMARY_NAME = "summary.csv"
+#: Key of a plate's report that holds its own options (``--plate-options``), when it has any.
+PLATE_OPTIONS_KEY = "plate_options"
 #: Columns of ``summary.csv``: one row per input plate, in input order. ``status`` is ``ok``,
 #: ``review`` (written, but a self-check says the face may be wrong), ``skipped`` (done by an
 #: earlier run) or ``failed`` (nothing written; ``error`` says why); ``reason`` names the
@@ -141,10 +143,19 @@ class BatchOptions:
 
 @dataclass(frozen=True)
 class PlateTask:
-    """One plate: its output name (the file stem) and its point file."""
+    """One plate: its output name (the file stem), its point file, and its own options where
+    they differ from the batch's (``(option, value)`` pairs of
+    :data:`plate_recon.plate_options.PLATE_OPTIONS`, from ``--plate-options``)."""
 
     name: str
     path: Path
+    options: tuple[tuple[str, int | str], ...] = ()
+
+    def config(self, base: ReconConfig) -> ReconConfig:
+        """The pipeline options of this plate: the batch's ``base`` with its own set."""
+        from .plate_options import plate_config
+
+        return plate_config(base, dict(self.options))
 
 
 @dataclass(frozen=True)
@@ -374,6 +385,37 @@ def _plan(paths: Sequence[Path]) -> tuple[list[PlateTask], dict[int, PlateOutcom
     return tasks, failures
 
 
+def _with_plate_options(tasks: list[PlateTask],
+                        plate_options: str | os.PathLike | Mapping[str, Mapping[str, int | str]]
+                        ) -> list[PlateTask]:
+    """``tasks`` with their own options (:mod:`plate_recon.plate_options`), checked before
+    anything is converted."""
+    from .errors import InputError
+    from .plate_options import parse_option, plate_name, read_plate_options
+
+    source = None
+    if isinstance(plate_options, (str, os.PathLike)):
+        source = Path(plate_options)
+        table = read_plate_options(source)
+    else:
+        try:
+            table = {plate_name(str(name)): {c: parse_option(c, v) for c, v in opts.items()}
+                     for name, opts in plate_options.items()}
+        except ValueError as exc:
+            raise BatchError(f"plate options: {exc}") from None
+    names = {task.name for task in tasks}
+    missing = [name for name in table if name not in names]
+    if missing:
+        shown = ", ".join(map(repr, missing[:5])) + (" ..." if len(missing) > 5 else "")
+        problem = (f"{len(missing)} plate(s) named in the plate options are not among the "
+                   f"inputs: {shown}")
+        if source is None:
+            raise BatchError(problem)
+        raise InputError(problem, path=source)
+    return [replace(task, options=tuple(sorted(table.get(task.name, {}).items())))
+            for task in tasks]
+
+
 # ------------------------------------------------------------------------------ one plate
 
 
@@ -407,14 +449,16 @@ def _compare_fields(report: dict) -> dict[str, str] | None:
     return summary_fields(report["compare"])
 
 
-def _done_report(out_dir: Path, name: str, options: BatchOptions) -> dict | None:
-    """The report of a plate converted earlier into every requested format, else None."""
+def _done_report(out_dir: Path, task: PlateTask, options: BatchOptions) -> dict | None:
+    """The report of a plate converted earlier into every requested format with the same
+    per-plate options, else None."""
+    name = task.name
     report_path = out_dir / f"{name}{REPORT_SUFFIX}"
     try:
         report = json.loads(report_path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    if not isinstance(report, dict):
+    if not isinstance(report, dict) or report.get(PLATE_OPTIONS_KEY, {}) != dict(task.options):
         return None
     outputs = set(report.get("outputs") or ())
     for fname in options.output_names(name):
@@ -559,8 +603,8 @@ def convert_plate(
         # that a crash part-way through a redo cannot leave an old report beside new files.
         (out / f"{task.name}{REPORT_SUFFIX}").unlink(missing_ok=True)
         fn = reconstruct_fn or _default_reconstruct
-        result = fn(task.path, method=options.method, config=options.config, units=options.units,
-                    corner_rule=options.corner_rule)
+        result = fn(task.path, method=options.method, config=task.config(options.config),
+                    units=options.units, corner_rule=options.corner_rule)
         outputs = []
         for fmt, fname in zip(options.formats, options.output_names(task.name)):
             if fmt == "step":
@@ -571,6 +615,8 @@ def convert_plate(
         # File names relative to the output folder: the folder can move, or be mounted at
         # another path on a Dask worker, and the reports stay right.
         report = result.report(outputs=outputs)
+        if task.options:
+            report[PLATE_OPTIONS_KEY] = dict(task.options)
         if options.design is not None:
             from .asbuilt.batch import compare_in_batch
 
@@ -894,6 +940,7 @@ def run_batch(
     reconstruct_fn: ReconstructFn | None = None,
     design: str | os.PathLike | None = None,
     compare: Any = None,
+    plate_options: str | os.PathLike | Mapping[str, Mapping[str, int | str]] | None = None,
 ) -> BatchSummary:
     """Convert many plates: ``OUT_DIR/<name>.step`` (``.igs``), ``<name>.json``, ``summary.csv``.
 
@@ -925,9 +972,15 @@ def run_batch(
             ``summary.csv`` then has the :data:`plate_recon.asbuilt.batch.COMPARE_COLUMNS` too.
         compare: options of the comparison (``plate_recon.asbuilt.CompareConfig``; default
             its defaults).
+        plate_options: the plates whose options differ from the batch's: a table
+            (:mod:`plate_recon.plate_options`) or plate name -> ``{"holes": 2, "corners": 5,
+            "outline": "trimmed"}`` (any of the three). A plate done earlier with other
+            options of its own is done again.
 
     Raises:
         BatchError: no inputs or bad options (nothing is converted).
+        InputError: a bad plate options table, or one naming a plate that is not an input
+            (nothing is converted; the message names the table).
     """
     start = time.perf_counter()
     columns: tuple[str, ...] = SUMMARY_COLUMNS
@@ -946,6 +999,8 @@ def run_batch(
         raise BatchError(f"workers must be at least 1, got {workers}")
     paths = collect_inputs(inputs)
     tasks, outcomes = _plan(paths)
+    if plate_options is not None:
+        tasks = _with_plate_options(tasks, plate_options)
     out = Path(output_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -959,7 +1014,7 @@ def run_batch(
     for i, task in enumerate(tasks):
         if i in outcomes:
             continue
-        report = None if force else _done_report(out, task.name, options)
+        report = None if force else _done_report(out, task, options)
         if report is not None:
             outcomes[i] = _report_outcome(task, report, "skipped", 0.0)
         else:

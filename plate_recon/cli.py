@@ -179,6 +179,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "named like the plates, or one file (a shell) whose faces the plates are "
                         "matched to by position (see compare; --tolerance, --align)")
     _add_compare(p)
+    p.add_argument("--plate-options", type=Path, default=None, metavar="TABLE",
+                   help="a CSV table of the plates whose options differ from the batch's: a "
+                        "'plate' column (the point file's name) and any of 'holes', 'corners', "
+                        "'outline' (as --holes, --corners, --outline; an empty cell keeps the "
+                        "batch's); a plate done with other options of its own is done again")
     bar = p.add_mutually_exclusive_group()
     bar.add_argument("--progress", dest="progress", action="store_true", default=None,
                      help="progress bar with ETA (default on a terminal)")
@@ -354,7 +359,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
                         units=args.units, formats=formats, force=args.force,
                         corner_rule=args.corner_rule, schema=args.schema, workers=args.workers,
                         dask=args.dask, scheduler=args.scheduler, progress=args.progress,
-                        design=args.design, compare=compare)
+                        design=args.design, compare=compare, plate_options=args.plate_options)
     print(f"{summary.describe()} -> {summary.summary_path}")
     for outcome in summary.failed:
         print(f"failed: {outcome.name}: {outcome.error}", file=sys.stderr)

@@ -31,7 +31,8 @@ from plate_recon.batch import (
     read_summary,
     run_batch,
 )
-from plate_recon.errors import FitError
+from plate_recon.config import ReconConfig
+from plate_recon.errors import FitError, InputError
 from plate_recon.io import atomic_write, read_points, write_text_atomic
 
 TESTS_DIR = Path(__file__).resolve().parent
@@ -40,9 +41,10 @@ TESTS_DIR = Path(__file__).resolve().parent
 class FakeResult:
     """Quacks like ReconstructionResult as far as the batch needs (write_*, report)."""
 
-    def __init__(self, points: np.ndarray, source: str) -> None:
+    def __init__(self, points: np.ndarray, source: str, config=None) -> None:
         self.points = points
         self.source = source
+        self.config = config
         lo, hi = points.min(axis=0), points.max(axis=0)
         on_edge = np.isclose(points[:, :2], lo[:2]).any(axis=1) | np.isclose(points[:, :2], hi[:2]).any(
             axis=1
@@ -78,6 +80,9 @@ class FakeResult:
             "holes": [],
             "surface": {"rmse": self.rmse, "max_error": self.max_error, "kind": "coons"},
             "outputs": list(outputs or []),
+            "given": None if self.config is None else {
+                "n_holes": self.config.n_holes, "n_corners": self.config.n_corners,
+                "outline": self.config.outline},
         }
 
 
@@ -94,7 +99,7 @@ def fake_reconstruct(path, *, method, config, units, corner_rule):
     if "fitfail" in name:
         raise FitError("the surface could not be fitted")
     time.sleep(float(os.environ.get("FAKE_DELAY", "0")))
-    return FakeResult(cloud.points, str(path))
+    return FakeResult(cloud.points, str(path), config)
 
 
 def write_plate(path: Path, seed: int, n: int = 5) -> Path:
@@ -238,6 +243,85 @@ def test_failed_plate_leaves_no_output_even_from_an_earlier_run(tmp_path):
     assert [o.status for o in summary.outcomes] == ["ok", "failed"]
     assert "truncated line" in summary.outcomes[1].error
     assert sorted(p.name for p in out.iterdir() if p.name.startswith(("plate_01", ".plate_01"))) == []
+
+
+def given(out: Path, name: str) -> dict:
+    return json.loads((out / f"{name}.json").read_text())["given"]
+
+
+DEFAULT_GIVEN = {"n_holes": None, "n_corners": None, "outline": "auto"}
+
+
+def test_plate_options_reach_their_plates_and_a_changed_table_redoes_only_those(tmp_path):
+    folder = make_folder(tmp_path / "in", 3)
+    out = tmp_path / "out"
+    table = tmp_path / "plates.csv"
+    # as a spreadsheet exports it: semicolons, a comment, the file's name with its suffix,
+    # an empty cell (the batch's own option), a column the table leaves out (corners)
+    table.write_text("# plates that differ\nPlate;Holes;Outline\nplate_01.xyz;2;\n"
+                     "plate_02;0;trimmed\n")
+    first = run(folder, out, plate_options=table)
+    assert [o.status for o in first.outcomes] == ["ok"] * 3
+    assert given(out, "plate_00") == DEFAULT_GIVEN
+    assert given(out, "plate_01") == {**DEFAULT_GIVEN, "n_holes": 2}
+    assert given(out, "plate_02") == {**DEFAULT_GIVEN, "n_holes": 0, "outline": "trimmed"}
+    report = json.loads((out / "plate_01.json").read_text())
+    assert report[batch.PLATE_OPTIONS_KEY] == {"holes": 2}
+    assert batch.PLATE_OPTIONS_KEY not in json.loads((out / "plate_00.json").read_text())
+    # the same table again: nothing to do; plate_01 told otherwise: plate_01 alone is redone
+    assert [o.status for o in run(folder, out, plate_options=table).outcomes] == ["skipped"] * 3
+    table.write_text("plate,holes\nplate_01,1\nplate_02,0\n")
+    again = run(folder, out, plate_options=table)
+    assert [o.status for o in again.outcomes] == ["skipped", "ok", "ok"]
+    assert given(out, "plate_01")["n_holes"] == 1 and given(out, "plate_02")["outline"] == "auto"
+    # no table: the plates that had options of their own are done again with the batch's
+    third = run(folder, out, plate_options={"plate_01": {"holes": 1}})
+    assert [o.status for o in third.outcomes] == ["skipped", "skipped", "ok"]
+    assert given(out, "plate_02") == DEFAULT_GIVEN
+    # the batch's own options hold for the cells left empty
+    table.write_text("plate,corners,holes\nplate_00,5,\n")
+    run(folder, tmp_path / "out2", plate_options=table, config=ReconConfig(n_holes=1))
+    assert given(tmp_path / "out2", "plate_00") == {**DEFAULT_GIVEN, "n_holes": 1, "n_corners": 5}
+    assert given(tmp_path / "out2", "plate_01")["n_holes"] == 1
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("name,holes\nplate_00,1\n", "line 1: no 'plate' column in the header"),
+    ("plate,hole\nplate_00,1\n", "line 1: unknown column 'hole'"),
+    ("plate,holes,holes\nplate_00,1,1\n", "line 1: a column is named twice"),
+    ("plate,holes\n\nplate_00,-1\n", "line 3: plate 'plate_00': holes must be a whole number of "
+                                       "at least 0, got '-1'"),
+    ("plate,holes\nplate_00,two\n", "line 2: plate 'plate_00': holes must be a whole number"),
+    ("plate,corners\nplate_00,2\n", "line 2: plate 'plate_00': corners must be a whole number of "
+                                      "at least 3"),
+    ("plate,outline\nplate_00,round\n", "line 2: plate 'plate_00': outline must be one of auto, "
+                                          "coons, trimmed, got 'round'"),
+    ("plate,holes\nplate_00,1\nplate_00.xyz,2\n", "line 3: plate 'plate_00' is named twice "
+                                                    "(first on line 2)"),
+    ("plate,holes\nplate_00,1,3\n", "line 2: 3 cells for 2 columns"),
+    ("plate,holes\nplate_07,1\nplate_00,1\n", "1 plate(s) named in the plate options are not "
+                                               "among the inputs: 'plate_07'"),
+    ("# only a comment\n", "the plate options table is empty"),
+])
+def test_a_bad_plate_options_table_names_itself_and_converts_nothing(tmp_path, text, message):
+    folder = make_folder(tmp_path / "in", 2)
+    table = tmp_path / "plates.csv"
+    table.write_text(text)
+    with pytest.raises(InputError) as info:
+        run(folder, tmp_path / "out", plate_options=table)
+    assert str(info.value).startswith(f"{table}") and message in str(info.value)
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_plate_options_given_as_a_mapping(tmp_path):
+    folder = make_folder(tmp_path / "in", 1)
+    with pytest.raises(BatchError, match="holes must be a whole number of at least 0, got -1"):
+        run(folder, tmp_path / "out", plate_options={"plate_00": {"holes": -1}})
+    with pytest.raises(BatchError, match="unknown option 'normal'"):
+        run(folder, tmp_path / "out", plate_options={"plate_00": {"normal": 1}})
+    with pytest.raises(BatchError, match="not among the inputs: 'plate_09'"):
+        run(folder, tmp_path / "out", plate_options={"plate_09": {"holes": 1}})
+    assert not (tmp_path / "out").exists()
 
 
 def test_duplicate_names_fail_without_touching_the_first(tmp_path):

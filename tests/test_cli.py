@@ -122,3 +122,36 @@ def test_holes_option_reaches_the_config():
 
     args = build_parser().parse_args(["batch", "plates", "-o", "out", "--holes", "1"])
     assert _config(args).n_holes == 1
+
+
+def test_batch_plate_options_table_tells_one_plate_its_holes(tmp_path, capsys):
+    # The dev plate whose small cut-out the hole rules miss: the batch alone puts it to review
+    # (one hole, a hole-like ring); the plate options table says it has two, and only that
+    # plate is done again, both holes cut and ok.
+    import shutil
+    from pathlib import Path
+
+    from plate_recon.batch import read_summary
+
+    folder = tmp_path / "block"
+    folder.mkdir()
+    shutil.copy(Path(__file__).parent / "data" / "dev_holes_missed_ring.csv", folder / "P-0412.csv")
+    out = tmp_path / "out"
+    assert main(["batch", str(folder), "-o", str(out), "--workers", "1", "--no-progress"]) == 3
+    (row,) = read_summary(out / "summary.csv")
+    assert (row["status"], row["holes"], row["face"]) == ("review", "1", "trimmed")
+    assert "hole_like_rings" in row["reason"]
+    table = tmp_path / "plates.csv"
+    table.write_text("plate,holes\nP-0412.csv,2\n")
+    capsys.readouterr()
+    assert main(["batch", str(folder), "-o", str(out), "--workers", "1", "--no-progress",
+                 "--plate-options", str(table)]) == 0
+    (row,) = read_summary(out / "summary.csv")
+    assert (row["status"], row["holes"], row["reason"]) == ("ok", "2", "")
+    # a table naming a plate the batch does not have converts nothing and names the table
+    table.write_text("plate,holes\nP-0413,2\n")
+    assert main(["batch", str(folder), "-o", str(tmp_path / "out2"), "--workers", "1",
+                 "--plate-options", str(table)]) == 1
+    assert f"{table}: 1 plate(s) named in the plate options are not among the inputs: 'P-0413'" in (
+        capsys.readouterr().err)
+    assert not (tmp_path / "out2").exists()
