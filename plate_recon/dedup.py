@@ -8,6 +8,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .errors import InputError
+from .geometry.frames import point_spacing
+
+__all__ = ["Dedup", "point_spacing", "remove_duplicates"]
 
 
 @dataclass(frozen=True)
@@ -30,24 +33,6 @@ class Dedup:
     def removed(self) -> int:
         """Number of input points dropped as duplicates."""
         return len(self.inverse) - len(self.kept)
-
-
-def point_spacing(points: np.ndarray) -> float:
-    """Median distance (mm) from each point to its nearest distinct neighbour.
-
-    Coincident points are ignored, so the spacing of a cloud with duplicates is that of its
-    distinct points. Returns 0.0 when all points coincide.
-    """
-    points = np.asarray(points, dtype=float)
-    if len(points) < 2:
-        return 0.0
-    tree = cKDTree(points)
-    k = min(len(points), 8)
-    dist, _ = tree.query(points, k=k)
-    dist = np.where(dist > 0, dist, np.inf)[:, 1:]
-    nearest = dist.min(axis=1)
-    nearest = nearest[np.isfinite(nearest)]
-    return float(np.median(nearest)) if len(nearest) else 0.0
 
 
 def remove_duplicates(

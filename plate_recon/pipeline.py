@@ -13,9 +13,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .config import DEFAULT_CONFIG, DEFAULT_CORNER_RULE, DEFAULT_METHOD, ReconConfig
-from .dedup import Dedup, point_spacing, remove_duplicates
+from .dedup import Dedup, remove_duplicates
 from .errors import ClassificationError, FitError, InputError
-from .geometry.frames import plate_frame
+from .geometry.frames import plate_frame, point_spacing
 from .io import PointCloud, as_point_array, read_points
 from .labels import BOUNDARY, CORNER, HOLE, INTERIOR, label_names
 from .ordering import BoundaryChains, boundary_chains

@@ -160,6 +160,24 @@ def project_neighbourhoods(
     return uv, frames[:, 2, :]
 
 
+def point_spacing(points: np.ndarray) -> float:
+    """Median distance (mm) from each point to its nearest distinct neighbour.
+
+    Coincident points are ignored, so the spacing of a cloud with duplicates is that of its
+    distinct points. Returns 0.0 when all points coincide.
+    """
+    points = np.asarray(points, dtype=float)
+    if len(points) < 2:
+        return 0.0
+    tree = cKDTree(points)
+    k = min(len(points), 8)
+    dist, _ = tree.query(points, k=k)
+    dist = np.where(dist > 0, dist, np.inf)[:, 1:]
+    nearest = dist.min(axis=1)
+    nearest = nearest[np.isfinite(nearest)]
+    return float(np.median(nearest)) if len(nearest) else 0.0
+
+
 def noise_sigma(points: np.ndarray, *, k: int = 12) -> float:
     """Robust estimate of the measurement noise (standard deviation, mm) of a smooth plate.
 
