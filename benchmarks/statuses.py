@@ -345,11 +345,12 @@ def intro() -> list[str]:
         f"corner's exterior angle | {lim.CORNER_MIN_DEG:g} to {lim.CORNER_MAX_DEG:g} | a corner "
         "on a straight edge, or a spike | review |",
         f"| `bare_notches` | width of the narrowest notch measured only at its four corners (two "
-        "neighbouring concave corners, its bottom and both sides bare chains), in spacings; 0 "
-        f"where there is none | none, or wider than {lim.NOTCH_BARE_MAX_WIDTH:g} | two points of "
-        "the row next to an edge taken for a notch's inner corners: the face stops a spacing "
-        "short of the true edge there (a true notch so narrow and so measured is drawn by the "
-        "same points) | review |",
+        "neighbouring concave corners, its bottom and both sides bare chains), or of a "
+        "notch-like cell the classification left closed (a notch's but for its width), in "
+        f"spacings; 0 where there is none | none, or an opened one wider than "
+        f"{lim.NOTCH_BARE_MAX_WIDTH:g} | a notch so narrow and so measured and the row next to "
+        "an edge of a sparse grid are drawn by the same points: the face runs straight past "
+        "it, or stops a spacing short of the true edge | review |",
         "| `hole_like_rings` | median gap of the densest ring of interior points round an empty "
         "region that looks like a small hole's rim (6 or more points, even, round, convex all "
         "round) but that no hole rule takes, over the spacing of the points beside it; 0 where "

@@ -78,6 +78,10 @@ class Classification:
             rim but that the triangulation's hole rules do not take, in unique-point indices
             as ``ordering`` (:class:`plate_recon.geometry.triangulation.EmptyRing`; the
             face check ``hole_like_rings``).
+        notch_like: cells of the triangulation next to the outline that are a notch's but
+            for their width, left closed (``[a, c1, c2, b]`` in unique-point indices as
+            ``ordering``, :attr:`plate_recon.geometry.triangulation.PlateMesh.notch_like`;
+            the face check ``bare_notches``).
     """
 
     points: np.ndarray
@@ -96,6 +100,7 @@ class Classification:
     timings_s: dict[str, float] = field(default_factory=dict)
     checks: tuple[Check, ...] = ()
     hole_like_rings: tuple[EmptyRing, ...] = ()
+    notch_like: tuple[np.ndarray, ...] = ()
 
     @property
     def is_boundary(self) -> np.ndarray:
@@ -417,6 +422,7 @@ def classify(
         timings_s=timer.seconds,
         checks=cloud_checks,
         hole_like_rings=mesh.hole_like_rings,
+        notch_like=mesh.notch_like,
     )
 
 
@@ -527,7 +533,7 @@ def _evidence(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray):
                         loop=cls.ordering.loop, corners=cls.ordering.corners,
                         chains=chains, fit=fit, distances=distances_u,
                         input_index=cls.dedup.kept, spacing=point_spacing(local),
-                        hole_like_rings=cls.hole_like_rings)
+                        hole_like_rings=cls.hole_like_rings, notch_like=cls.notch_like)
 
 
 @single_blas_thread

@@ -505,18 +505,31 @@ def test_rim_loop_steps_are_judged_by_the_coarser_spacing_of_a_plate_measured_in
     assert not jump.passed and jump.value == pytest.approx(6.0)
 
 
-def test_a_false_notch_on_a_sparse_plate_is_put_to_review():
+def test_a_notch_like_cell_on_a_sparse_plate_is_left_closed_and_doubted(monkeypatch):
     # An independent-generator dev plate (lab.fieldplates, dev seed 8080, hard-sparse-006:
-    # 39 points 1.17 m apart, no notch): the classifier takes two points of the row next to
-    # an edge for a notch's inner corners, and the face runs one spacing short of the true
-    # edge there while passing through every point.
-    result = reconstruct(Path(__file__).resolve().parent / "data" / "dev_false_notch.csv")
-    assert len(result.corners) == 8
-    assert result.status == REVIEW and "bare_notches" in result.reason
-    failing = [c.name for c in result.checks if not c.passed]
-    # the notch's sides, 1.2 m and bare, are doubted too (bare_edges, since stop 26)
-    assert failing == ["bare_edges", "bare_notches"]
-    assert {c.name: c for c in result.checks}["bare_notches"].value == pytest.approx(1.03, abs=0.01)
+    # 39 points 1.17 m apart, no notch): two points of the row next to an edge make a notch's
+    # inner corners with the edge points beside them, 1.03 spacings wide. Since stop 30 a notch
+    # so narrow is left closed: the labels and the face are right, and bare_notches still puts
+    # the face to review (a notch there would look the same).
+    path = Path(__file__).resolve().parent / "data" / "dev_false_notch.csv"
+    result = reconstruct(path)
+    truth = read_points(path).labels
+    assert len(result.corners) == 4
+    assert np.array_equal(result.labels != 0, truth != 0)
+    assert result.status == REVIEW
+    assert [c.name for c in result.checks if not c.passed] == ["bare_notches"]
+    doubt = {c.name: c for c in result.checks}["bare_notches"]
+    assert doubt.value == pytest.approx(1.03, abs=0.01)
+    assert "points 4 and 38 could be the inner corners of a notch 1.03 spacings wide" in doubt.message
+    # the rule set aside, the classifier opens the notch (8 corners) and the same check doubts
+    # the face for the opened notch instead
+    from plate_recon.geometry import pockets
+
+    monkeypatch.setattr(pockets, "NOTCH_MIN_WIDTH", 0.9)
+    opened = reconstruct(path)
+    assert len(opened.corners) == 8 and opened.status == REVIEW
+    assert [c.name for c in opened.checks if not c.passed] == ["bare_edges", "bare_notches"]
+    assert "is measured only at its corners" in {c.name: c for c in opened.checks}["bare_notches"].message
 
 
 def test_edge_sagitta_sees_a_sparse_edge_that_could_hide_a_corner():

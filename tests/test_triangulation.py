@@ -328,22 +328,46 @@ def test_a_notch_measured_on_both_sides_is_opened_whole():
     assert sorted(outer) == sorted(range(len(rim) + 4))
 
 
-def test_a_notch_in_line_with_a_grid_s_columns_is_opened():
+def _grid_notch_plate() -> tuple[np.ndarray, list]:
     """A plate measured on a 600 mm grid (10 mm jitter) with a 600 x 480 mm notch cut where two
-    grid columns meet its edge (as lab.fieldplates draws them: dev plate outline-notched-000):
-    the columns go on from the inner corners, but the corners sit off the grid's first row, so
-    the notch is not the grid's own rectangle (NOTCH_LINE_DEPTH); the grid's cell beside it,
-    whose row the notch breaks, still is (its row goes on to the rim on the other side)."""
+    grid columns meet its edge (as lab.fieldplates draws them: dev plate outline-notched-000),
+    measured at its corners: ``(uv, rim)``, the notch's inner corners right after the rim."""
     w, h, s = 6000.0, 3000.0, 600.0
     rim = _edge_rim(w, h, s, skip=(1800.0, 2400.0))
     grid_pts = np.array([(x, y) for x in np.arange(s, w, s) for y in np.arange(s, h, s)
                          if not (x in (1800.0, 2400.0) and y == s)])
     grid_pts += np.random.default_rng(1).normal(0.0, 10.0, grid_pts.shape)
     notch = [(1800.0, 480.0), (2400.0, 480.0)]
-    uv = np.vstack([rim, notch, grid_pts])
-    outer = plate_mesh(lift(uv)).outer.tolist()
+    return np.vstack([rim, notch, grid_pts]), rim
+
+
+def test_a_notch_in_line_with_a_grid_s_columns_is_opened(monkeypatch):
+    """The plate above, the notch's width rule set aside (NOTCH_MIN_WIDTH; the notch is one
+    grid spacing wide): the columns go on from the inner corners, but the corners sit off the
+    grid's first row, so the notch is not the grid's own rectangle (NOTCH_LINE_DEPTH); the
+    grid's cell beside it, whose row the notch breaks, still is (its row goes on to the rim on
+    the other side)."""
+    from plate_recon.geometry import pockets
+
+    monkeypatch.setattr(pockets, "NOTCH_MIN_WIDTH", 0.9)
+    uv, rim = _grid_notch_plate()
+    mesh = plate_mesh(lift(uv))
+    outer = mesh.outer.tolist()
     assert {len(rim), len(rim) + 1} <= set(outer)
-    assert sorted(outer) == list(range(len(rim) + 2))
+    assert sorted(outer) == list(range(len(rim) + 2)) and mesh.notch_like == ()
+
+
+def test_a_notch_one_spacing_wide_is_left_closed_as_notch_like():
+    """The same plate with the width rule: a notch measured at its corners no wider than
+    NOTCH_MIN_WIDTH spacings is as well the cell of a sparse grid next to an edge, so it is
+    left closed and reported notch-like (the face check bare_notches doubts the face)."""
+    uv, rim = _grid_notch_plate()
+    mesh = plate_mesh(lift(uv))
+    assert sorted(mesh.outer.tolist()) == list(range(len(rim)))
+    (cell,) = mesh.notch_like
+    mouth = sorted([rim.index((1800.0, 0.0)), rim.index((2400.0, 0.0))])
+    assert sorted(cell[[0, 3]].tolist()) == mouth
+    assert sorted(cell[1:3].tolist()) == [len(rim), len(rim) + 1]
 
 
 def test_two_measuring_lines_across_an_edge_are_not_a_notch():

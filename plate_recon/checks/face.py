@@ -67,6 +67,9 @@ class FaceEvidence:
             that the triangulation did not take for one
             (:class:`plate_recon.geometry.triangulation.EmptyRing`, indices into
             ``points``).
+        notch_like: ``[a, c1, c2, b]`` cells next to the outline that are a notch's but for
+            their width (:attr:`plate_recon.geometry.triangulation.PlateMesh.notch_like`,
+            indices into ``points``).
     """
 
     points: np.ndarray
@@ -79,6 +82,7 @@ class FaceEvidence:
     input_index: np.ndarray
     spacing: float
     hole_like_rings: tuple = ()
+    notch_like: tuple = ()
 
     @property
     def interior(self) -> np.ndarray:
@@ -293,13 +297,28 @@ def bare_edges(ev: FaceEvidence, config: ReconConfig) -> Check:
 
 def bare_notches(ev: FaceEvidence, angles_deg: np.ndarray) -> Check:
     """No notch measured only at its four corners that is at most ``NOTCH_BARE_MAX_WIDTH``
-    spacings wide (:func:`~plate_recon.checks.measures.bare_notch`; ``angles_deg``: the
-    corners' interior angles, :func:`~plate_recon.checks.measures.loop_geometry`): such a
-    notch and a plate whose edge runs straight past it, two points of its next row taken for
-    the notch's inner corners, fit the same points; the figure is the notch's width in
-    spacings (0: no bare notch)."""
+    spacings wide, opened or left closed: such a notch and a plate whose edge runs straight
+    past it, two points of its next row taken for the notch's inner corners, fit the same
+    points. Opened: one of the outline's (:func:`~plate_recon.checks.measures.bare_notch`;
+    ``angles_deg``: the corners' interior angles,
+    :func:`~plate_recon.checks.measures.loop_geometry`); closed: a notch-like cell the
+    classification left in the plate (``ev.notch_like``, its inner corners labelled interior
+    and its mouth an edge of the rim loop). The figure is the narrowest one's width in
+    spacings (0: none)."""
     width, where = bare_notch(ev.points, ev.chains, angles_deg)
     value = width / ev.spacing if where >= 0 and ev.spacing > 0 else 0.0
+    cell = _notch_like_cell(ev)
+    if cell is not None:
+        closed = float(np.linalg.norm(ev.points[cell[3]] - ev.points[cell[0]])) / ev.spacing
+        if where < 0 or closed < value:
+            a, b = (int(ev.input_index[i]) for i in cell[1:3])
+            message = (f"points {a} and {b} could be the inner corners of a notch "
+                       f"{closed:.2f} spacings wide, measured only at its corners, that the "
+                       "face runs straight past (the same points fit the plate with it or "
+                       "without it); if the plate has a notch there, measure a point on each "
+                       "of its sides")
+            return check("bare_notches", closed, NOTCH_BARE_MAX_WIDTH, ok=False,
+                         message=message, unit="")
     ok = where < 0 or value > NOTCH_BARE_MAX_WIDTH
     if where < 0:
         message = "no notch measured only at its corners"
@@ -311,6 +330,20 @@ def bare_notches(ev: FaceEvidence, angles_deg: np.ndarray) -> Check:
             message += (": the same points fit a plate without it (two interior points taken "
                         "for its corners?); measure a point on each of its sides")
     return check("bare_notches", value, NOTCH_BARE_MAX_WIDTH, ok=ok, message=message, unit="")
+
+
+def _notch_like_cell(ev: FaceEvidence) -> np.ndarray | None:
+    """The narrowest notch-like cell still in the plate as labelled (``[a, c1, c2, b]``: its
+    inner corners interior, its mouth ``a -> b`` one step of the rim loop), or None."""
+    if ev.spacing <= 0:
+        return None
+    step = {(int(p), int(q)) for p, q in zip(ev.loop, np.roll(ev.loop, -1))}
+    cells = [np.asarray(c) for c in ev.notch_like
+             if np.all(ev.labels[c[1:3]] == INTERIOR)
+             and ((int(c[0]), int(c[3])) in step or (int(c[3]), int(c[0])) in step)]
+    if not cells:
+        return None
+    return min(cells, key=lambda c: float(np.linalg.norm(ev.points[c[3]] - ev.points[c[0]])))
 
 
 def hole_like_rings(ev: FaceEvidence) -> Check:

@@ -9,6 +9,8 @@ give on the held-out set).
 
 from __future__ import annotations
 
+from plate_recon.geometry.pockets import NOTCH_MIN_WIDTH
+
 # ------------------------------------------------------------------ one plate at all (failed)
 
 #: The longest link of the cloud's minimum spanning tree may be this many times the spacing
@@ -89,8 +91,11 @@ BARE_EDGE_RADIUS_MM = 14_000.0
 #: spacings wide cannot be told from an ordinary plate whose edge passes the notch's mouth:
 #: its two inner corners sit where two points of the next row would. On the independent dev
 #: plates the notches found on plates without one were 0.99-1.06 spacings wide (faces 0.9-1.2
-#: m past the true edge, reported ok), the true notches measured so 1.17 and wider.
-NOTCH_BARE_MAX_WIDTH = 1.12
+#: m past the true edge, reported ok), the true notches measured so 1.17 and wider. Since stop
+#: 30 the classification leaves such a notch closed (the same limit,
+#: :data:`plate_recon.geometry.pockets.NOTCH_MIN_WIDTH`) and the check doubts the face that
+#: runs past it instead.
+NOTCH_BARE_MAX_WIDTH = NOTCH_MIN_WIDTH
 
 #: The rim loop's longest step, in spacings: a longer one jumps over part of the outline.
 RIM_MAX_STEP_SPACINGS = 4.5

@@ -941,6 +941,11 @@ class PlateMesh:
         holes: one ``(h,) int`` rim loop per hole, clockwise (the plate on its left).
         hole_like_rings: rings round an empty region that look like a small hole's rim but
             that no hole rule takes (:class:`EmptyRing`; the check ``hole_like_rings``).
+        notch_like: one ``(4,) int`` polygon ``[a, c1, c2, b]`` per notch-like cell left
+            closed: a notch's but for its width
+            (:data:`plate_recon.geometry.pockets.NOTCH_MIN_WIDTH`), the mouth ``a -> b`` an
+            edge of ``outer``, the inner corners ``c1``, ``c2`` inside (the check
+            ``bare_notches``).
     """
 
     uv: np.ndarray
@@ -954,6 +959,25 @@ class PlateMesh:
     outer: np.ndarray
     holes: tuple[np.ndarray, ...]
     hole_like_rings: tuple[EmptyRing, ...] = ()
+    notch_like: tuple[np.ndarray, ...] = ()
+
+
+def notch_like_cells(uv: np.ndarray, outer: np.ndarray, points: np.ndarray
+                     ) -> tuple[np.ndarray, ...]:
+    """The notch-like cells along the rim loop ``outer`` (``(k,) int`` into ``uv`` ``(N, 2)``
+    and ``points`` ``(N, 3)`` mm): pockets that pass every notch rule of
+    :func:`plate_recon.geometry.pockets.notch_pockets` but its minimum width, which
+    :func:`open_concave_corners` therefore left closed."""
+    from scipy.spatial import cKDTree
+
+    from .pockets import notch_pockets
+
+    if len(outer) < 5:
+        return ()
+    on_rim = np.zeros(len(uv), dtype=bool)
+    on_rim[outer] = True
+    pockets = notch_pockets(uv, outer, on_rim, cKDTree(uv), points, narrow=True)
+    return tuple(np.asarray(p, dtype=np.int64) for p in pockets if len(p) == 4)
 
 
 def _delaunay(uv: np.ndarray):
@@ -1022,4 +1046,5 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True, n_holes: int | None =
     outer, holes = rim_loops(uv, tri.simplices[surface])
     return PlateMesh(uv=uv, simplices=tri.simplices, neighbors=tri.neighbors,
                      coplanar=tri.coplanar, unrolled=unrolled, normal_turn_deg=turn, hole=hole,
-                     surface=surface, outer=outer, holes=holes, hole_like_rings=hole_like)
+                     surface=surface, outer=outer, holes=holes, hole_like_rings=hole_like,
+                     notch_like=notch_like_cells(uv, outer, p))
