@@ -92,6 +92,9 @@ class PlateDrawing:
         holes: one ``(h,) int`` rim loop per hole (point indices).
         hole_like: one ``(h,) int`` loop per ring of interior points the self-checks call
             hole-like (``hole_like_rings``: a small hole's rim the classifier missed?).
+        notch_like: one ``(4,) int`` polyline ``[a, c1, c2, b]`` per notch-like cell left
+            closed (``bare_notches``: a notch no wider than 1.12 spacings, or the row next to
+            the edge?).
     """
 
     name: str
@@ -104,6 +107,7 @@ class PlateDrawing:
     method: str = ""
     holes: tuple[np.ndarray, ...] = ()
     hole_like: tuple[np.ndarray, ...] = ()
+    notch_like: tuple[np.ndarray, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -214,6 +218,7 @@ def plate_drawing(result: Any, *, name: str | None = None) -> PlateDrawing:
         method=str(getattr(result, "method", "")),
         holes=tuple(np.asarray(h, dtype=int) for h in getattr(result, "holes", ())),
         hole_like=_hole_like_loops(result),
+        notch_like=_notch_like_cells(result),
     )
 
 
@@ -227,6 +232,18 @@ def _hole_like_loops(result: Any) -> tuple[np.ndarray, ...]:
     labels = np.asarray(result.labels)
     loops = (np.asarray(dedup.kept)[ring.loop] for ring in rings)
     return tuple(loop for loop in loops if np.all(labels[loop] == INTERIOR))
+
+
+def _notch_like_cells(result: Any) -> tuple[np.ndarray, ...]:
+    """The notch-like cells of a result as input-index polylines ``[a, c1, c2, b]``, those
+    whose inner corners are labelled interior (as the check ``bare_notches`` counts them)."""
+    cells = getattr(result, "notch_like", ())
+    dedup = getattr(result, "dedup", None)
+    if not cells or dedup is None:
+        return ()
+    labels = np.asarray(result.labels)
+    polylines = (np.asarray(dedup.kept)[cell] for cell in cells)
+    return tuple(p for p in polylines if np.all(labels[p[1:3]] == INTERIOR))
 
 
 def plot_plate(result: Any, path: str | os.PathLike, *, title: str | None = None,
@@ -287,6 +304,17 @@ def _plot_hole_like(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
     user may count (``--holes N``)."""
     _plot_rings(ax, plane, drawing.hole_like, color=HOLE_LIKE_COLOR, lw=2.5,
                 label="hole-like ring (a hole? --holes N)", names=lambda j: "?")
+
+
+def _plot_notch_like(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
+    """Each notch-like cell as a dashed line round the notch it could be (mouth corner, inner
+    corners, mouth corner) with a question mark inside: a notch, or the row next to the edge?"""
+    for j, cell in enumerate(drawing.notch_like):
+        xy = plane[cell]
+        ax.plot(xy[:, 0], xy[:, 1], "--", color=HOLE_LIKE_COLOR, lw=2.5, alpha=0.9, zorder=2,
+                label="notch-like cell (a notch? measure its sides)" if j == 0 else None)
+        ax.annotate("?", xy=xy.mean(axis=0), ha="center", va="center", fontsize=12,
+                    fontweight="bold", color=HOLE_LIKE_COLOR, zorder=8)
 
 
 def _plot_classes(ax, plane: np.ndarray, labels: np.ndarray) -> None:
@@ -376,6 +404,7 @@ def draw_plate(drawing: PlateDrawing, path: str | os.PathLike, *, title: str | N
     _plot_loop(ax, plane, drawing)
     _plot_holes(ax, plane, drawing)
     _plot_hole_like(ax, plane, drawing)
+    _plot_notch_like(ax, plane, drawing)
     if drawing.outline is not None:
         ax.plot(drawing.outline[:, 0], drawing.outline[:, 1], "--", color="black", lw=1.0,
                 zorder=6, label="fitted surface edge")

@@ -309,3 +309,26 @@ def test_a_hole_like_ring_is_drawn_for_the_user_to_count(tmp_path):
     assert _colour_near(img, px, HOLE_LIKE_COLOR, radius=3)
     counted = plate_drawing(reconstruct(path, config=ReconConfig(n_holes=2)))
     assert counted.hole_like == () and len(counted.holes) == 2
+
+
+def test_a_notch_like_cell_is_drawn(tmp_path):
+    # The bundled dev plate whose edge cell a notch 1.03 spacings wide would draw too (8080
+    # hard-sparse-006): the cell, left closed, is drawn as a dashed line from mouth corner to
+    # mouth corner through the two interior points, in the hole-like colour.
+    from pathlib import Path
+
+    from plate_recon.pipeline import reconstruct
+
+    result = reconstruct(Path(__file__).parent / "data" / "dev_false_notch.csv")
+    drawing = plate_drawing(result)
+    (cell,) = drawing.notch_like
+    assert sorted(cell[1:3].tolist()) == [4, 38] and np.all(result.labels[cell[1:3]] == 0)
+    info = plot_plate(result, tmp_path / "p.png")
+    img = _image(info.path)
+    left, top, right, bottom = info.axes_px
+    (x0, x1), (y0, y1) = info.xlim, info.ylim
+    xy = drawing.plane[cell]
+    for mid in (0.5 * (xy[0] + xy[1]), 0.5 * (xy[2] + xy[3])):   # the two sides of the notch
+        px = np.array([left + (mid[0] - x0) / (x1 - x0) * (right - left),
+                       bottom - (mid[1] - y0) / (y1 - y0) * (bottom - top)])
+        assert _colour_near(img, px, HOLE_LIKE_COLOR, radius=4)
