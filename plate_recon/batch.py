@@ -75,10 +75,11 @@ PLATE_OPTIONS_KEY = "plate_options"
 #: ``boundary_points`` those labelled boundary, corner or hole, ``corners`` and ``holes`` the
 #: outline's corners and the holes found, ``face`` ``coons`` or ``trimmed``, ``rmse`` and
 #: ``max_error`` are the orthogonal point-to-surface distances (mm), ``seconds`` the wall
-#: time of the plate in this run (0 for a skipped plate), ``input`` the point file.
+#: time of the plate in this run (0 for a skipped plate), ``input`` the point file,
+#: ``options`` the plate's own options (``--plate-options``: ``holes=2;outline=trimmed``).
 SUMMARY_COLUMNS = (
     "name", "status", "error", "reason", "points", "boundary_points", "corners", "holes", "face",
-    "rmse", "max_error", "seconds", "input",
+    "rmse", "max_error", "seconds", "input", "options",
 )  # fmt: skip
 #: Suffixes of a text file that lists point files, one path a line.
 LIST_SUFFIXES = (".lst", ".list", ".txt")
@@ -151,6 +152,11 @@ class PlateTask:
     path: Path
     options: tuple[tuple[str, int | str], ...] = ()
 
+    @property
+    def options_text(self) -> str:
+        """Its own options as ``summary.csv`` gives them (``holes=2;outline=trimmed``)."""
+        return ";".join(f"{option}={value}" for option, value in self.options)
+
     def config(self, base: ReconConfig) -> ReconConfig:
         """The pipeline options of this plate: the batch's ``base`` with its own set."""
         from .plate_options import plate_config
@@ -180,6 +186,8 @@ class PlateOutcome:
         seconds: wall time in this run (s).
         input: the point file.
         outputs: file names written in the output folder (geometry, then the report).
+        options: the plate's own options (``--plate-options``) as ``option=value`` joined by
+            ``;``, else ``""``.
     """
 
     name: str
@@ -197,6 +205,7 @@ class PlateOutcome:
     input: str = ""
     outputs: tuple[str, ...] = ()
     compare: dict[str, str] | None = None  # COMPARE_COLUMNS of a batch with --design
+    options: str = ""
 
     @property
     def converted(self) -> bool:
@@ -228,6 +237,7 @@ class PlateOutcome:
             "max_error": fmt(self.max_error),
             "seconds": f"{self.seconds:.3f}",
             "input": self.input,
+            "options": self.options,
             **(self.compare or {}),
         }
 
@@ -1016,7 +1026,8 @@ def run_batch(
             continue
         report = None if force else _done_report(out, task, options)
         if report is not None:
-            outcomes[i] = _report_outcome(task, report, "skipped", 0.0)
+            outcomes[i] = replace(_report_outcome(task, report, "skipped", 0.0),
+                                  options=task.options_text)
         else:
             todo.append((i, task))
 
@@ -1032,7 +1043,7 @@ def run_batch(
         last_write[0] = time.monotonic()
 
     def on_done(i: int, outcome: PlateOutcome) -> None:
-        outcomes[i] = outcome
+        outcomes[i] = replace(outcome, options=tasks[i].options_text)
         reporter.update(outcome)
         if time.monotonic() - last_write[0] > 1.0:  # a current summary, without O(n^2) writes
             write_summary()

@@ -268,8 +268,12 @@ def test_plate_options_reach_their_plates_and_a_changed_table_redoes_only_those(
     report = json.loads((out / "plate_01.json").read_text())
     assert report[batch.PLATE_OPTIONS_KEY] == {"holes": 2}
     assert batch.PLATE_OPTIONS_KEY not in json.loads((out / "plate_00.json").read_text())
+    assert [r["options"] for r in read_summary(out / "summary.csv")] == [
+        "", "holes=2", "holes=0;outline=trimmed"]
     # the same table again: nothing to do; plate_01 told otherwise: plate_01 alone is redone
-    assert [o.status for o in run(folder, out, plate_options=table).outcomes] == ["skipped"] * 3
+    skipped = run(folder, out, plate_options=table)
+    assert [o.status for o in skipped.outcomes] == ["skipped"] * 3
+    assert [o.options for o in skipped.outcomes] == ["", "holes=2", "holes=0;outline=trimmed"]
     table.write_text("plate,holes\nplate_01,1\nplate_02,0\n")
     again = run(folder, out, plate_options=table)
     assert [o.status for o in again.outcomes] == ["skipped", "ok", "ok"]
