@@ -319,8 +319,8 @@ NOTCH_RUN_STRAIGHT = 0.01
 #: points (three measuring lines across a plate: no row beyond, no column to tell): it is not
 #: opened but is *notch-like* (``notch_pockets(narrow=True)``; the face check ``bare_notches``
 #: doubts it). On the independent generator's plates (6 dev and 5 held-out seeds, 3,168 plates)
-#: the four such cells taken for notches were 0.99-1.11 spacings wide, the 111 true notches
-#: measured so 1.16 and wider.
+#: the four such cells taken for notches were 0.99-1.11 spacings wide, the 98 true notches
+#: measured only at their corners 1.16 and wider.
 NOTCH_MIN_WIDTH = 1.12
 #: The plate goes on beyond a notch's bottom, straight in from its mouth, for at least this many
 #: notch depths (a stiffener's notch is a small cut into a plate, not most of its width: the
