@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .frames import point_spacing
 from .loops import loop_turning
 from .polygons import points_in_polygon
 
@@ -353,7 +352,8 @@ def _continues(uv: np.ndarray, start: int, direction: np.ndarray, reach: float, 
 
 
 def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
-                  points: np.ndarray, *, narrow: bool = False) -> list[np.ndarray]:
+                  points: np.ndarray, *, spacing: float, narrow: bool = False
+                  ) -> list[np.ndarray]:
     """Pockets of notches: rectangular cuts into a straight edge whose mouth is one rim edge,
     wider than :data:`NOTCH_MIN_WIDTH` spacings (``narrow=True``: the notch-like pockets, those
     that are a notch's but for their width).
@@ -368,12 +368,13 @@ def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
     (:data:`NOTCH_LATTICE_DEG`, :data:`NOTCH_LINE_DEPTH`).
 
     Args: as :func:`corner_behind_cut_pockets`, and ``points`` ``(N, 3)`` mm (the angles and
-        lengths are measured on the plate itself, not in its plane picture).
+        lengths are measured on the plate itself, not in its plane picture), ``spacing`` their
+        :func:`~plate_recon.geometry.frames.point_spacing` (mm; the caller's, made once).
     """
     turn = loop_turning(uv, outer)
     k = len(outer)
     straight = np.abs(turn) <= EDGE_LINE_TOL
-    min_width = NOTCH_MIN_WIDTH * point_spacing(points)
+    min_width = NOTCH_MIN_WIDTH * spacing
     pockets = []
     for e in np.flatnonzero(straight & np.roll(straight, -1)):
         a, b = int(outer[e]), int(outer[(e + 1) % k])

@@ -11,6 +11,7 @@ import numpy as np
 
 from plate_recon.errors import ClassificationError
 
+from .frames import point_spacing
 from .loops import knee_like, loop_turning, signed_area
 from .polygons import points_in_polygon
 
@@ -349,7 +350,8 @@ def _pocket_triangles(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, centr
 
 def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
                          *, flat: float, length_factor: float,
-                         points: np.ndarray | None = None) -> np.ndarray:
+                         points: np.ndarray | None = None,
+                         spacing: float | None = None) -> np.ndarray:
     """Peel the rim triangles that hide a concave corner -> new ``alive`` ``(m,) bool``.
 
     At a concave corner (an L-shaped plate, a notch) the Delaunay triangles between the corner
@@ -368,7 +370,8 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
     Args:
         uv: ``(N, 2)`` plane coordinates; tris, nbrs: ``(m, 3)`` Delaunay triangles and
             neighbours; alive: ``(m,) bool`` the peeled triangles; points: ``(N, 3)`` mm, the
-            points themselves (notches are looked for only when given).
+            points themselves (notches are looked for only when given); spacing: their
+            :func:`~plate_recon.geometry.frames.point_spacing` where the caller has it.
     """
     from scipy.spatial import cKDTree
 
@@ -377,6 +380,8 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
     alive = alive.copy()
     tree = cKDTree(uv)
     centroids = uv[tris].mean(axis=1)
+    if points is not None and spacing is None:
+        spacing = point_spacing(points)
     for _ in range(len(tris)):
         ids = np.flatnonzero(alive)
         if ids.size < 2:
@@ -390,7 +395,7 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
         pockets = corner_behind_cut_pockets(uv, outer, on_rim, tree)
         pockets += continued_edge_pockets(uv, outer, on_rim, tree)
         if points is not None:
-            pockets += notch_pockets(uv, outer, on_rim, tree, points)
+            pockets += notch_pockets(uv, outer, on_rim, tree, points, spacing=spacing)
         taken = np.zeros(len(uv), dtype=bool)
         for pocket in pockets:
             if taken[pocket].any():
@@ -962,10 +967,11 @@ class PlateMesh:
     notch_like: tuple[np.ndarray, ...] = ()
 
 
-def notch_like_cells(uv: np.ndarray, outer: np.ndarray, points: np.ndarray
-                     ) -> tuple[np.ndarray, ...]:
+def notch_like_cells(uv: np.ndarray, outer: np.ndarray, points: np.ndarray, *,
+                     spacing: float) -> tuple[np.ndarray, ...]:
     """The notch-like cells along the rim loop ``outer`` (``(k,) int`` into ``uv`` ``(N, 2)``
-    and ``points`` ``(N, 3)`` mm): pockets that pass every notch rule of
+    and ``points`` ``(N, 3)`` mm, whose ``spacing`` is
+    :func:`~plate_recon.geometry.frames.point_spacing`): pockets that pass every notch rule of
     :func:`plate_recon.geometry.pockets.notch_pockets` but its minimum width, which
     :func:`open_concave_corners` therefore left closed."""
     from scipy.spatial import cKDTree
@@ -976,7 +982,7 @@ def notch_like_cells(uv: np.ndarray, outer: np.ndarray, points: np.ndarray
         return ()
     on_rim = np.zeros(len(uv), dtype=bool)
     on_rim[outer] = True
-    pockets = notch_pockets(uv, outer, on_rim, cKDTree(uv), points, narrow=True)
+    pockets = notch_pockets(uv, outer, on_rim, cKDTree(uv), points, spacing=spacing, narrow=True)
     return tuple(np.asarray(p, dtype=np.int64) for p in pockets if len(p) == 4)
 
 
@@ -1034,8 +1040,9 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True, n_holes: int | None =
                                              PLATE_LENGTH_FACTOR)
     alive = open_knees(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
                        length_factor=PLATE_LENGTH_FACTOR)
+    spacing = point_spacing(p)
     alive = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
-                                 length_factor=PLATE_LENGTH_FACTOR, points=p)
+                                 length_factor=PLATE_LENGTH_FACTOR, points=p, spacing=spacing)
     rings, hole_like = hole_search(uv, tri.simplices, tri.neighbors, alive)
     if n_holes is not None:
         rings, hole_like = counted_holes(rings, hole_like, n_holes), ()
@@ -1047,4 +1054,4 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True, n_holes: int | None =
     return PlateMesh(uv=uv, simplices=tri.simplices, neighbors=tri.neighbors,
                      coplanar=tri.coplanar, unrolled=unrolled, normal_turn_deg=turn, hole=hole,
                      surface=surface, outer=outer, holes=holes, hole_like_rings=hole_like,
-                     notch_like=notch_like_cells(uv, outer, p))
+                     notch_like=notch_like_cells(uv, outer, p, spacing=spacing))
