@@ -111,6 +111,21 @@ class Classification:
     def duplicates_removed(self) -> int:
         return self.dedup.removed
 
+    @property
+    def hole_like_loops(self) -> tuple[np.ndarray, ...]:
+        """The hole-like rings the check ``hole_like_rings`` counts (every point labelled
+        interior), as ``(h,) int`` loops of input indices."""
+        loops = (self.dedup.kept[ring.loop] for ring in self.hole_like_rings)
+        return tuple(loop for loop in loops if np.all(self.labels[loop] == INTERIOR))
+
+    @property
+    def notch_like_cells(self) -> tuple[np.ndarray, ...]:
+        """The notch-like cells left closed whose inner corners are labelled interior, as
+        ``(4,) int`` polylines ``[a, c1, c2, b]`` of input indices (the check
+        ``bare_notches``)."""
+        cells = (self.dedup.kept[cell] for cell in self.notch_like)
+        return tuple(cell for cell in cells if np.all(self.labels[cell[1:3]] == INTERIOR))
+
     def report(self) -> dict[str, Any]:
         """The JSON-ready report of the classification (see README, "Report format")."""
         return {
@@ -125,6 +140,8 @@ class Classification:
             "corners": [int(c) for c in self.corners],
             "boundary": [[int(i) for i in chain] for chain in self.chains],
             "holes": [[int(i) for i in hole] for hole in self.holes],
+            "hole_like": [[int(i) for i in loop] for loop in self.hole_like_loops],
+            "notch_like": [[int(i) for i in cell] for cell in self.notch_like_cells],
             "checks": [c.report() for c in self.checks],
             "timings_s": {k: round(v, 6) for k, v in self.timings_s.items()},
         }

@@ -217,33 +217,9 @@ def plate_drawing(result: Any, *, name: str | None = None) -> PlateDrawing:
         distances=None if distances is None else np.asarray(distances, dtype=float),
         method=str(getattr(result, "method", "")),
         holes=tuple(np.asarray(h, dtype=int) for h in getattr(result, "holes", ())),
-        hole_like=_hole_like_loops(result),
-        notch_like=_notch_like_cells(result),
+        hole_like=tuple(getattr(result, "hole_like_loops", ())),
+        notch_like=tuple(getattr(result, "notch_like_cells", ())),
     )
-
-
-def _hole_like_loops(result: Any) -> tuple[np.ndarray, ...]:
-    """The hole-like rings of a result as input-index loops, those the check
-    ``hole_like_rings`` counts (every point labelled interior)."""
-    rings = getattr(result, "hole_like_rings", ())
-    dedup = getattr(result, "dedup", None)
-    if not rings or dedup is None:
-        return ()
-    labels = np.asarray(result.labels)
-    loops = (np.asarray(dedup.kept)[ring.loop] for ring in rings)
-    return tuple(loop for loop in loops if np.all(labels[loop] == INTERIOR))
-
-
-def _notch_like_cells(result: Any) -> tuple[np.ndarray, ...]:
-    """The notch-like cells of a result as input-index polylines ``[a, c1, c2, b]``, those
-    whose inner corners are labelled interior (as the check ``bare_notches`` counts them)."""
-    cells = getattr(result, "notch_like", ())
-    dedup = getattr(result, "dedup", None)
-    if not cells or dedup is None:
-        return ()
-    labels = np.asarray(result.labels)
-    polylines = (np.asarray(dedup.kept)[cell] for cell in cells)
-    return tuple(p for p in polylines if np.all(labels[p[1:3]] == INTERIOR))
 
 
 def plot_plate(result: Any, path: str | os.PathLike, *, title: str | None = None,
@@ -506,6 +482,8 @@ def drawing_from_report(report_path: str | os.PathLike, *,
         corners = np.asarray(report["corners"], dtype=int)
         chains = tuple(np.asarray(c, dtype=int) for c in report["boundary"])
         holes = tuple(np.asarray(h, dtype=int) for h in report.get("holes", []))
+        hole_like = tuple(np.asarray(h, dtype=int) for h in report.get("hole_like", []))
+        notch_like = tuple(np.asarray(c, dtype=int) for c in report.get("notch_like", []))
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise PlateReconError(f"{report_path}: not a plate report ({exc})") from exc
     source = points_path if points_path is not None else report.get("input")
@@ -538,7 +516,7 @@ def drawing_from_report(report_path: str | os.PathLike, *,
     return PlateDrawing(name=report_path.stem, plane=(points - centroid) @ to_plane,
                         labels=labels, corners=corners, chains=chains, outline=outline,
                         distances=distances, method=str(report.get("method", "")),
-                        holes=holes)
+                        holes=holes, hole_like=hole_like, notch_like=notch_like)
 
 
 def face_edges(face: Any, *, samples: int = OUTLINE_SAMPLES) -> np.ndarray:

@@ -332,3 +332,34 @@ def test_a_notch_like_cell_is_drawn(tmp_path):
         px = np.array([left + (mid[0] - x0) / (x1 - x0) * (right - left),
                        bottom - (mid[1] - y0) / (y1 - y0) * (bottom - top)])
         assert _colour_near(img, px, HOLE_LIKE_COLOR, radius=4)
+
+
+def test_batch_pictures_show_hole_like_rings_and_notch_like_cells(tmp_path):
+    # The two bundled dev plates in review for a ring or a cell the user may know better: the
+    # reports carry them (input indices), and the batch pictures, drawn from the reports, show
+    # them as the in-process pictures do.
+    import io
+    import json
+    import shutil
+    from pathlib import Path
+
+    from plate_recon.batch import run_batch
+    from plate_recon.pipeline import reconstruct
+    from plate_recon.plotting import drawing_from_report
+
+    data = Path(__file__).parent / "data"
+    folder = tmp_path / "in"
+    folder.mkdir()
+    for name in ("dev_holes_missed_ring.csv", "dev_false_notch.csv"):
+        shutil.copy(data / name, folder / name)
+    out = tmp_path / "out"
+    summary = run_batch(folder, out, workers=1, stream=io.StringIO())
+    assert [o.status for o in summary.outcomes] == ["review", "review"]
+    for name, key, field in (("dev_holes_missed_ring", "hole_like", "hole_like"),
+                             ("dev_false_notch", "notch_like", "notch_like")):
+        in_process = getattr(plate_drawing(reconstruct(folder / f"{name}.csv")), field)
+        report = json.loads((out / f"{name}.json").read_text())
+        assert [list(x) for x in in_process] == report[key] and len(report[key]) == 1
+        drawn = getattr(drawing_from_report(out / f"{name}.json"), field)
+        assert [x.tolist() for x in drawn] == report[key]
+    assert json.loads((out / "dev_false_notch.json").read_text())["hole_like"] == []
