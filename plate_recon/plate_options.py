@@ -66,13 +66,23 @@ def parse_option(column: str, value: object) -> int | str:
             raise ValueError(f"outline must be one of {', '.join(OUTLINES)}, got {value!r}")
         return text
     minimum = _MIN_COUNT[column]
-    try:
-        count = int(str(value).strip()) if not isinstance(value, bool) else None
-    except ValueError:
-        count = None
+    count = None if isinstance(value, bool) else _whole_number(str(value).strip())
     if count is None or count < minimum:
         raise ValueError(f"{column} must be a whole number of at least {minimum}, got {value!r}")
     return count
+
+
+def _whole_number(text: str) -> int | None:
+    """``"2"`` or ``"2.0"`` (as a spreadsheet may write a count) -> 2; None for anything else."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        number = float(text)
+    except ValueError:
+        return None
+    return int(number) if number.is_integer() else None
 
 
 def plate_config(config: ReconConfig, options: PlateOptions) -> ReconConfig:

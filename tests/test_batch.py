@@ -283,7 +283,7 @@ def test_plate_options_reach_their_plates_and_a_changed_table_redoes_only_those(
     assert [o.status for o in third.outcomes] == ["skipped", "skipped", "ok"]
     assert given(out, "plate_02") == DEFAULT_GIVEN
     # the batch's own options hold for the cells left empty
-    table.write_text("plate,corners,holes\nplate_00,5,\n")
+    table.write_text("plate,corners,holes\nplate_00,5.0,\n")   # a spreadsheet's 5.0 is 5
     run(folder, tmp_path / "out2", plate_options=table, config=ReconConfig(n_holes=1))
     assert given(tmp_path / "out2", "plate_00") == {**DEFAULT_GIVEN, "n_holes": 1, "n_corners": 5}
     assert given(tmp_path / "out2", "plate_01")["n_holes"] == 1
@@ -296,6 +296,7 @@ def test_plate_options_reach_their_plates_and_a_changed_table_redoes_only_those(
     ("plate,holes\n\nplate_00,-1\n", "line 3: plate 'plate_00': holes must be a whole number of "
                                        "at least 0, got '-1'"),
     ("plate,holes\nplate_00,two\n", "line 2: plate 'plate_00': holes must be a whole number"),
+    ("plate,holes\nplate_00,1.5\n", "line 2: plate 'plate_00': holes must be a whole number"),
     ("plate,corners\nplate_00,2\n", "line 2: plate 'plate_00': corners must be a whole number of "
                                       "at least 3"),
     ("plate,outline\nplate_00,round\n", "line 2: plate 'plate_00': outline must be one of auto, "
