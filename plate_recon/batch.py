@@ -155,7 +155,9 @@ class PlateTask:
     @property
     def options_text(self) -> str:
         """Its own options as ``summary.csv`` gives them (``holes=2;outline=trimmed``)."""
-        return ";".join(f"{option}={value}" for option, value in self.options)
+        from .plate_options import options_text
+
+        return options_text(dict(self.options))
 
     def config(self, base: ReconConfig) -> ReconConfig:
         """The pipeline options of this plate: the batch's ``base`` with its own set."""

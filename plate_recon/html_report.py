@@ -53,6 +53,7 @@ class PlateRow:
     dev_rms: float | None = None
     dev_max: float | None = None
     dev_picture: Path | None = None
+    options: str = ""  # the plate's own options (batch --plate-options), "holes=2;..."
 
     @property
     def sort_key(self) -> tuple[int, str]:
@@ -76,7 +77,7 @@ def _read_summary(path: Path) -> dict[str, dict[str, str]]:
     from .batch import read_summary
 
     fields = ("name", "status", "error", "reason", "points", "boundary", "corners", "holes",
-              "rmse", "max_error", "seconds", "verdict", "dev_rms", "dev_max")
+              "rmse", "max_error", "seconds", "verdict", "dev_rms", "dev_max", "options")
     try:
         lines = read_summary(path)
     except (OSError, csv.Error, UnicodeDecodeError) as exc:
@@ -93,6 +94,9 @@ def _read_summary(path: Path) -> dict[str, dict[str, str]]:
 
 def _from_report(path: Path) -> dict[str, Any]:
     """The fields of one JSON report; {"error": ...} when it cannot be read."""
+    from .batch import PLATE_OPTIONS_KEY
+    from .plate_options import options_text
+
     try:
         report = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
@@ -122,6 +126,8 @@ def _from_report(path: Path) -> dict[str, Any]:
         out["error"] = report["error"]
     if report.get("reason"):
         out["reason"] = report["reason"]
+    if isinstance(report.get(PLATE_OPTIONS_KEY), dict):
+        out["options"] = options_text(report[PLATE_OPTIONS_KEY])
     return out
 
 
@@ -170,6 +176,7 @@ def collect_rows(out_dir: str | os.PathLike) -> list[PlateRow]:
             dev_rms=_number(fields.get("dev_rms"), float),
             dev_max=_number(fields.get("dev_max"), float),
             dev_picture=dev_picture if dev_picture.exists() else None,
+            options=str(fields.get("options") or ""),
         ))
     return sorted(rows, key=lambda r: r.sort_key)
 
@@ -212,7 +219,7 @@ document.querySelectorAll("th").forEach(function (th, col) {
 """
 
 _COLUMNS = ("plate", "status", "points", "boundary", "corners", "holes", "RMS (mm)", "max (mm)", "time (s)",
-            "picture", "error", "reason")
+            "picture", "error", "reason", "options")
 #: Added after "picture" when the batch compared the plates with their designs.
 _COMPARE_COLUMNS = ("verdict", "deviation RMS (mm)", "deviation max (mm)", "deviation map")
 
@@ -263,6 +270,7 @@ def _row_html(row: PlateRow, out: Path, embed: bool, compared: bool = False) -> 
         ]
     cells.append(_cell(row.error, html.escape(row.error), "error"))
     cells.append(_cell(row.reason, html.escape(row.reason), "reason"))
+    cells.append(_cell(row.options, html.escape(row.options), "options"))
     return f'<tr class="{html.escape(row.status)}" id="plate-{name}">' + "".join(cells) + "</tr>"
 
 
@@ -292,7 +300,7 @@ def write_html_report(out_dir: str | os.PathLike, *, path: str | os.PathLike | N
                                                       key=lambda kv: STATUS_RANK.get(kv[0], _UNKNOWN_RANK)))
     heading = html.escape(title if title is not None else f"plate-recon batch: {out.resolve().name}")
     compared = any(r.verdict for r in rows)
-    columns = (_COLUMNS[:-2] + _COMPARE_COLUMNS + _COLUMNS[-2:]) if compared else _COLUMNS
+    columns = (_COLUMNS[:-3] + _COMPARE_COLUMNS + _COLUMNS[-3:]) if compared else _COLUMNS
     header = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
     body = "\n".join(_row_html(r, target.parent, embed, compared) for r in rows)
     page = (

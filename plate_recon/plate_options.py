@@ -30,8 +30,8 @@ from .errors import InputError
 from .io import POINT_SUFFIXES
 
 __all__ = [
-    "NAME_COLUMN", "PLATE_OPTIONS", "parse_option", "plate_config", "plate_name",
-    "read_plate_options",
+    "NAME_COLUMN", "PLATE_OPTIONS", "options_text", "parse_option", "plate_config",
+    "plate_name", "read_plate_options",
 ]
 
 #: The column naming the plate.
@@ -83,6 +83,12 @@ def _whole_number(text: str) -> int | None:
     except ValueError:
         return None
     return int(number) if number.is_integer() else None
+
+
+def options_text(options: PlateOptions) -> str:
+    """One plate's options as ``summary.csv`` and report.html give them:
+    ``"holes=2;outline=trimmed"`` (in option order), ``""`` for none."""
+    return ";".join(f"{column}={value}" for column, value in sorted(options.items()))
 
 
 def plate_config(config: ReconConfig, options: PlateOptions) -> ReconConfig:

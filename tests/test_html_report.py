@@ -93,7 +93,7 @@ def test_one_row_per_plate_failures_first(batch_dir):
     names = [r["cells"][0]["text"] for r in table.rows]
     assert names == ["M_line", "Z_empty", "B07", "A01", "C02"]  # failed, skipped, ok; by name
     assert [r["class"] for r in table.rows] == ["failed", "failed", "skipped", "ok", "ok"]
-    assert table.rows[0]["cells"][-2]["text"] == "the points lie on a line, or nearly"
+    assert table.rows[0]["cells"][-3]["text"] == "the points lie on a line, or nearly"
 
 
 def test_review_plates_first_with_their_reason(batch_dir):
@@ -101,20 +101,24 @@ def test_review_plates_first_with_their_reason(batch_dir):
     (its report; skipped now) come before the failures, each with the checks' reason."""
     review = dict(_report(90, 0.3, 1.1, 0.7), status="review", reason="face_folds: folds")
     (batch_dir / "D04.json").write_text(json.dumps(review))
-    (batch_dir / "E05.json").write_text(json.dumps(review))
+    # E05 was done by an earlier run told its holes (--plate-options): the report says so
+    (batch_dir / "E05.json").write_text(json.dumps(dict(review, plate_options={"holes": 2})))
     (batch_dir / "summary.csv").write_text(
-        "name,status,error,reason,points,boundary_points,rmse,max_error,seconds\n"
-        "A01,ok,,,120,10,0.21,0.9,1.5\n"
-        "D04,review,,sampling: bends 60 mm,90,10,0.3,1.1,0.7\n"
-        "E05,skipped,,,,,,,\n"
-        "Z_empty,failed,empty file,,,,,,0.01\n"
+        "name,status,error,reason,points,boundary_points,rmse,max_error,seconds,input,options\n"
+        "A01,ok,,,120,10,0.21,0.9,1.5,,\n"
+        "D04,review,,sampling: bends 60 mm,90,10,0.3,1.1,0.7,,corners=5;outline=trimmed\n"
+        "E05,skipped,,,,,,,,,\n"
+        "Z_empty,failed,empty file,,,,,,0.01,,\n"
     )
     table = _parse(write_html_report(batch_dir))
     names = [r["cells"][0]["text"] for r in table.rows]
     assert names == ["D04", "E05", "Z_empty", "A01", "B07", "C02"]
     assert [r["class"] for r in table.rows[:3]] == ["review", "review", "failed"]
-    assert table.rows[0]["cells"][-1]["text"] == "sampling: bends 60 mm"
-    assert table.rows[1]["cells"][-1]["text"] == "face_folds: folds"
+    assert table.rows[0]["cells"][-2]["text"] == "sampling: bends 60 mm"
+    assert table.rows[1]["cells"][-2]["text"] == "face_folds: folds"
+    # the plate's own options, from this run's summary or from the report of the run that did it
+    assert [r["cells"][-1]["text"] for r in table.rows[:4]] == [
+        "corners=5;outline=trimmed", "holes=2", "", ""]
     assert "2 review, 1 failed" in (batch_dir / "report.html").read_text(encoding="utf-8")
 
 
@@ -161,9 +165,9 @@ def test_page_is_offline_and_sortable(batch_dir):
     assert table.scripts == 1 and table.external == []  # inline script, nothing fetched
     assert "http" not in text
     assert re.search(r"addEventListener\(\"click\"", text)
-    assert len(re.findall(r"<th>", text)) == 12
+    assert len(re.findall(r"<th>", text)) == 13
     # Every row has a cell per column, each with its sort key.
-    assert all(len(r["cells"]) == 12 and all(c["v"] is not None for c in r["cells"])
+    assert all(len(r["cells"]) == 13 and all(c["v"] is not None for c in r["cells"])
                for r in table.rows)
 
 
