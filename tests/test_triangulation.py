@@ -279,6 +279,32 @@ def test_pick_corners_leaves_an_inward_bend_beside_a_corner_but_takes_an_obtuse_
     np.testing.assert_array_equal(pick_corners(uv, loop), truth)
 
 
+def test_pick_corners_takes_a_blunt_corner_between_straight_edges():
+    # a five-sided plate whose corner is cut off at a blunt angle: the loop turns 27 deg at the
+    # cut's far corner, both edges beside it straight (CORNER_BLUNT_DEG); where one side bends
+    # (a curved butt's knee beside it), or the turn is concave (an S-shaped butt's knee), it is
+    # no corner
+    cut = np.deg2rad(63.0)   # the edge up the plate's end turns 63 deg onto the cut, 27 off it
+    y3 = 2000 + 1500 * np.cos(cut)
+    corners = np.array([[0, 0], [8000, 0], [8000, 2000], [8000 - 1500 * np.sin(cut), y3], [0, y3]])
+    uv, truth = polygon_loop(corners)
+    loop = np.arange(len(uv))
+    turns = np.degrees(loop_turning(uv, loop))
+    assert 26.0 < turns[truth[3]] < 29.0 and abs(turns[truth[3] - 1]) < 1 and abs(turns[truth[3] + 1]) < 1
+    np.testing.assert_array_equal(pick_corners(uv, loop), truth)
+    bent = uv.copy()
+    bent[truth[3] + 1] += [0.0, 150.0]   # the next point off the straight edge: it turns
+    assert np.degrees(np.abs(loop_turning(bent, loop)))[truth[3] + 1] > 5
+    assert truth[3] not in pick_corners(bent, loop).tolist()
+    turn = np.deg2rad(27.0)
+    y4 = 3000 + 2000 * np.sin(turn)
+    concave = np.array([[0, 0], [8000, 0], [8000, 3000], [4000, 3000],
+                        [4000 - 2000 * np.cos(turn), y4], [0, y4]])
+    uv, truth = polygon_loop(concave)
+    assert np.degrees(loop_turning(uv, np.arange(len(uv))))[truth[3]] == pytest.approx(-27.0)
+    assert truth[3] not in pick_corners(uv, np.arange(len(uv))).tolist()
+
+
 def _scattered(rng, count, box, keep_out, *, gap=380.0):
     """``count`` points (list of (2,) arrays) in ``box`` (x0, y0, x1, y1) mm, none within
     ``gap`` of another nor inside a ``keep_out`` box."""

@@ -519,3 +519,23 @@ def test_a_sparse_trimmed_face_takes_its_fairing_weight_by_leave_one_out():
         return float(np.sqrt(np.mean(surface_distances(result.world_surface(), truth)[0] ** 2)))
 
     assert true_rms("hybrid") < 3.0 < 8.0 < true_rms("gcv")
+
+
+def test_a_corner_cut_off_at_a_blunt_angle_is_found_and_the_face_is_ok():
+    # An independent-generator dev plate (lab.fieldplates, dev seed 6464, outline-five-corner-010:
+    # 72 points on a grid): the cut-off corner at point 65 turns the outline by 28 deg between
+    # two straight edges. Missed, the four-cornered outline cut across it and the face went to
+    # review 93 mm off the true edge; as a corner (geometry.loops.CORNER_BLUNT_DEG) the
+    # five-cornered face is right and ok.
+    from pathlib import Path
+
+    from plate_recon import reconstruct
+    from plate_recon.io import read_points
+
+    path = Path(__file__).resolve().parent / "data" / "dev_five_corner_blunt.csv"
+    cloud = read_points(path)
+    result = reconstruct(path)
+    assert sorted(result.corners.tolist()) == sorted(int(c) for c in cloud.meta["corners"].split(","))
+    assert np.array_equal(result.labels != 0, cloud.labels != 0)
+    assert result.trimmed and wire_counts(result.occ_face()) == (1, 0)
+    assert result.status == "ok" and result.reason == ""

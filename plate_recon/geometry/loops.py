@@ -18,6 +18,17 @@ CORNER_SHARP_DEG = 60.0
 CORNER_EXCESS_DEG = 25.0
 """...and otherwise only where it turns by this much more than one of its neighbours (deg)."""
 
+CORNER_BLUNT_DEG = 25.0
+"""...or where it turns convex by this much (deg) between two straight edges: a corner cut off
+at a blunt angle (a five-sided plate's), whose neighbours both turn by at most
+:data:`CORNER_STRAIGHT_DEG`. The knees of short curved butts that turn as much have a corner,
+or a bend of the butt, beside them; a concave knee so turning between straight stretches is
+the S of a butt measured by three points (independent generator: 5 blunt corners of 26.7-28.7
+deg found so on 3,456 plates, one S-knee of -29.5 deg left out)."""
+
+CORNER_STRAIGHT_DEG = 5.0
+"""A loop point turning by at most this (deg) lies on a straight stretch of edge."""
+
 MIN_CORNERS = 3
 """An outline has at least three corners."""
 
@@ -110,6 +121,11 @@ def corner_like(turn: np.ndarray, convex: np.ndarray | None = None) -> np.ndarra
         beside = np.where(convex, beside, np.maximum(before, after))
     like = sharp | ((turn >= np.deg2rad(CORNER_TURN_DEG))
                     & (turn - beside >= np.deg2rad(CORNER_EXCESS_DEG)))
+    # a convex blunt corner between two straight edges (CORNER_BLUNT_DEG); a concave point so
+    # turning is as often the knee of an S-shaped butt measured by three points
+    blunt = ((turn >= np.deg2rad(CORNER_BLUNT_DEG))
+             & (np.maximum(before, after) <= np.deg2rad(CORNER_STRAIGHT_DEG)))
+    like |= blunt if convex is None else blunt & convex
     if convex is not None:
         between = np.roll(like, 1) & np.roll(like, -1)
         like |= convex & between & (turn >= np.deg2rad(CORNER_TURN_DEG))
