@@ -97,10 +97,11 @@ def loop_turning(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
 
 def corner_like(turn: np.ndarray, convex: np.ndarray | None = None) -> np.ndarray:
     """``(k,) bool``: loop points that turn like a corner, from the sizes of their turning
-    ``(k,) rad`` (dents already set to 0): a sharp turn (:data:`CORNER_SHARP_DEG`), or a turn of
+    ``(k,) rad`` (dents already set to 0): a sharp turn (:data:`CORNER_SHARP_DEG`), a turn of
     :data:`CORNER_TURN_DEG` that stands out from at least one neighbour by
     :data:`CORNER_EXCESS_DEG` (the knee of an S-shaped butt turns its neighbours too; a corner,
-    even one of a short chamfer, has a straight edge on one side).
+    even one of a short chamfer, has a straight edge on one side), or a convex turn of
+    :data:`CORNER_BLUNT_DEG` between two straight edges (a corner cut off at a blunt angle).
 
     ``convex`` ``(k,) bool`` (where the loop turns left): a convex point of
     :data:`CORNER_TURN_DEG` between two corners (by the rules above) is a corner too. That is a chamfer's
