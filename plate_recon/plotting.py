@@ -258,12 +258,12 @@ def _plot_loop(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
 
 
 def _plot_rings(ax, plane: np.ndarray, rings: tuple[np.ndarray, ...], *, color: str,
-                lw: float, label: str, names) -> None:
-    """Closed loops of points (``rings``, point indices), the first one labelled in the
-    legend, each named at its centre (``names(j)``)."""
+                lw: float, label: str, names, closed: bool = True, style: str = "-") -> None:
+    """Loops of points (``rings``, point indices; ``closed=False``: open polylines), the
+    first one labelled in the legend, each named at its centre (``names(j)``)."""
     for j, ring in enumerate(rings):
-        xy = plane[np.append(ring, ring[:1])]
-        ax.plot(xy[:, 0], xy[:, 1], "-", color=color, lw=lw, alpha=0.9, zorder=2,
+        xy = plane[np.append(ring, ring[:1]) if closed else ring]
+        ax.plot(xy[:, 0], xy[:, 1], style, color=color, lw=lw, alpha=0.9, zorder=2,
                 label=label if j == 0 else None)
         ax.annotate(names(j), xy=plane[ring].mean(axis=0), ha="center", va="center",
                     fontsize=12, fontweight="bold", color=color, zorder=8)
@@ -285,12 +285,9 @@ def _plot_hole_like(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
 def _plot_notch_like(ax, plane: np.ndarray, drawing: PlateDrawing) -> None:
     """Each notch-like cell as a dashed line round the notch it could be (mouth corner, inner
     corners, mouth corner) with a question mark inside: a notch, or the row next to the edge?"""
-    for j, cell in enumerate(drawing.notch_like):
-        xy = plane[cell]
-        ax.plot(xy[:, 0], xy[:, 1], "--", color=HOLE_LIKE_COLOR, lw=2.5, alpha=0.9, zorder=2,
-                label="notch-like cell (a notch? measure its sides)" if j == 0 else None)
-        ax.annotate("?", xy=xy.mean(axis=0), ha="center", va="center", fontsize=12,
-                    fontweight="bold", color=HOLE_LIKE_COLOR, zorder=8)
+    _plot_rings(ax, plane, drawing.notch_like, color=HOLE_LIKE_COLOR, lw=2.5,
+                label="notch-like cell (a notch? measure its sides)", names=lambda j: "?",
+                closed=False, style="--")
 
 
 def _plot_classes(ax, plane: np.ndarray, labels: np.ndarray) -> None:
