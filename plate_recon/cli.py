@@ -12,7 +12,14 @@ import math
 import sys
 from pathlib import Path
 
-from .config import CORNER_RULES, DEFAULT_CORNER_RULE, DEFAULT_METHOD, OUTLINES
+from .config import (
+    CORNER_RULES,
+    DEFAULT_CORNER_RULE,
+    DEFAULT_METHOD,
+    MIN_GIVEN_CORNERS,
+    MIN_GIVEN_HOLES,
+    OUTLINES,
+)
 
 EXIT_OK = 0
 EXIT_ERROR = 1  # a plate failed (bad input, fit failure, not one plate); the message says why
@@ -69,9 +76,9 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    help="corners: shape (where the outline turns, convex or concave, as many as it "
                         "has), lowest-index (the paper's four), turning (four of largest |I - 0.5|) "
                         "(default: %(default)s)")
-    p.add_argument("--corners", type=_at_least(3), default=None, metavar="N",
+    p.add_argument("--corners", type=_at_least(MIN_GIVEN_CORNERS), default=None, metavar="N",
                    help="the outline has N corners (default: as many as it turns at)")
-    p.add_argument("--holes", type=_at_least(0), default=None, metavar="N",
+    p.add_argument("--holes", type=_at_least(MIN_GIVEN_HOLES), default=None, metavar="N",
                    help="the plate has N holes: the N rings of points round an empty region "
                         "most like a hole's rim are holes (default: those the hole rules find)")
     p.add_argument("--seed", type=int, default=0, help="seed of the boundary tour")

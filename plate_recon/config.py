@@ -5,6 +5,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+#: The fewest corners (``n_corners``) and holes (``n_holes``) a user may give a plate; the
+#: command line's ``--corners`` / ``--holes`` and the batch's plate options check the same.
+MIN_GIVEN_CORNERS = 3
+MIN_GIVEN_HOLES = 0
+
 
 @dataclass(frozen=True)
 class ReconConfig:
@@ -111,10 +116,10 @@ class ReconConfig:
     def __post_init__(self) -> None:
         if self.outline not in OUTLINES:
             raise ValueError(f"outline must be one of {', '.join(OUTLINES)}, got {self.outline!r}")
-        if self.n_corners is not None and self.n_corners < 3:
-            raise ValueError(f"n_corners must be at least 3, got {self.n_corners}")
-        if self.n_holes is not None and self.n_holes < 0:
-            raise ValueError(f"n_holes must be 0 or more, got {self.n_holes}")
+        if self.n_corners is not None and self.n_corners < MIN_GIVEN_CORNERS:
+            raise ValueError(f"n_corners must be at least {MIN_GIVEN_CORNERS}, got {self.n_corners}")
+        if self.n_holes is not None and self.n_holes < MIN_GIVEN_HOLES:
+            raise ValueError(f"n_holes must be {MIN_GIVEN_HOLES} or more, got {self.n_holes}")
         if self.normal_towards is not None and (
                 len(self.normal_towards) != 3
                 or not all(math.isfinite(float(c)) for c in self.normal_towards)):

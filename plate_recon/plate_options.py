@@ -25,7 +25,7 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
-from .config import OUTLINES, ReconConfig
+from .config import MIN_GIVEN_CORNERS, MIN_GIVEN_HOLES, OUTLINES, ReconConfig
 from .errors import InputError
 from .io import POINT_SUFFIXES
 
@@ -38,7 +38,7 @@ __all__ = [
 NAME_COLUMN = "plate"
 #: Option column -> the :class:`~plate_recon.config.ReconConfig` field it sets.
 PLATE_OPTIONS = {"holes": "n_holes", "corners": "n_corners", "outline": "outline"}
-_MIN_COUNT = {"holes": 0, "corners": 3}
+_MIN_COUNT = {"holes": MIN_GIVEN_HOLES, "corners": MIN_GIVEN_CORNERS}
 
 PlateOptions = Mapping[str, int | str]
 """One plate's options: column of :data:`PLATE_OPTIONS` -> value (a count or an outline)."""
