@@ -722,8 +722,6 @@ def counted_holes(holes: tuple[EmptyRing, ...], hole_like: tuple[EmptyRing, ...]
     Raises:
         ClassificationError: fewer rings than ``n_holes`` round an empty region.
     """
-    from plate_recon.errors import ClassificationError
-
     ranked = sorted(holes, key=lambda r: r.density) + sorted(hole_like, key=lambda r: r.density)
     if len(ranked) < n_holes:
         raise ClassificationError(
