@@ -24,7 +24,7 @@ from .threads import single_blas_thread
 if TYPE_CHECKING:
     from .checks import Check
     from .fitting import SurfaceFit
-    from .geometry.triangulation import EmptyRing
+    from .geometry.triangulation import EmptyRing, PlateMesh
 
 #: Fewest distinct points a plate can be fitted with: four corners, at least one more point on
 #: each edge and one inside (a 3 x 3 sampling).
@@ -82,6 +82,10 @@ class Classification:
             for their width, left closed (``[a, c1, c2, b]`` in unique-point indices as
             ``ordering``, :attr:`plate_recon.geometry.triangulation.PlateMesh.notch_like`;
             the face check ``bare_notches``).
+        mesh: the plate's triangulation the steps shared
+            (:class:`plate_recon.geometry.triangulation.PlateMesh`), kept so that a re-ordering
+            with another boundary (the self-checks' repair) need not make it again; None where
+            the classification was built without one.
     """
 
     points: np.ndarray
@@ -101,6 +105,7 @@ class Classification:
     checks: tuple[Check, ...] = ()
     hole_like_rings: tuple[EmptyRing, ...] = ()
     notch_like: tuple[np.ndarray, ...] = ()
+    mesh: PlateMesh | None = field(default=None, repr=False, compare=False)
 
     @property
     def is_boundary(self) -> np.ndarray:
@@ -440,6 +445,7 @@ def classify(
         checks=cloud_checks,
         hole_like_rings=mesh.hole_like_rings,
         notch_like=mesh.notch_like,
+        mesh=mesh,
     )
 
 
@@ -483,9 +489,10 @@ def _with_boundary(cls: Classification, boundary_u: np.ndarray, corner_rule: str
 
     local = cls.dedup.points - cls.origin
     index_u = cls.index[cls.dedup.kept]
+    # the same points, the same triangulation: the one classify made, where it is kept
+    mesh = cls.mesh if cls.mesh is not None else _plate_mesh(local, cls.source, cls.config)
     chains_u = boundary_chains(local, index_u, boundary_u, seed=cls.config.seed,
-                               corner_rule=corner_rule,
-                               mesh=_plate_mesh(local, cls.source, cls.config),
+                               corner_rule=corner_rule, mesh=mesh,
                                n_corners=cls.config.n_corners)
     kept = cls.dedup.kept
     return replace(cls, labels=_labels_u(len(local), chains_u)[cls.dedup.inverse],
