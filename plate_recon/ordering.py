@@ -321,9 +321,16 @@ def rim_order(
             t = np.clip(np.einsum("psk,sk->ps", rel, d) / np.maximum(np.einsum("sk,sk->s", d, d),
                                                                       1e-300), 0.0, 1.0)
             dist = np.linalg.norm(rel - t[:, :, None] * d[None, :, :], axis=2)
-            best = np.argmin(dist, axis=1)
+            # A point beyond a rim vertex is as near the two segments that meet there: it goes
+            # on the one it lengthens the loop least (at a sharp corner the other would fold
+            # the loop back on itself), and strictly inside it, not onto the vertex's place.
+            added = (np.linalg.norm(rel, axis=2)
+                     + np.linalg.norm(uv[off][:, None, :] - segs_b[None, :, :], axis=2)
+                     - np.linalg.norm(d, axis=1)[None, :])
+            nearest = dist <= dist.min(axis=1, keepdims=True) * (1.0 + 1e-9) + 1e-12
+            best = np.argmin(np.where(nearest, added, np.inf), axis=1)
             owner[off] = seg_loop[best]
-            pos[off] = seg_pos[best] + t[np.arange(off.size), best]
+            pos[off] = seg_pos[best] + np.clip(t[np.arange(off.size), best], 1e-6, 1.0 - 1e-6)
         ordered = []
         for li in range(len(loops)):
             members = boundary[owner[boundary] == li]

@@ -140,3 +140,23 @@ def test_rim_order_places_off_rim_points_and_follows_holes():
     # every chain runs corner to corner and the loop is counter-clockwise seen from the normal
     for i, chain in enumerate(bc.chains):
         assert chain[0] == bc.corners[i] and chain[-1] == bc.corners[(i + 1) % 4]
+
+
+def test_rim_order_puts_a_point_beyond_a_sharp_corner_between_its_edges():
+    """A 20-degree apex the rim left out (the sliver triangle at it peeled off) is as near
+    the two rim segments meeting at the next point; it goes where the loop stays one loop,
+    between the two edges' ends, not folded back onto one of them."""
+    from types import SimpleNamespace
+
+    from plate_recon.ordering import rim_order
+
+    apex = np.array([[0.0, 0.0]])
+    bottom = np.c_[300.0 + 400.0 * np.arange(6), np.zeros(6)]
+    r = 700.0 + 400.0 * np.arange(6)
+    top = np.c_[r * np.cos(np.radians(20.0)), r * np.sin(np.radians(20.0))][::-1]
+    uv = np.vstack([bottom, top, apex])
+    mesh = SimpleNamespace(uv=uv, outer=np.arange(12), holes=())   # the rim without the apex
+    loop, holes = rim_order(mesh, np.ones(13, bool))
+    assert holes == () and sorted(loop.tolist()) == list(range(13))
+    at = int(np.flatnonzero(loop == 12)[0])
+    assert {int(loop[at - 1]), int(loop[(at + 1) % 13])} == {0, 11}    # bottom's and top's ends
