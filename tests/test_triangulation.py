@@ -210,6 +210,30 @@ def test_lscm_of_a_plane_mesh_is_a_similarity():
     np.testing.assert_allclose(ratio, 1.0, atol=1e-6)
 
 
+
+def test_lscm_leaves_out_a_triangle_of_three_points_on_one_line():
+    """Three points of a straight edge (a sliver of the plane picture's Delaunay) make a
+    triangle of no area: the map leaves it out and unrolls the rest as without it."""
+    from scipy.spatial import Delaunay
+
+    flat = grid(6000, 3000, 500)                 # rolled across its girth: rows stay straight
+    radius = 3000.0
+    rolled = np.c_[flat[:, 0], radius * np.sin(flat[:, 1] / radius),
+                   radius * (1 - np.cos(flat[:, 1] / radius))]
+    tris = Delaunay(flat).simplices
+    row = np.flatnonzero(flat[:, 1] == 0.0)[2:5]  # x = 1000, 1500, 2000 on the edge y = 0
+    with_sliver = np.vstack([tris, row[None]])
+    out = lscm_uv(lift(rolled), with_sliver, start=flat)
+    np.testing.assert_allclose(out, lscm_uv(lift(rolled), tris, start=flat), atol=1e-9)
+    i, j = np.triu_indices(len(flat), 1)
+    ratio = np.linalg.norm(out[i] - out[j], axis=1) / np.linalg.norm(flat[i] - flat[j], axis=1)
+    assert np.all(np.abs(ratio - 1.0) < 0.01)
+    # a point that only the sliver holds is placed by no triangle: NaN, the caller's fallback
+    lone = lscm_uv(lift(rolled), np.vstack([tris[~np.any(tris == row[1], axis=1)], row[None]]),
+                   start=flat)
+    assert np.all(np.isnan(lone[row[1]])) and np.isfinite(np.delete(lone, row[1], axis=0)).all()
+
+
 def polygon_loop(corners, per_edge=4):
     """Counter-clockwise loop through polygon corners with per_edge - 1 points on each edge."""
     pts = []

@@ -28,6 +28,9 @@ from .frames import principal_frame
 #: plates turn up to 85 deg) are unrolled by LSCM, whose own distortion (zero on developable
 #: plates) is then the smaller one.
 FLAT_TURN_DEG = 50.0
+#: A triangle whose area is below this fraction of the largest one's is degenerate (its three
+#: points on one line in 3-D): the unrolling leaves it out.
+DEGENERATE_AREA_REL = 1e-9
 
 
 def pca_uv(points: np.ndarray) -> np.ndarray:
@@ -67,11 +70,25 @@ def lscm_uv(points: np.ndarray, tris: np.ndarray, *, start: np.ndarray) -> np.nd
             then scaled to the 3-D edge lengths and turned onto its own principal axes.
 
     Returns:
-        ``(n, 2)`` float mm. Vertices in no triangle keep their ``start`` position.
+        ``(n, 2)`` float mm. Vertices in no triangle keep their ``start`` position; those
+        only in degenerate triangles (:data:`DEGENERATE_AREA_REL`: three points on one line,
+        which the map leaves out) are NaN, as is everything after a singular solve.
     """
     n = len(points)
-    used = np.unique(tris)
+    tris = np.asarray(tris).reshape(-1, 3)
     a, b, c = (points[tris[:, j]] for j in range(3))
+    # A triangle of three points on one straight edge (a sliver of the plane picture's
+    # Delaunay) has no shape to keep and would make the system non-finite: it is left out.
+    area2 = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    solid = area2 > DEGENERATE_AREA_REL * (float(area2.max()) if area2.size else 0.0)
+    if not solid.all():
+        alone = np.setdiff1d(np.unique(tris), np.unique(tris[solid]))
+        tris, a, b, c = tris[solid], a[solid], b[solid], c[solid]
+    else:
+        alone = np.zeros(0, dtype=int)
+    if not len(tris):
+        return np.full((n, 2), np.nan)
+    used = np.unique(tris)
     # each triangle in its own orthonormal frame: a at 0, b on the x axis
     e1 = b - a
     l1 = np.linalg.norm(e1, axis=1)
@@ -109,7 +126,7 @@ def lscm_uv(points: np.ndarray, tris: np.ndarray, *, start: np.ndarray) -> np.nd
     rhs = -(mat[:, pinned] @ values)
     # normal equations: 2 (n - 2) unknowns at most ~1,000 for a plate, sparse and well posed
     with warnings.catch_warnings():
-        # a singular system (degenerate triangles) gives non-finite values, handled below
+        # a singular system (a surface in pieces) gives non-finite values, handled below
         warnings.simplefilter("ignore", scipy.sparse.linalg.MatrixRankWarning)
         sol = scipy.sparse.linalg.spsolve((a_free.T @ a_free).tocsc(), a_free.T @ rhs)
     uv = np.asarray(start, dtype=float).copy()
@@ -123,8 +140,9 @@ def lscm_uv(points: np.ndarray, tris: np.ndarray, *, start: np.ndarray) -> np.nd
     e2 = np.concatenate([np.linalg.norm(uv[tris[:, 1]] - uv[tris[:, 0]], axis=1),
                          np.linalg.norm(uv[tris[:, 2]] - uv[tris[:, 1]], axis=1),
                          np.linalg.norm(uv[tris[:, 2]] - uv[tris[:, 0]], axis=1)])
+    uv[alone] = np.nan     # placed by no triangle: callers keep their projection
     if not np.all(np.isfinite(uv[used])):
-        return uv  # a singular solve (degenerate triangles): callers keep their projection
+        return uv  # a singular solve: callers keep their projection
     centre = uv[used].mean(axis=0)
     _, _, axes = np.linalg.svd(uv[used] - centre, full_matrices=False)
     if np.linalg.det(axes) < 0:
