@@ -27,7 +27,7 @@ import numpy as np
 from .config import CORNER_RULES
 from .errors import ClassificationError, OrderingError
 from .geometry.frames import plate_frame
-from .geometry.loops import MIN_CORNERS, pick_corners, signed_area
+from .geometry.loops import MIN_CORNERS, pick_corners, place_on_loops, signed_area
 from .geometry.triangulation import PlateMesh
 
 
@@ -311,26 +311,7 @@ def rim_order(
             owner[lp] = li
         off = boundary[owner[boundary] < 0]
         if off.size:
-            # nearest segment of any loop: its loop and the fractional place along it
-            segs_a = np.concatenate([uv[lp] for lp in loops])
-            segs_b = np.concatenate([uv[np.roll(lp, -1)] for lp in loops])
-            seg_loop = np.concatenate([np.full(len(lp), li) for li, lp in enumerate(loops)])
-            seg_pos = np.concatenate([np.arange(len(lp), dtype=float) for lp in loops])
-            d = segs_b - segs_a
-            rel = uv[off][:, None, :] - segs_a[None, :, :]
-            t = np.clip(np.einsum("psk,sk->ps", rel, d) / np.maximum(np.einsum("sk,sk->s", d, d),
-                                                                      1e-300), 0.0, 1.0)
-            dist = np.linalg.norm(rel - t[:, :, None] * d[None, :, :], axis=2)
-            # A point beyond a rim vertex is as near the two segments that meet there: it goes
-            # on the one it lengthens the loop least (at a sharp corner the other would fold
-            # the loop back on itself), and strictly inside it, not onto the vertex's place.
-            added = (np.linalg.norm(rel, axis=2)
-                     + np.linalg.norm(uv[off][:, None, :] - segs_b[None, :, :], axis=2)
-                     - np.linalg.norm(d, axis=1)[None, :])
-            nearest = dist <= dist.min(axis=1, keepdims=True) * (1.0 + 1e-9) + 1e-12
-            best = np.argmin(np.where(nearest, added, np.inf), axis=1)
-            owner[off] = seg_loop[best]
-            pos[off] = seg_pos[best] + np.clip(t[np.arange(off.size), best], 1e-6, 1.0 - 1e-6)
+            owner[off], pos[off] = place_on_loops(uv, loops, off)
         ordered = []
         for li in range(len(loops)):
             members = boundary[owner[boundary] == li]

@@ -51,6 +51,41 @@ S_BEND_REACH = 2
 or two steps apart)."""
 
 
+def place_on_loops(uv: np.ndarray, loops: list[np.ndarray], off: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Where points that lie on none of the ``loops`` go on them: the segment nearest each.
+
+    A point beyond a loop's vertex is as near the two segments that meet there; it goes on
+    the one it lengthens the loop least (at a sharp corner the other would fold the loop back
+    on itself), and strictly inside it, so that sorting by place never ties it with the vertex.
+
+    Args:
+        uv: ``(n, 2)`` float mm, the plane picture.
+        loops: closed loops, ``(k_i,)`` int indices into ``uv`` each.
+        off: ``(m,)`` int indices of the points to place (on no loop).
+
+    Returns:
+        ``(owner (m,) int, place (m,) float)``: the loop each goes on, and its place along it
+        (segment ``j``, from vertex ``j`` to ``j + 1``, gives places in ``(j, j + 1)``).
+    """
+    segs_a = np.concatenate([uv[lp] for lp in loops])
+    segs_b = np.concatenate([uv[np.roll(lp, -1)] for lp in loops])
+    seg_loop = np.concatenate([np.full(len(lp), li) for li, lp in enumerate(loops)])
+    seg_pos = np.concatenate([np.arange(len(lp), dtype=float) for lp in loops])
+    d = segs_b - segs_a
+    rel = uv[off][:, None, :] - segs_a[None, :, :]
+    t = np.clip(np.einsum("psk,sk->ps", rel, d) / np.maximum(np.einsum("sk,sk->s", d, d),
+                                                              1e-300), 0.0, 1.0)
+    dist = np.linalg.norm(rel - t[:, :, None] * d[None, :, :], axis=2)
+    added = (np.linalg.norm(rel, axis=2)
+             + np.linalg.norm(uv[off][:, None, :] - segs_b[None, :, :], axis=2)
+             - np.linalg.norm(d, axis=1)[None, :])
+    nearest = dist <= dist.min(axis=1, keepdims=True) * (1.0 + 1e-9) + 1e-12
+    best = np.argmin(np.where(nearest, added, np.inf), axis=1)
+    place = seg_pos[best] + np.clip(t[np.arange(len(off)), best], 1e-6, 1.0 - 1e-6)
+    return seg_loop[best], place
+
+
 def loop_knees(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
     """``(k,) bool``: the knees of a closed loop (:func:`knee_like`), each measured against the
     longer of the two gaps beyond its neighbours (its edge's own spacing; the gaps beside it
