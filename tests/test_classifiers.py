@@ -179,6 +179,42 @@ def test_topo_keeps_near_edge_points_inside_where_po_i_does_not(near):
         assert po_i[~truth].sum() >= 2
 
 
+
+def wedge_plate(first_bottom=300.0, first_top=700.0, angle_deg=20.0, length=4000.0):
+    """A three-cornered plate with a sharp apex at the origin: rim points every 400 mm (the
+    first ones ``first_bottom`` / ``first_top`` from the apex), interior points on a 450 mm
+    grid. Returns (points (n, 3), is_boundary (n,), apex index 0)."""
+    a = np.radians(angle_deg)
+    bottom = [(x, 0.0) for x in np.arange(first_bottom, length, 400.0)]
+    far = np.array([length, length * np.tan(a)])
+    top = [(r * np.cos(a), r * np.sin(a)) for r in np.arange(first_top, length / np.cos(a), 400.0)]
+    closing = [(length, y) for y in np.linspace(0.0, far[1], 5)[1:-1]]
+    rim = [(0.0, 0.0), *bottom, (length, 0.0), *closing, tuple(far), *top[::-1]]
+    inner = [(x, y) for x in np.arange(900.0, length - 200.0, 450.0)
+             for y in np.arange(150.0, x * np.tan(a) - 150.0, 450.0)]
+    uv = np.array(rim + inner)
+    truth = np.arange(len(uv)) < len(rim)
+    rot = Rotation.from_euler("xyz", [10, -25, 40], degrees=True)
+    return rot.apply(np.c_[uv, np.zeros(len(uv))]) + [40000.0, -8000.0, 1500.0], truth
+
+
+def test_topo_keeps_a_sharp_apex_the_peeling_leaves_in_no_triangle():
+    """A 20 deg apex whose one triangle reads as a sliver: the peeling leaves the point in no
+    triangle, outside the rim; it is a boundary point and the corner there."""
+    from plate_recon.geometry.triangulation import plate_mesh
+
+    p, truth = wedge_plate()
+    mesh = plate_mesh(p)
+    assert 0 not in np.unique(mesh.simplices[mesh.surface])      # what the peeling does
+    found = topo_boundary(p, mesh=mesh)
+    np.testing.assert_array_equal(found.is_boundary, truth)
+    assert 0 in found.corners and len(found.corners) == 3
+    # in its place on the loop, between the first points of the two edges beside it
+    at = int(np.flatnonzero(found.loop == 0)[0])
+    beside = {int(found.loop[at - 1]), int(found.loop[(at + 1) % len(found.loop)])}
+    assert beside == {1, int(np.flatnonzero(truth)[-1])}
+
+
 @pytest.mark.parametrize("seed", [0, 1])
 def test_topo_concave_edge_and_noise(seed):
     for kw in ({"concave": 0.08}, {"noise": 3.0}, {"concave": 0.06, "near": 0.1, "noise": 1.0}):

@@ -67,7 +67,7 @@ import numpy as np
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import ClassificationError
 from plate_recon.geometry.frames import as_points, noise_sigma
-from plate_recon.geometry.loops import knee_like, pair_knee_like, pick_corners
+from plate_recon.geometry.loops import knee_like, pair_knee_like, pick_corners, place_on_loops
 from plate_recon.geometry.triangulation import (
     PLATE_FLAT_DEG,
     PLATE_LENGTH_FACTOR,
@@ -190,6 +190,7 @@ def topo_boundary(
             length_factor=length_factor, points=p,
         ) & ~mesh.hole
     loop, holes = rim_loops(uv, mesh.simplices[surface])
+    loop = _with_peeled_points(uv, loop, mesh.simplices[surface])
     if len(loop) < 4:
         raise ClassificationError(
             f"found {len(loop)} boundary point(s): the plate's rim needs at least 4 "
@@ -221,6 +222,24 @@ def topo_boundary(
         dents=np.asarray(dents, dtype=np.int64),
         holes=tuple(kept_holes),
     )
+
+
+def _with_peeled_points(uv: np.ndarray, loop: np.ndarray, surface: np.ndarray) -> np.ndarray:
+    """The outer rim ``loop`` with the points that no triangle of ``surface`` ``(t, 3)`` holds
+    put on it where they lie (:func:`~plate_recon.geometry.loops.place_on_loops`).
+
+    Every measured point is on the plate; one the peeling leaves in no triangle lies beyond
+    the rim: the apex of a corner sharp enough (20 deg) that its one triangle reads as a
+    sliver. Left out, it would be an interior point outside the face.
+    """
+    held = np.zeros(len(uv), dtype=bool)
+    held[surface.reshape(-1)] = True
+    peeled = np.flatnonzero(~held)
+    if not peeled.size or len(loop) < 3:
+        return loop
+    _, place = place_on_loops(uv, [loop], peeled)
+    order = np.argsort(np.concatenate([np.arange(len(loop), dtype=float), place]), kind="stable")
+    return np.concatenate([loop, peeled])[order]
 
 
 def _circle_residuals(
