@@ -288,8 +288,10 @@ def rim_order(
     """Order boundary points along the rim loops of the plate's triangulation.
 
     A boundary point on a rim takes its place on it; one off the rims (a classifier may call an
-    interior point next to the edge boundary) the place of the nearest rim segment in the plane
-    picture; rim points that are not boundary points are left out. Hole loops with fewer than
+    interior point next to the edge boundary, or the peeling leave a sharp corner's apex in no
+    triangle) the place of the nearest rim segment in the plane picture
+    (:func:`~plate_recon.geometry.loops.place_on_loops`); rim points that are not boundary
+    points are left out. Hole loops with fewer than
     three boundary points are dropped (their points join the nearest other loop).
 
     Args:

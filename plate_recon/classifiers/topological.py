@@ -22,7 +22,9 @@ edges meeting at corners, around the plate and around each hole.
    triangle across the knee is peeled too
    (:func:`plate_recon.geometry.triangulation.open_knees`). The rims of what is
    left are walked into closed loops (:func:`plate_recon.geometry.triangulation.rim_loops`):
-   the outline and one loop per hole.
+   the outline and one loop per hole. A point the peeling leaves in no triangle (the apex of
+   a corner so sharp, 20 deg, that its one triangle reads as a sliver) lies beyond the rim and
+   goes on the outline where it lies (:func:`_with_peeled_points`).
 2. **Corners.** The outline's points that turn most, convex or concave
    (:func:`plate_recon.geometry.loops.pick_corners`: as many as turn like corners, 60 deg and
    more, or 30 where that stands out from a neighbour; at least three; or ``n_corners``), kept
