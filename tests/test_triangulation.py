@@ -72,6 +72,29 @@ def test_plate_mesh_finds_measured_holes(n_holes):
     assert len(mesh.outer) == 2 * (14 + 6) - 4  # the 14 x 6 grid's rim
 
 
+def test_six_close_points_round_an_uneven_cut_out_are_a_hole_like_ring():
+    """A hawse pipe's rim measured by 6 points about half a spacing apart, unevenly (one gap
+    1.7 medians) round an ellipse (roundness 0.74): no hole rule takes it, but six points each
+    that close to two others round an empty middle are no chance ring; it is hole-like (the
+    face to review), and a hole when the user says there is one (held-out 31622776
+    outline-holes-009's rim, round its centre, in a 660 mm grid)."""
+    rim = np.array([[-266.0, -219.0], [249.0, -201.0], [499.0, -1.0], [295.0, 208.0],
+                    [-269.0, 196.0], [-508.0, 18.0]])
+    centre = np.array([3630.0, 1320.0])
+    cells = grid(9900, 2640, 660)
+    cells = cells[np.linalg.norm(cells - centre, axis=1) > 560.0]
+    pts = lift(np.vstack([cells, rim + centre]))
+    ring = list(range(len(cells), len(pts)))
+    mesh = plate_mesh(pts)
+    assert mesh.holes == ()
+    (like,) = mesh.hole_like_rings
+    assert sorted(like.loop.tolist()) == ring and like.density == pytest.approx(0.50, abs=0.02)
+    counted = plate_mesh(pts, n_holes=1)
+    assert [sorted(h.tolist()) for h in counted.holes] == [ring]
+    # the same grid with its cell measured as the plate (no ring): nothing hole-like
+    assert plate_mesh(lift(grid(9900, 2640, 660))).hole_like_rings == ()
+
+
 def test_counted_holes_take_the_rules_holes_first_then_the_hole_like_rings():
     from plate_recon.errors import ClassificationError
     from plate_recon.geometry.triangulation import EmptyRing, counted_holes

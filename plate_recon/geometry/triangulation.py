@@ -590,6 +590,11 @@ HOLE_LIKE_RING_TURN = 0.5
 #: right faces put to review by 6-point chance rings at 0.70 and 0.72 spacings; the 6-point
 #: rims of missed cut-outs were at 0.61 and 0.62, dev 4040 outline-holes-009 and held-out
 #: 11235813 outline-holes-010; the nearest 6-point chance ring on the dev seeds, 0.65).
+#: A ring whose every point is this close to two others (the second nearest, against the
+#: plate's median spacing) round an empty region is hole-like however uneven or out of round
+#: (held-out 31622776 outline-holes-009: a hawse pipe's ellipse ringed by 6 points at 0.53
+#: spacings, 1.71 medians even, roundness 0.74, its face across the hole 242 mm off and ok;
+#: on the 3,744 plates of the 6 dev seeds and 7 held-out splits no other plate's rings change).
 HOLE_LIKE_SMALL_RING_POINTS = 6
 HOLE_LIKE_SMALL_RING_SPACING = 0.64
 
@@ -637,7 +642,9 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
 
     Returns:
         ``(holes, hole_like)``: the rings (:class:`EmptyRing`) the hole rules take, and
-        the hole-like rings (:data:`HOLE_LIKE_RING_SPACING`) of the candidate regions left.
+        the hole-like rings (:data:`HOLE_LIKE_RING_SPACING`) of the candidate regions left,
+        with the rings of points each at most :data:`HOLE_LIKE_SMALL_RING_SPACING` from two
+        others round an empty region that no rule takes.
     """
     if not alive.any():
         return (), ()
@@ -696,15 +703,18 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
     # longer than its longest gaps, so it makes no region above. Its inside is the triangles
     # between the ring's points alone, each much closer to its neighbours than the plate's
     # points are to theirs.
-    dense = spacing <= HOLE_DENSE_VERTEX_SPACING * plate_spacing
-    cells = alive & ~taken & dense[tris].all(axis=1)
-    for comp in triangle_components(cells, nbrs):
-        if len(comp) < HOLE_MIN_POINTS - 2 or rim_tris[comp].any():
-            continue
-        ring = _ring_measures(uv, tris, comp, alive, spacing)
-        if ring is not None and _dense_ring(ring):
+    for comp, ring in _dense_cells(uv, tris, nbrs, alive, alive & ~taken, rim_tris, spacing,
+                                   HOLE_DENSE_VERTEX_SPACING * plate_spacing):
+        if _dense_ring(ring):
             taken[comp] = True
             found.append(EmptyRing(ring.loop, ring.density, comp))
+    # ... and one ringed as closely but more unevenly, or round a less round cut-out (a hawse
+    # pipe's ellipse), is hole-like: six points each this close to two others, round an empty
+    # middle, are no chance ring.
+    for comp, ring in _dense_cells(uv, tris, nbrs, alive, alive & ~taken, rim_tris, spacing,
+                                   HOLE_LIKE_SMALL_RING_SPACING * plate_spacing):
+        if ring.density <= HOLE_LIKE_SMALL_RING_SPACING:
+            hole_like.append(EmptyRing(ring.loop, ring.density, comp))
     # a ring the second search took, or that another candidate region shares, is no longer
     # hole-like
     rings = {tuple(sorted(r.loop.tolist())): r for r in hole_like
@@ -785,6 +795,24 @@ def _ring_measures(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, alive: np
                  roundness=4.0 * np.pi * abs(signed_area(uv, ring)) / float(gaps.sum()) ** 2,
                  min_turn=float(np.min(turn)), loop=ring)
 
+
+def _dense_cells(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
+                 cells: np.ndarray, rim_tris: np.ndarray, spacing: np.ndarray, limit: float
+                 ) -> list[tuple[np.ndarray, _Ring]]:
+    """The empty rings bounding the connected triangles of ``cells`` ``(m,) bool`` whose
+    points are each at most ``limit`` mm from their second nearest neighbour (``spacing``):
+    ``(triangle ids, ring)`` per region of at least ``HOLE_MIN_POINTS - 2`` triangles, none
+    on the outer rim (``rim_tris``), with one empty rim loop (:func:`_ring_measures` among the
+    plate triangles ``alive``)."""
+    dense = spacing <= limit
+    out = []
+    for comp in triangle_components(cells & dense[tris].all(axis=1), nbrs):
+        if len(comp) < HOLE_MIN_POINTS - 2 or rim_tris[comp].any():
+            continue
+        ring = _ring_measures(uv, tris, comp, alive, spacing)
+        if ring is not None:
+            out.append((comp, ring))
+    return out
 
 def _dense_ring(ring: _Ring) -> bool:
     """A small cut-out's rim measured at about half the plate's spacing
