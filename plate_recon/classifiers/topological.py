@@ -192,7 +192,7 @@ def topo_boundary(
             length_factor=length_factor, points=p,
         ) & ~mesh.hole
     loop, holes = rim_loops(uv, mesh.simplices[surface])
-    loop = _with_peeled_points(uv, loop, mesh.simplices[surface])
+    loop = _with_peeled_points(uv, loop, mesh.simplices, surface)
     if len(loop) < 4:
         raise ClassificationError(
             f"found {len(loop)} boundary point(s): the plate's rim needs at least 4 "
@@ -226,23 +226,26 @@ def topo_boundary(
     )
 
 
-def _with_peeled_points(uv: np.ndarray, loop: np.ndarray, surface: np.ndarray) -> np.ndarray:
-    """The outer rim ``loop`` with the points that no triangle of ``surface`` ``(t, 3)`` holds
-    put on it where they lie (:func:`~plate_recon.geometry.loops.place_on_loops`).
+def _with_peeled_points(uv: np.ndarray, loop: np.ndarray, tris: np.ndarray,
+                        surface: np.ndarray) -> np.ndarray:
+    """The outer rim ``loop`` with the points that no ``surface`` triangle of ``tris``
+    ``(t, 3)`` holds put on it where they lie (:func:`~plate_recon.geometry.loops.place_on_loops`).
 
     Every measured point is on the plate; one the peeling leaves in no triangle lies beyond
     the rim: the apex of a corner sharp enough (20 deg) that its one triangle reads as a
-    sliver. Left out, it would be an interior point outside the face.
+    sliver. Left out, it would be an interior point outside the face. (A point in no
+    triangle at all is one the triangulation left out as a duplicate.)
     """
     held = np.zeros(len(uv), dtype=bool)
-    held[surface.reshape(-1)] = True
-    peeled = np.flatnonzero(~held)
+    held[tris[surface].reshape(-1)] = True
+    triangulated = np.zeros(len(uv), dtype=bool)
+    triangulated[tris.reshape(-1)] = True
+    peeled = np.flatnonzero(triangulated & ~held)
     if not peeled.size or len(loop) < 3:
         return loop
     _, place = place_on_loops(uv, [loop], peeled)
     order = np.argsort(np.concatenate([np.arange(len(loop), dtype=float), place]), kind="stable")
     return np.concatenate([loop, peeled])[order]
-
 
 def _circle_residuals(
     uv: np.ndarray, chain: np.ndarray, left: np.ndarray, right: np.ndarray, fit: np.ndarray

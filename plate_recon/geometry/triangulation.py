@@ -814,6 +814,7 @@ def _dense_cells(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.n
             out.append((comp, ring))
     return out
 
+
 def _dense_ring(ring: _Ring) -> bool:
     """A small cut-out's rim measured at about half the plate's spacing
     (:data:`HOLE_DENSE_RING_SPACING`)."""
