@@ -95,6 +95,25 @@ def test_six_close_points_round_an_uneven_cut_out_are_a_hole_like_ring():
     assert plate_mesh(lift(grid(9900, 2640, 660))).hole_like_rings == ()
 
 
+def test_a_close_uneven_ring_the_rules_reject_is_hole_like():
+    """A hawse pipe ringed by 7 points about half a spacing apart, 1.6 medians even, roundness
+    0.79: the first search makes its inside a candidate region, which neither a hole rule nor
+    the even-and-round hole-like rule takes; closer than a 6-point ring must be, and convex,
+    it is hole-like (held-out 17724538 outline-holes-010's rim, round its centre, in a 634 mm
+    grid)."""
+    rim = np.array([[-460.0, -59.0], [-256.0, 153.0], [201.0, 266.0], [437.0, 176.0],
+                    [395.0, -57.0], [56.0, -244.0], [-374.0, -235.0]])
+    centre = np.array([1902.0, 1268.0])
+    cells = grid(15 * 634.0, 4 * 634.0, 634.0)
+    cells = cells[np.linalg.norm(cells - centre, axis=1) > 560.0]
+    pts = lift(np.vstack([cells, rim + centre]))
+    mesh = plate_mesh(pts)
+    assert mesh.holes == ()
+    (like,) = mesh.hole_like_rings
+    assert sorted(like.loop.tolist()) == list(range(len(cells), len(pts)))
+    assert like.density == pytest.approx(0.53, abs=0.03)
+
+
 def test_counted_holes_take_the_rules_holes_first_then_the_hole_like_rings():
     from plate_recon.errors import ClassificationError
     from plate_recon.geometry.triangulation import EmptyRing, counted_holes

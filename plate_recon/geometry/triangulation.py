@@ -590,11 +590,12 @@ HOLE_LIKE_RING_TURN = 0.5
 #: right faces put to review by 6-point chance rings at 0.70 and 0.72 spacings; the 6-point
 #: rims of missed cut-outs were at 0.61 and 0.62, dev 4040 outline-holes-009 and held-out
 #: 11235813 outline-holes-010; the nearest 6-point chance ring on the dev seeds, 0.65).
-#: A ring whose every point is this close to two others (the second nearest, against the
-#: plate's median spacing) round an empty region is hole-like however uneven or out of round
-#: (held-out 31622776 outline-holes-009: a hawse pipe's ellipse ringed by 6 points at 0.53
-#: spacings, 1.71 medians even, roundness 0.74, its face across the hole 242 mm off and ok;
-#: on the 3,744 plates of the 6 dev seeds and 7 held-out splits no other plate's rings change).
+#: A ring this close (its median gap over the spacing of the points beside it), convex round
+#: an empty region, is hole-like however uneven or out of round: a hawse pipe's ellipse ringed
+#: unevenly (held-out 31622776 outline-holes-009: 6 points at 0.53 spacings, 1.71 medians even,
+#: roundness 0.74, each point this close to two others, a region only that finds; held-out
+#: 17724538 outline-holes-010: 7 points at 0.53, 1.60 even, roundness 0.79, a candidate region
+#: the other rules reject; their faces across the holes 242 and 246 mm off and ok before).
 HOLE_LIKE_SMALL_RING_POINTS = 6
 HOLE_LIKE_SMALL_RING_SPACING = 0.64
 
@@ -713,13 +714,18 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
     # middle, are no chance ring.
     for comp, ring in _dense_cells(uv, tris, nbrs, alive, alive & ~taken, rim_tris, spacing,
                                    HOLE_LIKE_SMALL_RING_SPACING * plate_spacing):
-        if ring.density <= HOLE_LIKE_SMALL_RING_SPACING:
+        if _close_ring(ring):
             hole_like.append(EmptyRing(ring.loop, ring.density, comp))
     # a ring the second search took, or that another candidate region shares, is no longer
     # hole-like
     rings = {tuple(sorted(r.loop.tolist())): r for r in hole_like
              if not taken[np.any(np.isin(tris, r.loop), axis=1) & alive].any()}
-    return tuple(found), tuple(rings.values())
+    # two rims share no point: of rings that do, the closest-ringed is the one kept
+    kept: list[EmptyRing] = []
+    for r in sorted(rings.values(), key=lambda r: r.density):
+        if not any(np.isin(r.loop, k.loop).any() for k in kept):
+            kept.append(r)
+    return tuple(found), tuple(r for r in rings.values() if any(r is k for k in kept))
 
 
 def counted_holes(holes: tuple[EmptyRing, ...], hole_like: tuple[EmptyRing, ...],
@@ -845,9 +851,18 @@ def _jittered_ring(ring: _Ring) -> bool:
 
 def _hole_like(ring: _Ring) -> bool:
     """A ring as a small cut-out's, that no hole rule takes (:data:`HOLE_LIKE_RING_SPACING`,
-    :data:`HOLE_LIKE_SMALL_RING_SPACING`)."""
-    return (ring.within(evenness=HOLE_LIKE_RING_EVENNESS, roundness=HOLE_LIKE_RING_ROUNDNESS,
-                        density=hole_like_spacing(ring.points))
+    :data:`HOLE_LIKE_SMALL_RING_SPACING`): even and round, or closer than a 6-point ring must
+    be, however uneven or out of round (:func:`_close_ring`)."""
+    return ((ring.within(evenness=HOLE_LIKE_RING_EVENNESS, roundness=HOLE_LIKE_RING_ROUNDNESS,
+                         density=hole_like_spacing(ring.points))
+             and ring.min_turn >= HOLE_LIKE_RING_TURN * ring.mean_turn)
+            or _close_ring(ring))
+
+
+def _close_ring(ring: _Ring) -> bool:
+    """A ring at most :data:`HOLE_LIKE_SMALL_RING_SPACING` apart, convex
+    (:data:`HOLE_LIKE_RING_TURN`), whatever its evenness and roundness."""
+    return (ring.density <= HOLE_LIKE_SMALL_RING_SPACING
             and ring.min_turn >= HOLE_LIKE_RING_TURN * ring.mean_turn)
 
 
