@@ -853,17 +853,20 @@ def _hole_like(ring: _Ring) -> bool:
     """A ring as a small cut-out's, that no hole rule takes (:data:`HOLE_LIKE_RING_SPACING`,
     :data:`HOLE_LIKE_SMALL_RING_SPACING`): even and round, or closer than a 6-point ring must
     be, however uneven or out of round (:func:`_close_ring`)."""
-    return ((ring.within(evenness=HOLE_LIKE_RING_EVENNESS, roundness=HOLE_LIKE_RING_ROUNDNESS,
-                         density=hole_like_spacing(ring.points))
-             and ring.min_turn >= HOLE_LIKE_RING_TURN * ring.mean_turn)
-            or _close_ring(ring))
+    return _close_ring(ring) or (
+        ring.within(evenness=HOLE_LIKE_RING_EVENNESS, roundness=HOLE_LIKE_RING_ROUNDNESS,
+                    density=hole_like_spacing(ring.points)) and _convex_ring(ring))
 
 
 def _close_ring(ring: _Ring) -> bool:
     """A ring at most :data:`HOLE_LIKE_SMALL_RING_SPACING` apart, convex
-    (:data:`HOLE_LIKE_RING_TURN`), whatever its evenness and roundness."""
-    return (ring.density <= HOLE_LIKE_SMALL_RING_SPACING
-            and ring.min_turn >= HOLE_LIKE_RING_TURN * ring.mean_turn)
+    (:func:`_convex_ring`), whatever its evenness and roundness."""
+    return ring.density <= HOLE_LIKE_SMALL_RING_SPACING and _convex_ring(ring)
+
+
+def _convex_ring(ring: _Ring) -> bool:
+    """Every turn of the ring at least :data:`HOLE_LIKE_RING_TURN` of the mean."""
+    return ring.min_turn >= HOLE_LIKE_RING_TURN * ring.mean_turn
 
 
 def hole_like_spacing(points: int) -> float:
