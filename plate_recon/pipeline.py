@@ -545,6 +545,8 @@ def _evidence(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray):
     from .fitting import TrimmedSurfaceFit
 
     local = cls.dedup.points - cls.origin
+    # the spacing of these points, which the triangulation measured where classify kept it
+    spacing = cls.mesh.spacing if cls.mesh is not None else point_spacing(local)
     chains = tuple(cls.ordering.chains)
     if not isinstance(fit, TrimmedSurfaceFit):
         start = local[chains[0][0]]
@@ -556,7 +558,7 @@ def _evidence(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray):
     return FaceEvidence(points=local, labels=cls.labels[cls.dedup.kept],
                         loop=cls.ordering.loop, corners=cls.ordering.corners,
                         chains=chains, fit=fit, distances=distances_u,
-                        input_index=cls.dedup.kept, spacing=point_spacing(local),
+                        input_index=cls.dedup.kept, spacing=spacing,
                         hole_like_rings=cls.hole_like_rings, notch_like=cls.notch_like)
 
 

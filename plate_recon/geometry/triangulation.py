@@ -989,6 +989,9 @@ class PlateMesh:
         outer: ``(k,) int`` the rim loop of ``surface``, counter-clockwise
             (:func:`rim_loops`).
         holes: one ``(h,) int`` rim loop per hole, clockwise (the plate on its left).
+        spacing: the points' median nearest-neighbour distance, mm
+            (:func:`~plate_recon.geometry.frames.point_spacing`), which the notch rules and
+            the self-checks measure widths by.
         hole_like_rings: rings round an empty region that look like a small hole's rim but
             that no hole rule takes (:class:`EmptyRing`; the check ``hole_like_rings``).
         notch_like: one ``(4,) int`` polygon ``[a, c1, c2, b]`` per notch-like cell left
@@ -1008,6 +1011,7 @@ class PlateMesh:
     surface: np.ndarray
     outer: np.ndarray
     holes: tuple[np.ndarray, ...]
+    spacing: float
     hole_like_rings: tuple[EmptyRing, ...] = ()
     notch_like: tuple[np.ndarray, ...] = ()
 
@@ -1098,5 +1102,6 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True, n_holes: int | None =
     outer, holes = rim_loops(uv, tri.simplices[surface])
     return PlateMesh(uv=uv, simplices=tri.simplices, neighbors=tri.neighbors,
                      coplanar=tri.coplanar, unrolled=unrolled, normal_turn_deg=turn, hole=hole,
-                     surface=surface, outer=outer, holes=holes, hole_like_rings=hole_like,
+                     surface=surface, outer=outer, holes=holes, spacing=spacing,
+                     hole_like_rings=hole_like,
                      notch_like=notch_like_cells(uv, outer, p, spacing=spacing))
