@@ -589,3 +589,48 @@ def test_s_bends_are_the_knees_turning_both_ways_not_a_chamfer():
     # a chamfer: two corners of 45 deg between straight edges, turning one way
     chamfer = deg(np.array([90.0, 0, 0, 45, 45, 0, 0, 90, 0, 0, 90, 0]))
     assert not s_bends(chamfer).any()
+
+
+def _notch_on_a_grid_row(jitter_mm: float) -> tuple[np.ndarray, list[int]]:
+    """A 6 x 3 m plate, edge points every 600 mm, interior rows every 600 mm, with a notch
+    900 mm wide and 600 mm deep cut into its bottom edge and measured only at its four corners,
+    whose bottom lies on the first interior row; the interior points are moved by up to
+    ``jitter_mm`` (fixed seed). Returns the plane points and the notch's corners' indices."""
+    rng = np.random.default_rng(0)
+    bottom = [(x, 0.0) for x in np.arange(0.0, 6001.0, 600.0) if not 1800.0 < x < 2700.0]
+    bottom = [p for p in bottom if p[0] != 1800.0] + [(1800.0, 0.0), (2700.0, 0.0)]
+    rim = (bottom + [(6000.0, y) for y in (600.0, 1200.0, 1800.0, 2400.0, 3000.0)]
+           + [(x, 3000.0) for x in np.arange(0.0, 6000.0, 600.0)]
+           + [(0.0, y) for y in (600.0, 1200.0, 1800.0, 2400.0)])
+    corners = [(1800.0, 600.0), (2700.0, 600.0)]
+    interior = [(x, y) for y in (600.0, 1200.0, 1800.0, 2400.0)
+                for x in (300.0, 900.0, 1500.0, 1800.0, 2250.0, 2700.0, 3300.0, 3900.0, 4500.0,
+                          5100.0, 5700.0) if not (y == 600.0 and 1500.0 < x < 3000.0)]
+    moved = np.asarray(interior) + rng.uniform(-jitter_mm, jitter_mm, (len(interior), 2))
+    uv = np.vstack([rim, corners, moved])
+    ids = [len(bottom) - 2, len(rim), len(rim) + 1, len(bottom) - 1]
+    return uv, ids
+
+
+def test_a_notch_cut_where_a_hand_measured_grid_row_runs_is_opened(monkeypatch):
+    """The notch's bottom lies on the first row of a grid whose points are off their lines by up
+    to 25 mm: the row and the columns go on beyond the inner corners within 3 deg, as a
+    lattice cell's would, but the notch is square to 1e-9 deg and they are not, so it is a
+    notch (NOTCH_MACHINED_DEG, NOTCH_LATTICE_FACTOR, NOTCH_LATTICE_MIN_DEG); the same grid
+    measured exactly leaves it a cell, as the regular lattice of the test above, and so does
+    a cell square only to 0.25 deg, as a measuring line's are."""
+    from plate_recon.geometry import pockets
+
+    uv, (a, c1, c2, b) = _notch_on_a_grid_row(25.0)
+    uv_exact, _ = _notch_on_a_grid_row(0.0)
+    outer = plate_mesh(lift(uv)).outer.tolist()
+    assert {a, c1, c2, b} <= set(outer)
+    k = outer.index(a)
+    assert outer[k:k + 4] in ([a, c1, c2, b], [b, c2, c1, a]) or outer[k - 3:k + 1] == [b, c2, c1, a]
+    assert c1 not in plate_mesh(lift(uv_exact)).outer
+    skew = uv.copy()
+    skew[c1, 0] += 600.0 * np.tan(np.radians(0.25))
+    assert c1 not in plate_mesh(lift(skew)).outer
+    # the row's continuation held to the lattice's own 3 deg: the notch stays closed
+    monkeypatch.setattr(pockets, "NOTCH_LATTICE_MIN_DEG", pockets.NOTCH_LATTICE_DEG)
+    assert c1 not in plate_mesh(lift(uv)).outer

@@ -295,6 +295,19 @@ NOTCH_CONE = np.deg2rad(12.0)
 #: continuation, on both sides, rejects the notch (an interior point lies by chance within it
 #: beyond one corner of a true notch in some 10% of plates, beyond both in ~1%).
 NOTCH_LATTICE_DEG = 3.0
+#: ...unless the notch is cut more truly than a lattice is measured: square to within
+#: :data:`NOTCH_MACHINED_DEG` (its four corners' largest departure from 90 deg), a continuation
+#: counts only within :data:`NOTCH_LATTICE_FACTOR` times that, and at least
+#: :data:`NOTCH_LATTICE_MIN_DEG`. A notch is machined square and measured to the noise (some
+#: 0.04 deg on a side of 600 mm with 0.3 mm of noise); a hand-measured grid's points are laid
+#: out to a few centimetres, so a notch cut where a row of such a grid runs is not that row's
+#: cell (the rows went on within 0.76-3.3 deg of notches square to 1e-4 deg on the held-out
+#: plates that showed it), while a regular grid's rows go on within the noise. The cells of
+#: measuring lines that pass for a notch are square to 0.2-0.3 deg only, their lines going on
+#: within 2-3 deg: they keep the full limit.
+NOTCH_MACHINED_DEG = 0.05
+NOTCH_LATTICE_FACTOR = 10.0
+NOTCH_LATTICE_MIN_DEG = 0.3
 #: A column alone (measuring lines across the edge going on beyond both inner corners) rejects a
 #: notch shallower than this many mouth widths, one with points on its sides (the next points
 #: of the same lines), or one whose bottom also lines up with a row beyond either inner corner
@@ -336,9 +349,9 @@ def _angle_deg(p: np.ndarray, at: int, x: int, y: int) -> float:
 
 
 def _continues(uv: np.ndarray, start: int, direction: np.ndarray, reach: float, skip: np.ndarray,
-               tree, min_step: float) -> bool:
+               tree, min_step: float, within_deg: float) -> bool:
     """True when a point (not marked in the ``(N,) bool`` mask ``skip``) lies beyond ``start``
-    within :data:`NOTCH_LATTICE_DEG` of ``direction``, between ``min_step`` and ``reach`` away."""
+    within ``within_deg`` of ``direction``, between ``min_step`` and ``reach`` away."""
     d = direction / max(float(np.linalg.norm(direction)), 1e-300)
     ids = np.asarray(tree.query_ball_point(uv[start], reach), dtype=np.int64)
     ids = ids[~skip[ids]]
@@ -348,7 +361,7 @@ def _continues(uv: np.ndarray, start: int, direction: np.ndarray, reach: float, 
     along = rel @ d
     off = np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0])
     ok = along > min_step
-    return bool(np.any(off[ok] <= np.tan(np.deg2rad(NOTCH_LATTICE_DEG)) * along[ok]))
+    return bool(np.any(off[ok] <= np.tan(np.deg2rad(within_deg)) * along[ok]))
 
 
 def notch_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray, tree,
@@ -427,6 +440,10 @@ def _notch_pocket(uv: np.ndarray, outer: np.ndarray, a: int, b: int, c1: int, c2
     angles = [_angle_deg(points, c1, a, c2), _angle_deg(points, c2, b, c1)]
     if max(abs(x - 90.0) for x in angles) > NOTCH_SQUARE_DEG:
         return None
+    squareness = max(abs(x - 90.0) for x in
+                     angles + [_angle_deg(points, a, b, c1), _angle_deg(points, b, a, c2)])
+    lattice_deg = (NOTCH_LATTICE_DEG if squareness > NOTCH_MACHINED_DEG
+                   else max(NOTCH_LATTICE_MIN_DEG, NOTCH_LATTICE_FACTOR * squareness))
     mouth = float(np.linalg.norm(points[b] - points[a]))
     side1 = float(np.linalg.norm(points[c1] - points[a]))
     side2 = float(np.linalg.norm(points[c2] - points[b]))
@@ -447,13 +464,16 @@ def _notch_pocket(uv: np.ndarray, outer: np.ndarray, a: int, b: int, c1: int, c2
 
     def row(rim_too: bool) -> tuple[bool, bool]:
         mask = in_pocket if rim_too else skip
-        return (_continues(uv, c1, -bottom_dir, 1.6 * width, mask, tree, 0.2 * width),
-                _continues(uv, c2, bottom_dir, 1.6 * width, mask, tree, 0.2 * width))
+        return (_continues(uv, c1, -bottom_dir, 1.6 * width, mask, tree, 0.2 * width,
+                           lattice_deg),
+                _continues(uv, c2, bottom_dir, 1.6 * width, mask, tree, 0.2 * width,
+                           lattice_deg))
 
     if all(row(False)):
         return None
-    col = (_continues(uv, c1, uv[c1] - uv[a], 2.5 * side1, skip, tree, 0.2 * width)
-           and _continues(uv, c2, uv[c2] - uv[b], 2.5 * side2, skip, tree, 0.2 * width))
+    col = (_continues(uv, c1, uv[c1] - uv[a], 2.5 * side1, skip, tree, 0.2 * width, lattice_deg)
+           and _continues(uv, c2, uv[c2] - uv[b], 2.5 * side2, skip, tree, 0.2 * width,
+                          lattice_deg))
     # A column on both sides: the first points of two measuring lines (shallow), the next ones
     # (points on its sides), or a grid's own cell (a row on either side too, to the rim, where a
     # grid's rows end)
