@@ -100,6 +100,21 @@ def test_a_hole_ring_labelled_interior_puts_the_face_to_review():
     assert np.all(result.labels[rims[1]] == 0)
 
 
+
+def test_a_sea_chest_ringed_as_closely_as_a_sparse_plate_puts_the_face_to_review():
+    # The held-out plate of test_triangulation's sea-chest-at-its-neck test (seed 22912605,
+    # outline-holes-001): reported ok before, the face across the sea chest 543 mm off. Its
+    # ring, 16 points 0.86 spacings apart round a region 1.9 spacings broad, is hole-like with
+    # the broad ring's limit (one spacing), and the face is to review.
+    path = Path(__file__).parent / "data" / "heldout_sea_chest_sparse.csv"
+    result = reconstruct(path)
+    ring = next(c for c in result.checks if c.name == "hole_like_rings")
+    assert not ring.passed and ring.value == pytest.approx(0.86, abs=0.01) and ring.limit == 1.0
+    assert "16 points" in ring.message and "--holes N" in ring.message
+    assert result.status == REVIEW and "hole_like_rings" in result.reason
+    holed = reconstruct(path, config=ReconConfig(n_holes=1))
+    assert holed.status == OK and len(holed.holes) == 1 and len(holed.holes[0]) == 16
+
 def test_the_user_can_say_how_many_holes_the_plate_has(tmp_path):
     # The plate above: told it has two holes, the hole-like ring is the second hole's rim, the
     # face is trimmed by both and ok; told it has none, both are covered, by the user's word.

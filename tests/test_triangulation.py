@@ -119,7 +119,7 @@ def test_counted_holes_take_the_rules_holes_first_then_the_hole_like_rings():
     from plate_recon.geometry.triangulation import EmptyRing, counted_holes
 
     def ring(density, first):
-        return EmptyRing(np.arange(first, first + 6), density, np.array([first]))
+        return EmptyRing(np.arange(first, first + 6), density, np.array([first]), 1.0)
 
     found = (ring(0.5, 0), ring(0.3, 10))
     like = (ring(0.7, 20), ring(0.6, 30))
@@ -634,3 +634,34 @@ def test_a_notch_cut_where_a_hand_measured_grid_row_runs_is_opened(monkeypatch):
     # the row's continuation held to the lattice's own 3 deg: the notch stays closed
     monkeypatch.setattr(pockets, "NOTCH_LATTICE_MIN_DEG", pockets.NOTCH_LATTICE_DEG)
     assert c1 not in plate_mesh(lift(uv)).outer
+
+
+def test_a_sea_chest_in_a_sparse_plate_is_split_off_at_its_neck_and_hole_like(monkeypatch):
+    # An independent-generator held-out plate (lab.fieldplates, seed 22912605,
+    # outline-holes-001, read at stop 31): a sea chest ringed by 16 points at 0.86 of the
+    # plate's spacing in a sparsely measured plate. The region of long chords across it runs on
+    # across one of its rim edges into the long triangles beside it, whose rim turns back by
+    # 87 and 108 deg at that edge's ends; split there, the sea chest's own ring is even and
+    # round but as close as the plate and straight along its sides, a region 1.9 spacings
+    # broad: hole-like (HOLE_LIKE_WIDE_RING_BREADTH). Missed before: the face spanned the sea
+    # chest, 543 mm off, and was reported ok.
+    from plate_recon.geometry import triangulation
+
+    cloud = read_points(Path(__file__).parent / "data" / "heldout_sea_chest_sparse.csv")
+    truth = sorted(int(i) for i in cloud.meta["holes"].split(","))
+    points = cloud.points - cloud.points.mean(axis=0)
+    mesh = plate_mesh(points)
+    assert mesh.holes == ()
+    (like,) = mesh.hole_like_rings
+    assert sorted(like.loop.tolist()) == truth and len(truth) == 16
+    assert like.density == pytest.approx(0.86, abs=0.01)
+    assert like.breadth == pytest.approx(1.9, abs=0.05)
+    # said to have a hole, the plate has this one
+    assert [sorted(h.tolist()) for h in plate_mesh(points, n_holes=1).holes] == [truth]
+    # without the split, or without the broad-ring rule, no ring is seen
+    monkeypatch.setattr(triangulation, "_neck_parts", lambda *args: [])
+    assert plate_mesh(points).hole_like_rings == ()
+    monkeypatch.undo()
+    monkeypatch.setattr(triangulation, "HOLE_LIKE_WIDE_RING_BREADTH", np.inf)
+    assert plate_mesh(points).hole_like_rings == ()
+

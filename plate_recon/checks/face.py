@@ -361,10 +361,10 @@ def hole_like_rings(ev: FaceEvidence) -> Check:
     first = ", ".join(str(int(i)) for i in ev.input_index[np.sort(ring.loop)][:4])
     message = (f"{len(rings)} ring(s) of interior points round an empty region, the densest "
                f"{len(ring.loop)} points (input {first}, ...) {ring.density:.2f} spacings "
-               "apart: a small hole's rim? If the plate has a hole there, the face spans it "
+               "apart: a hole's rim? If the plate has a hole there, the face spans it "
                "(say how many holes the plate has: --holes N, ReconConfig.n_holes)")
-    return check("hole_like_rings", ring.density, hole_like_spacing(len(ring.loop)), ok=False,
-                 message=message, unit="")
+    return check("hole_like_rings", ring.density, hole_like_spacing(len(ring.loop), ring.breadth),
+                 ok=False, message=message, unit="")
 
 
 def rim_loop(ev: FaceEvidence, geometry: tuple | None = None) -> tuple[Check, Check]:

@@ -499,6 +499,10 @@ HOLE_MAX_REVERSE_TURN = np.deg2rad(10.0)
 #: outside the rim would make the ring turn back, or leave it uneven or not round, which the
 #: tests that follow refuse (no false hole on the 624 four-sided and outline dev plates).
 HOLE_EAR_DEG = 85.0
+#: A candidate region whose rim turns back by more than this (rad) at both ends of one of its
+#: inner edges is two regions joined there (:func:`_neck_parts`); a hole's rim turns back at
+#: most :data:`HOLE_JITTERED_RING_REVERSE`.
+HOLE_NECK_TURN = np.deg2rad(45.0)
 #: A region grown by ears must be ringed more evenly than other candidates (largest gap at
 #: most this many median gaps): four points of a square cell of a grid and two random points
 #: beside it can pass the other tests by chance (gaps up to 1.5 medians).
@@ -598,6 +602,20 @@ HOLE_LIKE_RING_TURN = 0.5
 #: the other rules reject; their faces across the holes 242 and 246 mm off and ok before).
 HOLE_LIKE_SMALL_RING_POINTS = 6
 HOLE_LIKE_SMALL_RING_SPACING = 0.64
+#: A ring of at least HOLE_LIKE_WIDE_RING_POINTS points round an empty region at least
+#: HOLE_LIKE_WIDE_RING_BREADTH spacings broad (twice its area over its perimeter) is hole-like
+#: when it is even and round (HOLE_LIKE_WIDE_RING_EVENNESS, HOLE_LIKE_RING_ROUNDNESS) and its
+#: points at most HOLE_LIKE_WIDE_RING_SPACING spacings apart, however straight its sides: a
+#: sea chest in a sparsely measured plate, its rim measured as closely as the plate (held-out
+#: 22912605 outline-holes-001: 16 points at 0.86 spacings round a rectangle 1.9 spacings
+#: broad, the face across it 543 mm off and ok before). No plate measured so has an empty
+#: region that broad ringed that closely: the broadest chance ring of 8 or more points, even
+#: and round, on the dev plates and the held-out splits read before (4,608 plates) was 1.26
+#: spacings broad, of 8-9 points; the cut-outs' rims 1.2-2.2.
+HOLE_LIKE_WIDE_RING_POINTS = 10
+HOLE_LIKE_WIDE_RING_BREADTH = 1.5
+HOLE_LIKE_WIDE_RING_EVENNESS = 1.35
+HOLE_LIKE_WIDE_RING_SPACING = 1.0
 
 
 @dataclass(frozen=True)
@@ -611,11 +629,13 @@ class EmptyRing:
         density: its median gap over the median spacing of the plate points beside it.
         triangles: ``(t,) int`` the Delaunay triangles inside the ring (indices into the
             mesh's ``simplices``): what a hole there leaves out of the plate.
+        breadth: twice the region's area over its perimeter, in the same spacings.
     """
 
     loop: np.ndarray
     density: float
     triangles: np.ndarray
+    breadth: float
 
 
 def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray
@@ -688,18 +708,25 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
             continue  # a polygon of k points has k - 2 triangles
         comp = _trim_ears(uv, tris, comp)
         ring = _ring_measures(uv, tris, comp, alive, spacing)
-        if ring is None:
-            continue
-        measured = ring.within(points=HOLE_EVEN_RING_POINTS, evenness=HOLE_EVEN_RING_EVENNESS,
-                               roundness=HOLE_EVEN_RING_ROUNDNESS, density=HOLE_EVEN_RING_SPACING)
-        round_enough = ring.within(evenness=HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS,
-                                   roundness=HOLE_ROUNDNESS, density=HOLE_RING_SPACING)
-        if (measured or round_enough or _dense_ring(ring) or _large_ring(ring)
-                or _long_ring(ring) or _regular_ring(ring) or _jittered_ring(ring)):
-            taken[comp] = True
-            found.append(EmptyRing(ring.loop, ring.density, comp))
-        elif _hole_like(ring):
-            hole_like.append(EmptyRing(ring.loop, ring.density, comp))
+        parts = [(comp, ring)] if ring is not None else [
+            (part, _ring_measures(uv, tris, part, alive, spacing))
+            for part in _neck_parts(uv, tris, nbrs, comp)]
+        for comp, ring in parts:
+            if ring is None:
+                continue
+            measured = ring.within(points=HOLE_EVEN_RING_POINTS,
+                                   evenness=HOLE_EVEN_RING_EVENNESS,
+                                   roundness=HOLE_EVEN_RING_ROUNDNESS,
+                                   density=HOLE_EVEN_RING_SPACING)
+            round_enough = ring.within(
+                evenness=HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS,
+                roundness=HOLE_ROUNDNESS, density=HOLE_RING_SPACING)
+            if (measured or round_enough or _dense_ring(ring) or _large_ring(ring)
+                    or _long_ring(ring) or _regular_ring(ring) or _jittered_ring(ring)):
+                taken[comp] = True
+                found.append(ring.empty(comp))
+            elif _hole_like(ring):
+                hole_like.append(ring.empty(comp))
     # A small cut-out ringed densely by 6-8 unevenly spread points: chords across it may be no
     # longer than its longest gaps, so it makes no region above. Its inside is the triangles
     # between the ring's points alone, each much closer to its neighbours than the plate's
@@ -708,14 +735,14 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
                                    HOLE_DENSE_VERTEX_SPACING * plate_spacing):
         if _dense_ring(ring):
             taken[comp] = True
-            found.append(EmptyRing(ring.loop, ring.density, comp))
+            found.append(ring.empty(comp))
     # ... and one ringed as closely but more unevenly, or round a less round cut-out (a hawse
     # pipe's ellipse), is hole-like: six points each this close to two others, round an empty
     # middle, are no chance ring.
     for comp, ring in _dense_cells(uv, tris, nbrs, alive, alive & ~taken, rim_tris, spacing,
                                    HOLE_LIKE_SMALL_RING_SPACING * plate_spacing):
         if _close_ring(ring):
-            hole_like.append(EmptyRing(ring.loop, ring.density, comp))
+            hole_like.append(ring.empty(comp))
     # a ring the second search took, or that another candidate region shares, is no longer
     # hole-like
     rings = {tuple(sorted(r.loop.tolist())): r for r in hole_like
@@ -751,15 +778,21 @@ def counted_holes(holes: tuple[EmptyRing, ...], hole_like: tuple[EmptyRing, ...]
 class _Ring:
     """A candidate hole's rim: its point count, largest gap over the median gap
     (*evenness*), median gap over the median spacing of the plate points beside it
-    (*density*), ``4 pi area / perimeter^2`` (*roundness*), smallest turn (rad) and its points
-    in loop order (*loop*, mesh indices)."""
+    (*density*), ``4 pi area / perimeter^2`` (*roundness*), smallest turn (rad), twice its
+    area over its perimeter in the same spacings (*breadth*) and its points in loop order
+    (*loop*, mesh indices)."""
 
     points: int
     evenness: float
     density: float
     roundness: float
     min_turn: float
+    breadth: float
     loop: np.ndarray = field(compare=False)
+
+    def empty(self, triangles: np.ndarray) -> EmptyRing:
+        """This ring round the region of ``triangles`` (ids), as :class:`EmptyRing`."""
+        return EmptyRing(self.loop, self.density, triangles, self.breadth)
 
     @property
     def mean_turn(self) -> float:
@@ -796,10 +829,44 @@ def _ring_measures(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, alive: np
     beside = np.setdiff1d(np.unique(tris[alive & np.any(np.isin(tris, ring), axis=1)]), ring)
     if not beside.size:
         return None
+    beside_spacing = float(np.median(spacing[beside]))
+    area, perimeter = abs(signed_area(uv, ring)), float(gaps.sum())
     return _Ring(points=len(ring), evenness=float(gaps.max() / np.median(gaps)),
-                 density=float(np.median(gaps) / np.median(spacing[beside])),
-                 roundness=4.0 * np.pi * abs(signed_area(uv, ring)) / float(gaps.sum()) ** 2,
-                 min_turn=float(np.min(turn)), loop=ring)
+                 density=float(np.median(gaps)) / beside_spacing,
+                 roundness=4.0 * np.pi * area / perimeter ** 2, min_turn=float(np.min(turn)),
+                 breadth=2.0 * area / perimeter / beside_spacing, loop=ring)
+
+
+def _neck_parts(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, comp: np.ndarray
+                ) -> list[np.ndarray]:
+    """The two parts (triangle ids) of candidate region ``comp`` on either side of its neck, or
+    ``[]``: an inner edge of the region whose two ends are both points where the region's rim
+    turns back by more than :data:`HOLE_NECK_TURN`. A large cut-out in a sparsely measured
+    plate has long chords round it as well as across it, so its region may run on across
+    one of its rim edges into the long triangles of the plate beside it; the rim of the whole
+    turns back sharply at that edge's two ends, and each part is judged on its own."""
+    ring, inner = rim_loops(uv, tris[comp])
+    if inner or len(ring) < 2 * HOLE_MIN_POINTS:
+        return []
+    sharp = np.zeros(len(uv), dtype=bool)
+    sharp[ring[loop_turning(uv, ring) < -HOLE_NECK_TURN]] = True
+    if sharp.sum() < 2:
+        return []
+    member = np.zeros(len(tris), dtype=bool)
+    member[comp] = True
+    for t in comp:
+        for j in range(3):
+            n = int(nbrs[t, j])
+            if n < t or not member[n] or not sharp[tris[t, (j + 1) % 3]] \
+                    or not sharp[tris[t, (j + 2) % 3]]:
+                continue
+            cut = nbrs.copy()
+            cut[t, j] = -1
+            cut[n, int(np.flatnonzero(nbrs[n] == t)[0])] = -1
+            parts = triangle_components(member, cut)
+            if len(parts) == 2:
+                return parts
+    return []
 
 
 def _dense_cells(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
@@ -850,12 +917,21 @@ def _jittered_ring(ring: _Ring) -> bool:
 
 
 def _hole_like(ring: _Ring) -> bool:
-    """A ring as a small cut-out's, that no hole rule takes (:data:`HOLE_LIKE_RING_SPACING`,
-    :data:`HOLE_LIKE_SMALL_RING_SPACING`): even and round, or closer than a 6-point ring must
-    be, however uneven or out of round (:func:`_close_ring`)."""
-    return _close_ring(ring) or (
+    """A ring as a cut-out's, that no hole rule takes (:data:`HOLE_LIKE_RING_SPACING`,
+    :data:`HOLE_LIKE_SMALL_RING_SPACING`, :data:`HOLE_LIKE_WIDE_RING_BREADTH`): even and round,
+    or closer than a 6-point ring must be, however uneven or out of round
+    (:func:`_close_ring`), or round a broad empty region (:func:`_wide_ring`)."""
+    return _close_ring(ring) or _wide_ring(ring) or (
         ring.within(evenness=HOLE_LIKE_RING_EVENNESS, roundness=HOLE_LIKE_RING_ROUNDNESS,
                     density=hole_like_spacing(ring.points)) and _convex_ring(ring))
+
+
+def _wide_ring(ring: _Ring) -> bool:
+    """A ring of many points (:data:`HOLE_LIKE_WIDE_RING_POINTS`), even and round, at most a
+    spacing apart round an empty region :data:`HOLE_LIKE_WIDE_RING_BREADTH` spacings broad."""
+    return (ring.within(points=HOLE_LIKE_WIDE_RING_POINTS, evenness=HOLE_LIKE_WIDE_RING_EVENNESS,
+                        roundness=HOLE_LIKE_RING_ROUNDNESS, density=HOLE_LIKE_WIDE_RING_SPACING)
+            and ring.breadth >= HOLE_LIKE_WIDE_RING_BREADTH)
 
 
 def _close_ring(ring: _Ring) -> bool:
@@ -869,9 +945,12 @@ def _convex_ring(ring: _Ring) -> bool:
     return ring.min_turn >= HOLE_LIKE_RING_TURN * ring.mean_turn
 
 
-def hole_like_spacing(points: int) -> float:
-    """The most spacings apart a hole-like ring of ``points`` points may be
-    (:data:`HOLE_LIKE_RING_SPACING`, :data:`HOLE_LIKE_SMALL_RING_SPACING`)."""
+def hole_like_spacing(points: int, breadth: float = 0.0) -> float:
+    """The most spacings apart a hole-like ring of ``points`` points round an empty region
+    ``breadth`` spacings broad may be (:data:`HOLE_LIKE_RING_SPACING`,
+    :data:`HOLE_LIKE_SMALL_RING_SPACING`, :data:`HOLE_LIKE_WIDE_RING_SPACING`)."""
+    if points >= HOLE_LIKE_WIDE_RING_POINTS and breadth >= HOLE_LIKE_WIDE_RING_BREADTH:
+        return HOLE_LIKE_WIDE_RING_SPACING
     if points <= HOLE_LIKE_SMALL_RING_POINTS:
         return HOLE_LIKE_SMALL_RING_SPACING
     return HOLE_LIKE_RING_SPACING
