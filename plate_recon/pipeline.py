@@ -17,7 +17,15 @@ from .dedup import Dedup, remove_duplicates
 from .errors import ClassificationError, FitError, InputError
 from .geometry.frames import plate_frame, point_spacing
 from .io import PointCloud, as_point_array, read_points
-from .labels import BOUNDARY, CORNER, HOLE, INTERIOR, label_names
+from .labels import (
+    BOUNDARY,
+    CORNER,
+    HOLE,
+    INTERIOR,
+    label_names,
+    unlabelled_notch_cells,
+    unlabelled_rings,
+)
 from .ordering import BoundaryChains, boundary_chains
 from .threads import single_blas_thread
 
@@ -120,16 +128,18 @@ class Classification:
     def hole_like_loops(self) -> tuple[np.ndarray, ...]:
         """The hole-like rings the check ``hole_like_rings`` counts (every point labelled
         interior), as ``(h,) int`` loops of input indices."""
-        loops = (self.dedup.kept[ring.loop] for ring in self.hole_like_rings)
-        return tuple(loop for loop in loops if np.all(self.labels[loop] == INTERIOR))
+        labels = self.labels[self.dedup.kept]
+        return tuple(self.dedup.kept[ring.loop]
+                     for ring in unlabelled_rings(self.hole_like_rings, labels))
 
     @property
     def notch_like_cells(self) -> tuple[np.ndarray, ...]:
-        """The notch-like cells left closed whose inner corners are labelled interior, as
-        ``(4,) int`` polylines ``[a, c1, c2, b]`` of input indices (the check
-        ``bare_notches``)."""
-        cells = (self.dedup.kept[cell] for cell in self.notch_like)
-        return tuple(cell for cell in cells if np.all(self.labels[cell[1:3]] == INTERIOR))
+        """The notch-like cells left closed (inner corners labelled interior, mouth a step of
+        the rim loop), as ``(4,) int`` polylines ``[a, c1, c2, b]`` of input indices (the
+        check ``bare_notches``, :func:`plate_recon.labels.unlabelled_notch_cells`)."""
+        labels = self.labels[self.dedup.kept]
+        return tuple(self.dedup.kept[np.asarray(cell)] for cell in unlabelled_notch_cells(
+            self.notch_like, labels, self.ordering.loop))
 
     def report(self) -> dict[str, Any]:
         """The JSON-ready report of the classification (see README, "Report format")."""

@@ -11,7 +11,7 @@ import numpy as np
 from plate_recon.config import ReconConfig
 from plate_recon.fitting import TrimmedSurfaceFit
 from plate_recon.geometry.triangulation import HOLE_LIKE_RING_SPACING, hole_like_spacing
-from plate_recon.labels import INTERIOR
+from plate_recon.labels import unlabelled_notch_cells, unlabelled_rings
 
 from .base import Check, check
 from .limits import (
@@ -337,10 +337,7 @@ def _notch_like_cell(ev: FaceEvidence) -> np.ndarray | None:
     inner corners interior, its mouth ``a -> b`` one step of the rim loop), or None."""
     if ev.spacing <= 0:
         return None
-    step = {(int(p), int(q)) for p, q in zip(ev.loop, np.roll(ev.loop, -1))}
-    cells = [np.asarray(c) for c in ev.notch_like
-             if np.all(ev.labels[c[1:3]] == INTERIOR)
-             and ((int(c[0]), int(c[3])) in step or (int(c[3]), int(c[0])) in step)]
+    cells = [np.asarray(c) for c in unlabelled_notch_cells(ev.notch_like, ev.labels, ev.loop)]
     if not cells:
         return None
     return min(cells, key=lambda c: float(np.linalg.norm(ev.points[c[3]] - ev.points[c[0]])))
@@ -353,7 +350,7 @@ def hole_like_rings(ev: FaceEvidence) -> Check:
     hole. The figure is the densest such ring's median gap over the spacing of the points
     beside it (0: none); a ring the classifier labelled as a hole or an outline does not
     count."""
-    rings = [r for r in ev.hole_like_rings if np.all(ev.labels[r.loop] == INTERIOR)]
+    rings = unlabelled_rings(ev.hole_like_rings, ev.labels)
     if not rings:
         return check("hole_like_rings", 0.0, HOLE_LIKE_RING_SPACING, ok=True, unit="",
                      message="no ring of interior points round an empty region")
