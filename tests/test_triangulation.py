@@ -665,3 +665,21 @@ def test_a_sea_chest_in_a_sparse_plate_is_split_off_at_its_neck_and_hole_like(mo
     monkeypatch.setattr(triangulation, "HOLE_LIKE_WIDE_RING_BREADTH", np.inf)
     assert plate_mesh(points).hole_like_rings == ()
 
+
+
+def test_an_l_shaped_plates_rim_cutting_from_corner_to_corner_is_opened(monkeypatch):
+    # An independent-generator dev plate (lab.fieldplates, seed 3030, outline-l-shape-001, 36
+    # points): the rim cut from the step's convex corner 19 straight to the convex corner 17,
+    # turning convex at both, hiding the concave corner 22 and the edge point 34 between 19
+    # and 22, in line with them to 0.1 % of the run (corner_to_corner_pockets). Before, the
+    # concave corner was labelled interior and the face covered the step.
+    from plate_recon.geometry import pockets
+
+    cloud = read_points(Path(__file__).parent / "data" / "dev_l_shape_corner_cut.csv")
+    loop = [int(i) for i in cloud.meta["loop"].split(",")]
+    mesh = plate_mesh(cloud.points)
+    k = mesh.outer.tolist().index(loop[0])
+    assert np.roll(mesh.outer, -k).tolist() in (loop, [loop[0]] + loop[:0:-1])
+    assert {22, 34} <= set(mesh.outer.tolist())
+    monkeypatch.setattr(pockets, "corner_to_corner_pockets", lambda *args: [])
+    assert not {22, 34} & set(plate_mesh(cloud.points).outer.tolist())

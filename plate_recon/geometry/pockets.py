@@ -252,6 +252,65 @@ def continued_edge_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray
     return pockets
 
 
+def corner_to_corner_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray,
+                             tree, points: np.ndarray) -> list[np.ndarray]:
+    """Pockets of cuts from one convex corner of an L-shaped plate's step to the other.
+
+    Where the step's two edges run from the plate's corners straight to the concave corner,
+    the rim may cut across from corner to corner, turning convex at both ends as the corners
+    themselves do (by :data:`CONCAVE_CORNER_MIN_TURN` at least), so neither rule above sees
+    it. What does: the hidden points behind the cut lie on two straight runs that meet at a
+    sharp concave corner (:func:`_runs`, :func:`_is_cut_pocket`), and a run has a point
+    between its ends in line with them as a cut edge's points are
+    (:data:`NOTCH_RUN_STRAIGHT` of its length, on the plate): an edge measured along its
+    length. Interior points of uneven sampling fall that nearly in line with a rim point only
+    by chance, and then behind a rim edge that turns at neither end. The cut must be longer
+    than the rim edges beside it (:data:`CONCAVE_CORNER_CUT`).
+
+    Args: as :func:`corner_behind_cut_pockets`, and ``points`` ``(N, 3)`` mm.
+    """
+    turn = loop_turning(uv, outer)
+    k = len(outer)
+    pockets = []
+    for e in np.flatnonzero((turn >= CONCAVE_CORNER_MIN_TURN)
+                            & (np.roll(turn, -1) >= CONCAVE_CORNER_MIN_TURN)):
+        a, b = int(outer[e]), int(outer[(e + 1) % k])
+        prev, nxt = int(outer[e - 1]), int(outer[(e + 2) % k])
+        ab = float(np.linalg.norm(uv[b] - uv[a]))
+        beside = max(float(np.linalg.norm(uv[a] - uv[prev])), float(np.linalg.norm(uv[nxt] - uv[b])))
+        if ab < CONCAVE_CORNER_CUT * beside:
+            continue
+        around = _off_rim_near(uv, a, b, on_rim, tree)
+        cut = uv[b] - uv[a]
+        rel = uv[around] - uv[a]
+        depth = rel[:, 1] * cut[0] - rel[:, 0] * cut[1]    # > 0: on the plate's side
+        for c in around[np.argsort(-depth)][np.sort(-depth) < -POCKET_DEPTH * ab].tolist():
+            if _turn_at(uv, a, c, b) > -CONCAVE_CORNER_TURN:
+                continue
+            pocket = _runs(uv, [a, c, b], around)
+            if (pocket is None or not _is_cut_pocket(uv, pocket, ab)
+                    or not _measured_along(points, pocket, c)):
+                continue
+            pockets.append(pocket)
+            break
+    return pockets
+
+
+def _measured_along(points: np.ndarray, pocket: np.ndarray, corner: int) -> bool:
+    """A point of ``pocket`` ``[a, ..., corner, ..., b]`` between the ends of its run lies on
+    the run's chord within :data:`NOTCH_RUN_STRAIGHT` of the chord's length (3-D)."""
+    at = int(np.flatnonzero(pocket == corner)[0])
+    for lo, hi in ((0, at), (at, len(pocket) - 1)):
+        if hi - lo < 2:
+            continue
+        start, chord = points[pocket[lo]], points[pocket[hi]] - points[pocket[lo]]
+        rel = points[pocket[lo + 1:hi]] - start
+        off = np.linalg.norm(np.cross(chord, rel), axis=1) / max(float(chord @ chord), 1e-300)
+        if np.any(off <= NOTCH_RUN_STRAIGHT):
+            return True
+    return False
+
+
 def _is_cut_pocket(uv: np.ndarray, pocket: np.ndarray, ab: float) -> bool:
     """The shape tests every pocket ``[a, hidden..., b]`` passes: it turns concave by
     :data:`CONCAVE_CORNER_TURN` at one of its hidden points, that point lies

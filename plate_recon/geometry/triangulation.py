@@ -375,7 +375,12 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
     """
     from scipy.spatial import cKDTree
 
-    from .pockets import continued_edge_pockets, corner_behind_cut_pockets, notch_pockets
+    from .pockets import (
+        continued_edge_pockets,
+        corner_behind_cut_pockets,
+        corner_to_corner_pockets,
+        notch_pockets,
+    )
 
     alive = alive.copy()
     tree = cKDTree(uv)
@@ -395,6 +400,7 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
         pockets = corner_behind_cut_pockets(uv, outer, on_rim, tree)
         pockets += continued_edge_pockets(uv, outer, on_rim, tree)
         if points is not None:
+            pockets += corner_to_corner_pockets(uv, outer, on_rim, tree, points)
             pockets += notch_pockets(uv, outer, on_rim, tree, points, spacing=spacing)
         taken = np.zeros(len(uv), dtype=bool)
         for pocket in pockets:
