@@ -360,8 +360,11 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
     :mod:`plate_recon.geometry.pockets` find such cuts and the pocket of outline behind each
     (:func:`~plate_recon.geometry.pockets.corner_behind_cut_pockets`: a cut that turns concave
     at both ends; :func:`~plate_recon.geometry.pockets.continued_edge_pockets`: a cut that
-    leaves an edge before its concave corner; :func:`~plate_recon.geometry.pockets.notch_pockets`:
-    a notch measured at its corners, given ``points``); the triangles that make up a pocket are
+    leaves an edge before its concave corner; given ``points``,
+    :func:`~plate_recon.geometry.pockets.corner_to_corner_pockets`: a cut from one convex
+    corner of an L-shaped plate's step to the other, and
+    :func:`~plate_recon.geometry.pockets.notch_pockets`: a notch measured at its corners); the
+    triangles that make up a pocket are
     peeled (a pocket whose sides are not edges of the triangulation is left alone).
 
     After each round the ordinary peeling (``flat``, ``length_factor``, as
