@@ -683,3 +683,17 @@ def test_an_l_shaped_plates_rim_cutting_from_corner_to_corner_is_opened(monkeypa
     assert {22, 34} <= set(mesh.outer.tolist())
     monkeypatch.setattr(pockets, "corner_to_corner_pockets", lambda *args: [])
     assert not {22, 34} & set(plate_mesh(cloud.points).outer.tolist())
+
+
+def test_a_sparse_l_shaped_plates_cut_as_long_as_the_edge_it_leaves_is_opened():
+    # An independent-generator dev plate (lab.fieldplates, seed 4040, outline-l-shape-008, 25
+    # points 1.1-1.5 m apart): the rim leaves the step's edge at 14 and cuts 1.76 m to the
+    # corner 17, hiding the concave corner 19 on the edge's line; the edge's own gap there is
+    # 1.49 m, more than the cut over 1.25 (CONCAVE_CORNER_CUT), which kept the pocket closed
+    # before; the cut need only be longer than that gap and 1.25 times every gap of the pocket.
+    cloud = read_points(Path(__file__).parent / "data" / "dev_l_shape_sparse_step.csv")
+    loop = [int(i) for i in cloud.meta["loop"].split(",")]
+    outer = plate_mesh(cloud.points).outer.tolist()
+    assert 19 in outer
+    k = outer.index(loop[0])
+    assert outer[k:] + outer[:k] in (loop, [loop[0]] + loop[:0:-1])

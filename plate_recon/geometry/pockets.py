@@ -214,8 +214,11 @@ def continued_edge_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarray
         ab = float(np.linalg.norm(uv[b] - uv[a]))
         d = uv[s] - uv[beyond]
         edge = float(np.linalg.norm(d))
-        if CONCAVE_CORNER_CUT * edge > ab:
-            continue  # the edge continued must be an ordinary gap, not another cut
+        if edge > ab:
+            # the edge continued must be an ordinary gap, not another cut (on a sparse plate
+            # its gaps may be nearly as long as the cut: the cut must be longer than every
+            # gap of the pocket, _is_cut_pocket)
+            continue
         if EDGE_LINE_TOL < abs(turn[beyond_pos]) and turn[beyond_pos] < CORNER_SHARP:
             continue  # the rim bends before s: s is not on a straight edge from a corner
         d /= max(edge, 1e-300)
