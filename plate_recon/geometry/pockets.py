@@ -284,10 +284,11 @@ def corner_to_corner_pockets(uv: np.ndarray, outer: np.ndarray, on_rim: np.ndarr
         if ab < CONCAVE_CORNER_CUT * beside:
             continue
         around = _off_rim_near(uv, a, b, on_rim, tree)
-        cut = uv[b] - uv[a]
+        cut = (uv[b] - uv[a]) / ab
         rel = uv[around] - uv[a]
-        depth = rel[:, 1] * cut[0] - rel[:, 0] * cut[1]    # > 0: on the plate's side
-        for c in around[np.argsort(-depth)][np.sort(-depth) < -POCKET_DEPTH * ab].tolist():
+        depth = rel[:, 1] * cut[0] - rel[:, 0] * cut[1]    # mm behind the cut, on the plate
+        deep = depth >= POCKET_DEPTH * ab
+        for c in around[deep][np.argsort(-depth[deep])].tolist():   # deepest first
             if _turn_at(uv, a, c, b) > -CONCAVE_CORNER_TURN:
                 continue
             pocket = _runs(uv, [a, c, b], around)
