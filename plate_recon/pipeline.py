@@ -125,21 +125,25 @@ class Classification:
         return self.dedup.removed
 
     @property
+    def unique_labels(self) -> np.ndarray:
+        """``(u,) int8`` the labels of the distinct points (``dedup.kept`` order), as the
+        ordering and the meshes index them."""
+        return self.labels[self.dedup.kept]
+
+    @property
     def hole_like_loops(self) -> tuple[np.ndarray, ...]:
         """The hole-like rings the check ``hole_like_rings`` counts (every point labelled
         interior), as ``(h,) int`` loops of input indices."""
-        labels = self.labels[self.dedup.kept]
         return tuple(self.dedup.kept[ring.loop]
-                     for ring in unlabelled_rings(self.hole_like_rings, labels))
+                     for ring in unlabelled_rings(self.hole_like_rings, self.unique_labels))
 
     @property
     def notch_like_cells(self) -> tuple[np.ndarray, ...]:
         """The notch-like cells left closed (inner corners labelled interior, mouth a step of
         the rim loop), as ``(4,) int`` polylines ``[a, c1, c2, b]`` of input indices (the
         check ``bare_notches``, :func:`plate_recon.labels.unlabelled_notch_cells`)."""
-        labels = self.labels[self.dedup.kept]
         return tuple(self.dedup.kept[np.asarray(cell)] for cell in unlabelled_notch_cells(
-            self.notch_like, labels, self.ordering.loop))
+            self.notch_like, self.unique_labels, self.ordering.loop))
 
     def report(self) -> dict[str, Any]:
         """The JSON-ready report of the classification (see README, "Report format")."""
@@ -565,7 +569,7 @@ def _evidence(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray):
             # A four-sided face reversed by the orientation has its edges (v=0, u=1, v=1,
             # u=0) on chains 0, 3, 2, 1, each run backwards (fitting.orientation).
             chains = tuple(chains[i][::-1] for i in (0, 3, 2, 1))
-    return FaceEvidence(points=local, labels=cls.labels[cls.dedup.kept],
+    return FaceEvidence(points=local, labels=cls.unique_labels,
                         loop=cls.ordering.loop, corners=cls.ordering.corners,
                         chains=chains, fit=fit, distances=distances_u,
                         input_index=cls.dedup.kept, spacing=spacing,
