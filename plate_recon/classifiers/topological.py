@@ -247,6 +247,7 @@ def _with_peeled_points(uv: np.ndarray, loop: np.ndarray, tris: np.ndarray,
     order = np.argsort(np.concatenate([np.arange(len(loop), dtype=float), place]), kind="stable")
     return np.concatenate([loop, peeled])[order]
 
+
 def _circle_residuals(
     uv: np.ndarray, chain: np.ndarray, left: np.ndarray, right: np.ndarray, fit: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:

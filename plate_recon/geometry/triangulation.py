@@ -936,11 +936,19 @@ def _hole_like(ring: _Ring) -> bool:
 
 
 def _wide_ring(ring: _Ring) -> bool:
-    """A ring of many points (:data:`HOLE_LIKE_WIDE_RING_POINTS`), even and round, at most a
-    spacing apart round an empty region :data:`HOLE_LIKE_WIDE_RING_BREADTH` spacings broad."""
-    return (ring.within(points=HOLE_LIKE_WIDE_RING_POINTS, evenness=HOLE_LIKE_WIDE_RING_EVENNESS,
-                        roundness=HOLE_LIKE_RING_ROUNDNESS, density=HOLE_LIKE_WIDE_RING_SPACING)
-            and ring.breadth >= HOLE_LIKE_WIDE_RING_BREADTH)
+    """A ring round a broad region (:func:`_broad_region`), even and round, at most
+    :data:`HOLE_LIKE_WIDE_RING_SPACING` apart."""
+    return (_broad_region(ring.points, ring.breadth)
+            and ring.within(evenness=HOLE_LIKE_WIDE_RING_EVENNESS,
+                            roundness=HOLE_LIKE_RING_ROUNDNESS,
+                            density=HOLE_LIKE_WIDE_RING_SPACING))
+
+
+def _broad_region(points: int, breadth: float) -> bool:
+    """A ring of many points (:data:`HOLE_LIKE_WIDE_RING_POINTS`) round an empty region
+    :data:`HOLE_LIKE_WIDE_RING_BREADTH` spacings broad or more: the rings the broad-ring rule
+    judges, and whose limit the check ``hole_like_rings`` reports."""
+    return points >= HOLE_LIKE_WIDE_RING_POINTS and breadth >= HOLE_LIKE_WIDE_RING_BREADTH
 
 
 def _close_ring(ring: _Ring) -> bool:
@@ -958,7 +966,7 @@ def hole_like_spacing(points: int, breadth: float = 0.0) -> float:
     """The most spacings apart a hole-like ring of ``points`` points round an empty region
     ``breadth`` spacings broad may be (:data:`HOLE_LIKE_RING_SPACING`,
     :data:`HOLE_LIKE_SMALL_RING_SPACING`, :data:`HOLE_LIKE_WIDE_RING_SPACING`)."""
-    if points >= HOLE_LIKE_WIDE_RING_POINTS and breadth >= HOLE_LIKE_WIDE_RING_BREADTH:
+    if _broad_region(points, breadth):
         return HOLE_LIKE_WIDE_RING_SPACING
     if points <= HOLE_LIKE_SMALL_RING_POINTS:
         return HOLE_LIKE_SMALL_RING_SPACING
