@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from functools import cache
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from plate_recon.lab import fieldplates as fp
 from plate_recon.lab.fieldplates.hullcuts import HullLibrary
 from plate_recon.lab.fieldplates.kinds import make_plate
 from plate_recon.lab.fieldplates.sets import _seed
+from plate_recon.lab.fieldplates.sheets import HullFace, analytic_sheet
 from plate_recon.lab.plates import read_plate
 from plate_recon.labels import BOUNDARY, CORNER, HOLE, INTERIOR
 
@@ -394,7 +396,6 @@ def test_an_outline_that_zig_zags_between_its_corners_is_redrawn():
     """A true outline turns sharply only at its corners: a seam whose cut jumped between
     branches (a 250 mm saw-tooth along a flat bottom's seam, fresh held-out split seed 27182818
     hull-flat-bottom-008 before this rule) makes the plate be drawn again."""
-    from types import SimpleNamespace
 
     from plate_recon.lab.fieldplates.kinds import _sharp_turns_off_corners
 
@@ -406,6 +407,43 @@ def test_an_outline_that_zig_zags_between_its_corners_is_redrawn():
     assert _sharp_turns_off_corners(square) == 0
     outline[20:23, 1] -= [0.0, 250.0, 0.0]  # one tooth in the first edge
     assert _sharp_turns_off_corners(square) == 3
+
+
+def _kinked_plane() -> HullFace:
+    """A flat 6 x 3 m face whose u lines turn by 15 deg in its plane at the C0 knot u = 0.5
+    (a triple knot): smooth as a surface, kinked as a parametrisation (as Series 60 at
+    u = 0.6406)."""
+    from plate_recon.fitting.occ import occ_surface
+
+    xs = np.linspace(0.0, 6000.0, 7)
+    drift = np.maximum(0.0, xs - 3000.0) * np.tan(np.radians(15.0))
+    ys = np.linspace(0.0, 3000.0, 4)
+    poles = np.stack([np.c_[np.full(4, x), ys + d, np.zeros(4)] for x, d in zip(xs, drift)])
+    net = SimpleNamespace(poles=poles, degree=3, knots_u=np.r_[[0.0] * 4, [0.5] * 3, [1.0] * 4],
+                          knots_v=np.r_[[0.0] * 4, [1.0] * 4])
+    return HullFace(hull="kinked", index=0, surface=occ_surface(net), bounds=(0.0, 1.0, 0.0, 1.0),
+                    scale=1.0)
+
+
+def test_a_chart_across_a_c0_knot_line_says_so():
+    """A straight layout edge across a C0 knot line turns within the surface, so outline plates
+    are redrawn where they would cross one (kinds._outline_kind)."""
+    face = _kinked_plane()
+    u_knots, v_knots = face.c0_knots()
+    assert u_knots == pytest.approx([0.5]) and v_knots.size == 0
+    assert [k.size for k in _tiny_hulls().faces["tiny"][0].c0_knots()] == [0, 0]
+    sheet = face.sheet(np.array([0.35, 0.5]), np.array([0.3, 0.45]), along_u=True, flip=False)
+    # the layout line b = 600 mm, off the chart's centre line, runs straight on the plane
+    # until the knot line and turns there
+    a = np.linspace(-1200.0, 1200.0, 241)
+    line = sheet.exact(np.c_[a, np.full_like(a, 600.0)])
+    step = np.diff(line[:, :2], axis=0)
+    heading = np.degrees(np.arctan2(step[:, 1], step[:, 0]))
+    assert np.ptp(heading[:60]) < 0.01 and np.ptp(heading) > 5.0
+    square = np.array([[-400.0, -400.0], [400.0, -400.0], [400.0, 400.0], [-400.0, 400.0]])
+    assert not sheet.kinked(square)              # around the centre (u = 0.35)
+    assert sheet.kinked(square + [1100.0, 0.0])  # across u = 0.5
+    assert analytic_sheet(np.random.default_rng(0)).kinked is None
 
 
 @pytest.mark.parametrize("kind", ["l-shape", "holes"])

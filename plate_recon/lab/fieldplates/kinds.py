@@ -298,6 +298,11 @@ def _outline_kind(shape: str, use_hull: bool) -> Callable:
         else:
             spacing = float(rng.uniform(400, 750))
             outline, more = with_holes(rng, length, width, spacing, count=int(rng.integers(1, 3)))
+        if sheet.kinked is not None and sheet.kinked(outline.polygon(100)):
+            # A plate's edges are cut smooth on the flat plate; one drawn straight across a
+            # C0 knot line of the chart would turn within the surface there (a hook no
+            # measurement between the points can show).
+            raise Redraw("the outline crosses a line where the hull chart is only C0")
         pattern = str(rng.choice(["grid", "uneven"]))
         info = {**info, **more, "surface": "hull" if use_hull else "analytic"}
         return Draw(sheet, outline, pattern, OUTLINE_POINTS, 0.0, info, spacing)

@@ -9,7 +9,11 @@ Sets (plates per kind):
 * ``hard`` (72): sparse, rows, near-edge, sparse-curved, sparse-uneven, sparse-hull (12 each;
   sparse-hull is cut from the real hulls and needs the hull folder);
 * ``outline`` (60): three-corner, five-corner, l-shape, notched, holes (12 each), the even
-  numbers on analytic sheets and the odd ones on real hulls (those need the hull folder).
+  numbers on analytic sheets and the odd ones on real hulls (those need the hull folder). An
+  outline is drawn in a chart of the hull face and is redrawn where it would cross a knot
+  line on which the face is only C0 (Series 60 has one, at u = 0.6406): the chart turns
+  there, and an edge drawn straight across it would hook by up to 17 deg within the surface,
+  as no cut plate does (sets made before stop 33 still have such plates).
 
 Two seeds: :data:`DEV_SEED` for development (tune on it freely) and :data:`HELDOUT_SEED`
 (report on it, never tune on it). Plate ``i`` of a kind draws from

@@ -41,6 +41,9 @@ class Sheet:
         params: what it was made from (JSON-able).
         valid: optional ab (m, 2) -> (m,) bool, a further limit within the box (a chart's
             parameter range).
+        kinked: optional polygon ab (q, 2) -> bool: True where it straddles a line on which
+            the chart is only C0 (a hull face's knot of full multiplicity), where a straight
+            layout edge turns by up to some 17 deg within the surface (Series 60).
     """
 
     name: str
@@ -49,6 +52,7 @@ class Sheet:
     box: tuple[float, float, float, float]
     params: dict = field(default_factory=dict)
     valid: Callable[[np.ndarray], np.ndarray] | None = None
+    kinked: Callable[[np.ndarray], bool] | None = None
 
     def frame(self, ab: np.ndarray, *, h: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Central differences of ``xyz`` at ab (m, 2): (S_a (m, 3), S_b (m, 3), unit outward
@@ -184,6 +188,25 @@ class HullFace:
             out[i] = (p.X(), p.Y(), p.Z())
         return out * self.scale
 
+    def c0_knots(self) -> tuple[np.ndarray, np.ndarray]:
+        """Interior u and v knots (each (k,) float) where the face is only C0: multiplicity
+        at least the degree, knots closer than 1e-6 of the span counted as one. Empty for a
+        surface that is not a B-spline."""
+        s = self.surface
+        if not hasattr(s, "NbUKnots"):
+            return np.zeros(0), np.zeros(0)
+        out = []
+        for count, knot, mult, degree in ((s.NbUKnots(), s.UKnot, s.UMultiplicity, s.UDegree()),
+                                          (s.NbVKnots(), s.VKnot, s.VMultiplicity, s.VDegree())):
+            knots = np.array([knot(i) for i in range(1, count + 1)])
+            mults = np.array([mult(i) for i in range(1, count + 1)])
+            tol = 1e-6 * (knots[-1] - knots[0])
+            group = np.concatenate([[0], np.cumsum(np.diff(knots) > tol)])
+            full = [knots[group == g].mean() for g in range(group[-1] + 1)
+                    if mults[group == g].sum() >= degree]
+            out.append(np.array([k for k in full if knots[0] + tol < k < knots[-1] - tol]))
+        return out[0], out[1]
+
     def uv_grid(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """(n,) u and (n,) v values spanning the bounds."""
         u0, u1, v0, v1 = self.bounds
@@ -255,9 +278,16 @@ class HullFace:
             pa = uv[:, ia]
             return (pa > lo_p[ia]) & (pa < hi_p[ia])
 
+        c0_u, c0_v = self.c0_knots()
+
+        def kinked(ab: np.ndarray) -> bool:
+            uv = to_uv(ab)
+            return any(bool(np.any((uv[:, j].min() < knots) & (knots < uv[:, j].max())))
+                       for j, knots in ((0, c0_u), (1, c0_v)))
+
         box_b = (table_a[0], table_a[-1], *sorted((sign_b * table_b[0], sign_b * table_b[-1])))
         return Sheet(name=f"hull:{self.hull}/face{self.index}", xyz=xyz, exact=exact,
-                     box=tuple(float(x) for x in box_b), valid=valid,
+                     box=tuple(float(x) for x in box_b), valid=valid, kinked=kinked,
                      params={"hull": self.hull, "face": self.index, "scale": self.scale,
                              "centre_uv": [float(cu), float(cv)], "along_u": bool(along_u),
                              "flip": bool(flip), "shear": shear})
