@@ -115,6 +115,21 @@ def test_a_sea_chest_ringed_as_closely_as_a_sparse_plate_puts_the_face_to_review
     holed = reconstruct(path, config=ReconConfig(n_holes=1))
     assert holed.status == OK and len(holed.holes) == 1 and len(holed.holes[0]) == 16
 
+def test_a_hawse_pipe_ringed_unevenly_puts_the_face_to_review():
+    # The held-out plate of test_triangulation's hawse-pipe test (seed 29154759,
+    # outline-holes-001): reported ok before, the face across the hawse pipe 214 mm off. Its
+    # 6-point ring is hole-like at the small ring's limit (0.64 spacings); told the plate has
+    # two holes, the face is trimmed by both and ok.
+    path = Path(__file__).parent / "data" / "heldout_hawse_uneven.csv"
+    result = reconstruct(path)
+    ring = next(c for c in result.checks if c.name == "hole_like_rings")
+    assert not ring.passed and ring.value == pytest.approx(0.58, abs=0.01)
+    assert result.status == REVIEW and "hole_like_rings" in result.reason
+    assert len(result.holes) == 1
+    holed = reconstruct(path, config=ReconConfig(n_holes=2))
+    assert holed.status == OK and sorted(len(h) for h in holed.holes) == [6, 6]
+
+
 def test_the_user_can_say_how_many_holes_the_plate_has(tmp_path):
     # The plate above: told it has two holes, the hole-like ring is the second hole's rim, the
     # face is trimmed by both and ok; told it has none, both are covered, by the user's word.

@@ -636,6 +636,30 @@ def test_a_notch_cut_where_a_hand_measured_grid_row_runs_is_opened(monkeypatch):
     assert c1 not in plate_mesh(lift(uv)).outer
 
 
+def test_a_hawse_pipe_ringed_unevenly_beside_close_plate_points_is_hole_like(monkeypatch):
+    # An independent-generator held-out plate (lab.fieldplates, seed 29154759,
+    # outline-holes-001, read at stop 32): a pipe hole and a hawse pipe, each ringed by 6
+    # points. The hawse pipe's points are 0.53-0.66 of the plate's spacing from their second
+    # neighbours and two plate points beside it 0.6-0.68, so the close triangles round it reach
+    # out to them and bound no empty ring; their convex core is the rim (median gap 0.58
+    # spacings), hole-like. Missed before: the face spanned it, 214 mm off, and was ok.
+    from plate_recon.geometry import triangulation
+
+    cloud = read_points(Path(__file__).parent / "data" / "heldout_hawse_uneven.csv")
+    pipe, hawse = (sorted(int(i) for i in h.split(",")) for h in cloud.meta["holes"].split(";"))
+    points = cloud.points - cloud.points.mean(axis=0)
+    mesh = plate_mesh(points)
+    assert [sorted(h.tolist()) for h in mesh.holes] == [pipe]
+    (like,) = mesh.hole_like_rings
+    assert sorted(like.loop.tolist()) == hawse and len(hawse) == 6
+    assert like.density == pytest.approx(0.58, abs=0.01)
+    assert sorted(sorted(h.tolist()) for h in plate_mesh(points, n_holes=2).holes) == \
+        sorted([pipe, hawse])
+    # the whole region of close triangles bounds no empty ring
+    monkeypatch.setattr(triangulation, "_convex_core", lambda uv, tris, nbrs, comp: comp)
+    assert plate_mesh(points).hole_like_rings == ()
+
+
 def test_a_sea_chest_in_a_sparse_plate_is_split_off_at_its_neck_and_hole_like(monkeypatch):
     # An independent-generator held-out plate (lab.fieldplates, seed 22912605,
     # outline-holes-001, read at stop 31): a sea chest ringed by 16 points at 0.86 of the

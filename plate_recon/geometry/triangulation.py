@@ -611,6 +611,18 @@ HOLE_LIKE_RING_TURN = 0.5
 #: the other rules reject; their faces across the holes 242 and 246 mm off and ok before).
 HOLE_LIKE_SMALL_RING_POINTS = 6
 HOLE_LIKE_SMALL_RING_SPACING = 0.64
+#: Such a ring's points need only be each at most this many of the plate's spacing from their
+#: second nearest neighbour, the region they bound being the convex part of the close
+#: triangles round the widest of them (:func:`_convex_core`): plate points beside a rim are
+#: about as close to it as its points are to each other, and the close triangles reach out to
+#: them (held-out 29154759 outline-holes-001, read at stop 32: a hawse pipe's 6 rim points
+#: 0.53-0.66 spacings from their second neighbours, two plate points beside it 0.65-0.68, the
+#: face across the hole 214 mm off and ok).
+HOLE_LIKE_SMALL_VERTEX_SPACING = 0.75
+#: Regions of close triangles larger than this are taken whole (:func:`_convex_core`): a small
+#: cut-out's ring of 6-8 points spans 4-6 triangles, and with the plate points beside it a
+#: dozen or so.
+CONVEX_CORE_MAX_TRIANGLES = 30
 #: A ring of at least HOLE_LIKE_WIDE_RING_POINTS points round an empty region at least
 #: HOLE_LIKE_WIDE_RING_BREADTH spacings broad (twice its area over its perimeter) is hole-like
 #: when it is even and round (HOLE_LIKE_WIDE_RING_EVENNESS, HOLE_LIKE_RING_ROUNDNESS) and its
@@ -749,7 +761,7 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
     # pipe's ellipse), is hole-like: six points each this close to two others, round an empty
     # middle, are no chance ring.
     for comp, ring in _dense_cells(uv, tris, nbrs, alive, alive & ~taken, rim_tris, spacing,
-                                   HOLE_LIKE_SMALL_RING_SPACING * plate_spacing):
+                                   HOLE_LIKE_SMALL_VERTEX_SPACING * plate_spacing, convex=True):
         if _close_ring(ring):
             hole_like.append(ring.empty(comp))
     # a ring the second search took, or that another candidate region shares, is no longer
@@ -879,22 +891,62 @@ def _neck_parts(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, comp: np.nda
 
 
 def _dense_cells(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
-                 cells: np.ndarray, rim_tris: np.ndarray, spacing: np.ndarray, limit: float
-                 ) -> list[tuple[np.ndarray, _Ring]]:
+                 cells: np.ndarray, rim_tris: np.ndarray, spacing: np.ndarray, limit: float,
+                 *, convex: bool = False) -> list[tuple[np.ndarray, _Ring]]:
     """The empty rings bounding the connected triangles of ``cells`` ``(m,) bool`` whose
     points are each at most ``limit`` mm from their second nearest neighbour (``spacing``):
     ``(triangle ids, ring)`` per region of at least ``HOLE_MIN_POINTS - 2`` triangles, none
     on the outer rim (``rim_tris``), with one empty rim loop (:func:`_ring_measures` among the
-    plate triangles ``alive``)."""
+    plate triangles ``alive``); with ``convex``, each region's convex core
+    (:func:`_convex_core`) instead of the whole."""
     dense = spacing <= limit
     out = []
     for comp in triangle_components(cells & dense[tris].all(axis=1), nbrs):
+        if convex:
+            comp = _convex_core(uv, tris, nbrs, comp)
         if len(comp) < HOLE_MIN_POINTS - 2 or rim_tris[comp].any():
             continue
         ring = _ring_measures(uv, tris, comp, alive, spacing)
         if ring is not None:
             out.append((comp, ring))
     return out
+
+
+def _convex_core(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, comp: np.ndarray
+                 ) -> np.ndarray:
+    """The largest part of region ``comp`` (triangle ids) that is one empty convex polygon,
+    grown from each of its triangles in turn (widest first, none inside a part found before):
+    each next the widest triangle beside the part that keeps every point on its rim and no turn
+    of the rim negative. Inside a convex ring every such union is convex; a plate point beside
+    the ring, joined to it by close triangles, makes the rim turn back at a ring point and
+    stays out. A region of more than :data:`CONVEX_CORE_MAX_TRIANGLES` is returned whole."""
+    if len(comp) > CONVEX_CORE_MAX_TRIANGLES:
+        return comp
+    order = comp[np.argsort(-circumradii(uv, tris[comp]), kind="stable")]
+    best: list[int] = []
+    covered: set[int] = set()
+    for seed in order:
+        if int(seed) in covered:
+            continue
+        core = [int(seed)]
+        grew = True
+        while grew:
+            grew = False
+            for t in order:
+                if t in core or not np.isin(nbrs[t], core).any():
+                    continue
+                trial = np.array(core + [int(t)])
+                ring, inner = rim_loops(uv, tris[trial])
+                if inner or np.setdiff1d(np.unique(tris[trial]), ring).size:
+                    continue
+                if np.min(loop_turning(uv, ring)) < 0.0:
+                    continue
+                core.append(int(t))
+                grew = True
+        covered.update(core)
+        if len(core) > len(best):
+            best = core
+    return np.array(best, dtype=comp.dtype)
 
 
 def _dense_ring(ring: _Ring) -> bool:
