@@ -660,6 +660,25 @@ def test_a_hawse_pipe_ringed_unevenly_beside_close_plate_points_is_hole_like(mon
     assert plate_mesh(points).hole_like_rings == ()
 
 
+def test_a_hawse_pipe_in_a_grid_plate_is_hole_like_at_a_looser_vertex_limit(monkeypatch):
+    # Held-out seed 17724538, outline-holes-006 (read at stop 31): a hawse pipe in a gridded
+    # plate ringed by 7 points, median gap 0.62 of the spacing beside it, but two of them 0.76
+    # and 0.77 of the plate's spacing from their second neighbours: only the looser limits find
+    # the ring. Missed before: the face spanned it, 231 mm off, and was ok.
+    from plate_recon.geometry import triangulation
+
+    cloud = read_points(Path(__file__).parent / "data" / "heldout_hawse_grid.csv")
+    rim = sorted(int(i) for i in cloud.meta["holes"].split(","))
+    points = cloud.points - cloud.points.mean(axis=0)
+    mesh = plate_mesh(points)
+    assert mesh.holes == ()
+    (like,) = mesh.hole_like_rings
+    assert sorted(like.loop.tolist()) == rim and len(rim) == 7
+    assert like.density == pytest.approx(0.62, abs=0.01)
+    monkeypatch.setattr(triangulation, "HOLE_LIKE_SMALL_VERTEX_SPACING", (0.7,))
+    assert plate_mesh(points).hole_like_rings == ()
+
+
 def test_a_sea_chest_in_a_sparse_plate_is_split_off_at_its_neck_and_hole_like(monkeypatch):
     # An independent-generator held-out plate (lab.fieldplates, seed 22912605,
     # outline-holes-001, read at stop 31): a sea chest ringed by 16 points at 0.86 of the

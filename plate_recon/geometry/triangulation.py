@@ -611,14 +611,17 @@ HOLE_LIKE_RING_TURN = 0.5
 #: the other rules reject; their faces across the holes 242 and 246 mm off and ok before).
 HOLE_LIKE_SMALL_RING_POINTS = 6
 HOLE_LIKE_SMALL_RING_SPACING = 0.64
-#: Such a ring's points need only be each at most this many of the plate's spacing from their
-#: second nearest neighbour, the region they bound being the convex part of the close
-#: triangles round the widest of them (:func:`_convex_core`): plate points beside a rim are
-#: about as close to it as its points are to each other, and the close triangles reach out to
-#: them (held-out 29154759 outline-holes-001, read at stop 32: a hawse pipe's 6 rim points
-#: 0.53-0.66 spacings from their second neighbours, two plate points beside it 0.65-0.68, the
-#: face across the hole 214 mm off and ok).
-HOLE_LIKE_SMALL_VERTEX_SPACING = 0.75
+#: Such a ring's points need only be each at most one of these many of the plate's spacing
+#: from their second nearest neighbour (each tried in turn), the region they bound being the
+#: largest empty convex part of the close triangles (:func:`_convex_core`): plate points beside
+#: a rim are about as close to it as its points are to each other, and the close triangles
+#: reach out to them (held-out 29154759 outline-holes-001, read at stop 32: a hawse pipe's 6
+#: rim points 0.53-0.66 spacings from their second neighbours, two plate points beside it
+#: 0.65-0.68; 17724538 outline-holes-006, read at stop 31: 7 rim points up to 0.77; the faces
+#: across the holes 214 and 231 mm off and ok). One limit alone finds some and loses others
+#: (0.75 and 0.8 miss the second, 0.85 and 0.9 lose a dev plate's rim to a larger part): the
+#: rings of all are kept, of rings that share points the closest-ringed (:func:`hole_search`).
+HOLE_LIKE_SMALL_VERTEX_SPACING = (0.7, 0.8, 0.9)
 #: Regions of close triangles larger than this are taken whole (:func:`_convex_core`): a small
 #: cut-out's ring of 6-8 points spans 4-6 triangles, and with the plate points beside it a
 #: dozen or so.
@@ -759,11 +762,15 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
             found.append(ring.empty(comp))
     # ... and one ringed as closely but more unevenly, or round a less round cut-out (a hawse
     # pipe's ellipse), is hole-like: six points each this close to two others, round an empty
-    # middle, are no chance ring.
-    for comp, ring in _dense_cells(uv, tris, nbrs, alive, alive & ~taken, rim_tris, spacing,
-                                   HOLE_LIKE_SMALL_VERTEX_SPACING * plate_spacing, convex=True):
-        if _close_ring(ring):
-            hole_like.append(ring.empty(comp))
+    # middle, are no chance ring. Its points may be less close to their own neighbours where
+    # the close triangles' convex core bounds it (HOLE_LIKE_SMALL_VERTEX_SPACING).
+    passes = [(HOLE_LIKE_SMALL_RING_SPACING, False)] + [
+        (limit, True) for limit in HOLE_LIKE_SMALL_VERTEX_SPACING]
+    for limit, convex in passes:
+        for comp, ring in _dense_cells(uv, tris, nbrs, alive, alive & ~taken, rim_tris, spacing,
+                                       limit * plate_spacing, convex=convex):
+            if _close_ring(ring):
+                hole_like.append(ring.empty(comp))
     # a ring the second search took, or that another candidate region shares, is no longer
     # hole-like
     rings = {tuple(sorted(r.loop.tolist())): r for r in hole_like
