@@ -106,7 +106,7 @@ def _full_index(mesh: PlateMesh, n: int, flat: float, length_factor: float) -> n
     """Whole plate as the neighbourhood of every point: one plane picture, one triangulation."""
     alive, angles = surface_triangles(mesh.uv, mesh.simplices, mesh.neighbors, flat, length_factor)
     alive = open_concave_corners(mesh.uv, mesh.simplices, mesh.neighbors, alive, flat=flat,
-                                 length_factor=length_factor) & ~mesh.hole
+                                 length_factor=length_factor).alive & ~mesh.hole
     total = np.bincount(
         mesh.simplices[alive].ravel(), weights=angles[alive].ravel(), minlength=n
     )

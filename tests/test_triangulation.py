@@ -740,3 +740,66 @@ def test_a_sparse_l_shaped_plates_cut_as_long_as_the_edge_it_leaves_is_opened():
     assert 19 in outer
     k = outer.index(loop[0])
     assert outer[k:] + outer[:k] in (loop, [loop[0]] + loop[:0:-1])
+
+
+def test_triangle_neighbours_are_scipys():
+    from scipy.spatial import Delaunay
+
+    from plate_recon.geometry.triangulation import triangle_neighbours
+
+    tri = Delaunay(np.random.default_rng(3).random((60, 2)))
+    assert np.array_equal(triangle_neighbours(tri.simplices), tri.neighbors)
+
+
+def test_recover_side_flips_the_edges_across_a_segment():
+    from scipy.spatial import Delaunay
+
+    from plate_recon.geometry.triangulation import (
+        recover_side,
+        triangle_neighbours,
+        twice_signed_areas,
+    )
+
+    # a row of points just above and below the segment 0 -> 1: Delaunay joins them across it
+    x = np.linspace(1.0, 9.0, 5)
+    uv = np.vstack([[0.0, 0.0], [10.0, 0.0], np.c_[x, np.full(5, 0.4)], np.c_[x, np.full(5, -0.4)],
+                    [[5.0, 6.0], [5.0, -6.0]]])
+    tri = Delaunay(uv)
+
+    def has_edge(tris, a, b):
+        return bool(np.any(np.isin(tris, [a, b]).sum(axis=1) == 2))
+
+    assert not has_edge(tri.simplices, 0, 1)
+    alive = np.ones(len(tri.simplices), dtype=bool)
+    flipped = recover_side(uv, tri.simplices, alive, 0, 1)
+    assert flipped is not None and has_edge(flipped, 0, 1)
+    assert flipped.shape == tri.simplices.shape
+    # still a triangulation of the same region, every triangle turning the same way
+    area, before = twice_signed_areas(uv, flipped), twice_signed_areas(uv, tri.simplices)
+    assert np.abs(area).sum() == pytest.approx(np.abs(before).sum()) and np.all(area != 0)
+    assert len(set(np.sign(area).tolist())) == 1
+    assert np.all((triangle_neighbours(flipped) >= 0).sum(axis=1) >= 1)
+    # a crossing edge on a triangle outside the plate is not flipped
+    crossing = np.flatnonzero(np.isin(tri.simplices, [2, 7]).sum(axis=1) == 2)
+    alive[crossing[0]] = False
+    assert recover_side(uv, tri.simplices, alive, 0, 1) is None
+
+
+def test_an_l_shaped_plates_step_side_crossed_by_a_triangle_is_recovered(monkeypatch):
+    # An independent-generator dev plate (lab.fieldplates, seed 4040, outline-l-shape-000):
+    # the pocket behind the rim's cut across the step is found, but a Delaunay triangle reaches
+    # across its side from the concave corner to the step's corner, so its triangles do not
+    # cover it and it was left closed (the concave corner and the step's edge points labelled
+    # interior). Flipping the edges across that side makes it an edge, and the pocket opens.
+    from plate_recon.geometry import triangulation
+
+    cloud = read_points(Path(__file__).parent / "data" / "dev_l_shape_crossed_side.csv")
+    loop = [int(i) for i in cloud.meta["loop"].split(",")]
+    mesh = plate_mesh(cloud.points)
+    outer = mesh.outer.tolist()
+    k = outer.index(loop[0])
+    assert outer[k:] + outer[:k] in (loop, [loop[0]] + loop[:0:-1])
+    # the mesh's own neighbours agree with its triangles
+    assert np.array_equal(triangulation.triangle_neighbours(mesh.simplices), mesh.neighbors)
+    monkeypatch.setattr(triangulation, "_with_sides", lambda *args: None)
+    assert sorted(plate_mesh(cloud.points).outer.tolist()) != sorted(loop)

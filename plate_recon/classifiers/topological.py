@@ -190,7 +190,7 @@ def topo_boundary(
         surface = open_concave_corners(
             uv, mesh.simplices, mesh.neighbors, alive, flat=np.deg2rad(flat_angle_deg),
             length_factor=length_factor, points=p,
-        ) & ~mesh.hole
+        ).alive & ~mesh.hole
     loop, holes = rim_loops(uv, mesh.simplices[surface])
     loop = _with_peeled_points(uv, loop, mesh.simplices, surface)
     if len(loop) < 4:

@@ -348,11 +348,89 @@ def _pocket_triangles(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, centr
     return mask
 
 
+def triangle_neighbours(tris: np.ndarray) -> np.ndarray:
+    """``(m, 3) int`` the triangle across the edge opposite each vertex of ``tris`` ``(m, 3)``
+    (-1 on the hull), as ``scipy.spatial.Delaunay.neighbors``."""
+    m = len(tris)
+    a = np.concatenate([tris[:, 1], tris[:, 2], tris[:, 0]])
+    b = np.concatenate([tris[:, 2], tris[:, 0], tris[:, 1]])
+    key = np.minimum(a, b).astype(np.int64) * (int(tris.max()) + 1) + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    same = key[order][1:] == key[order][:-1]
+    out = np.full(3 * m, -1, dtype=np.int64)
+    first, second = order[:-1][same], order[1:][same]
+    out[first], out[second] = second % m, first % m
+    return out.reshape(3, m).T.astype(tris.dtype)
+
+
+def _orient(uv: np.ndarray, a, b, c) -> np.ndarray:
+    """Twice the signed area of the triangles ``(a, b, c)`` (index arrays or ints)."""
+    return ((uv[b, 0] - uv[a, 0]) * (uv[c, 1] - uv[a, 1])
+            - (uv[b, 1] - uv[a, 1]) * (uv[c, 0] - uv[a, 0]))
+
+
+def recover_side(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, a: int, b: int
+                 ) -> np.ndarray | None:
+    """The triangulation with the segment ``a -> b`` as an edge, made by flipping the edges
+    of plate triangles (``alive``) that cross it (Sloan's edge insertion): a new ``(m, 3)``
+    array, triangle ids and their ``alive`` flags kept (each flip turns two plate triangles
+    into two), or None where a crossing edge lies on a triangle outside the plate or no
+    crossing edge can be flipped. ``tris`` itself is not changed."""
+    tris = tris.copy()
+    pa, pb = uv[a], uv[b]
+    for _ in range(4 * len(tris)):
+        p, q = tris[:, [1, 2, 0]], tris[:, [2, 0, 1]]        # edge opposite each vertex
+        off = (p != a) & (p != b) & (q != a) & (q != b)
+        side_p = _orient(uv, np.full(p.shape, a), np.full(p.shape, b), p)
+        side_q = _orient(uv, np.full(q.shape, a), np.full(q.shape, b), q)
+        ab_p = (uv[q, 0] - uv[p, 0]) * (pa[1] - uv[p, 1]) - (uv[q, 1] - uv[p, 1]) * (pa[0] - uv[p, 0])
+        ab_q = (uv[q, 0] - uv[p, 0]) * (pb[1] - uv[p, 1]) - (uv[q, 1] - uv[p, 1]) * (pb[0] - uv[p, 0])
+        crossing = off & (side_p * side_q < 0) & (ab_p * ab_q < 0)
+        if not crossing.any():
+            return tris
+        nbrs = triangle_neighbours(tris)
+        flipped = False
+        for t, j in zip(*np.nonzero(crossing), strict=True):
+            u = nbrs[t, j]
+            if u < 0 or not (alive[t] and alive[u]):
+                return None
+            r = tris[t, j]
+            ep, eq = tris[t, (j + 1) % 3], tris[t, (j + 2) % 3]
+            s_ = next(int(v) for v in tris[u] if v != ep and v != eq)
+            # the quad r, ep, s, eq must be strictly convex: r-s crosses ep-eq
+            if not (_orient(uv, r, s_, ep) * _orient(uv, r, s_, eq) < 0
+                    and _orient(uv, ep, eq, r) * _orient(uv, ep, eq, s_) < 0):
+                continue
+            sign = np.sign(_orient(uv, tris[t, 0], tris[t, 1], tris[t, 2]))
+            for k, tri in ((t, (r, ep, s_)), (u, (r, s_, eq))):
+                tri = np.array(tri, dtype=tris.dtype)
+                if np.sign(_orient(uv, *tri)) != sign:
+                    tri = tri[[0, 2, 1]]
+                tris[k] = tri
+            flipped = True
+            break
+        if not flipped:
+            return None
+    return None
+
+
+@dataclass(frozen=True)
+class OpenedCorners:
+    """What :func:`open_concave_corners` leaves: ``alive`` ``(m,) bool`` the peeled
+    triangles, and the triangulation ``simplices``, ``neighbors`` ``(m, 3)`` (the input's, or
+    with a pocket's sides recovered by edge flips where asked)."""
+
+    alive: np.ndarray
+    simplices: np.ndarray
+    neighbors: np.ndarray
+
+
 def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
                          *, flat: float, length_factor: float,
                          points: np.ndarray | None = None,
-                         spacing: float | None = None) -> np.ndarray:
-    """Peel the rim triangles that hide a concave corner -> new ``alive`` ``(m,) bool``.
+                         spacing: float | None = None,
+                         recover_sides: bool = False) -> OpenedCorners:
+    """Peel the rim triangles that hide a concave corner (:class:`OpenedCorners`).
 
     At a concave corner (an L-shaped plate, a notch) the Delaunay triangles between the corner
     point and its neighbours lie outside the plate, but they are as well shaped as triangles
@@ -365,7 +443,10 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
     corner of an L-shaped plate's step to the other, and
     :func:`~plate_recon.geometry.pockets.notch_pockets`: a notch measured at its corners); the
     triangles that make up a pocket are
-    peeled (a pocket whose sides are not edges of the triangulation is left alone).
+    peeled. A pocket whose sides are not all edges of the triangulation is left alone, or,
+    with ``recover_sides``, its sides are made edges by flipping the plate triangles' edges
+    that cross them (:func:`recover_side`; a Delaunay triangle may reach across the side from
+    the concave corner to the step's corner) and it is peeled then.
 
     After each round the ordinary peeling (``flat``, ``length_factor``, as
     :func:`surface_triangles`) goes on from the new rim; repeated until nothing changes.
@@ -393,10 +474,10 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
     for _ in range(len(tris)):
         ids = np.flatnonzero(alive)
         if ids.size < 2:
-            return alive
+            break
         outer, _ = rim_loops(uv, tris[ids])
         if len(outer) < 5:
-            return alive
+            break
         on_rim = np.zeros(len(uv), dtype=bool)
         on_rim[outer] = True
         peel = np.zeros(len(tris), dtype=bool)
@@ -410,13 +491,32 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
             if taken[pocket].any():
                 continue  # overlaps a pocket already opened: looked at again on the new rim
             mask = _pocket_triangles(uv, tris, alive, centroids, pocket)
+            if mask is None and recover_sides:
+                recovered = _with_sides(uv, tris, alive, pocket)
+                if recovered is not None:
+                    flipped_centroids = uv[recovered].mean(axis=1)
+                    mask = _pocket_triangles(uv, recovered, alive, flipped_centroids, pocket)
+                    if mask is not None:
+                        tris, centroids = recovered, flipped_centroids
+                        nbrs = triangle_neighbours(tris)
             if mask is not None:
                 peel |= mask
                 taken[pocket] = True
         if not peel.any():
-            return alive
+            break
         alive, _ = surface_triangles(uv, tris, nbrs, flat, length_factor, alive=alive & ~peel)
-    return alive
+    return OpenedCorners(alive=alive, simplices=tris, neighbors=nbrs)
+
+
+def _with_sides(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, pocket: np.ndarray
+                ) -> np.ndarray | None:
+    """``tris`` with every side of the polygon ``pocket`` an edge (:func:`recover_side`),
+    or None where one cannot be made so."""
+    for a, b in zip(pocket, np.roll(pocket, -1), strict=True):
+        tris = recover_side(uv, tris, alive, int(a), int(b))
+        if tris is None:
+            return None
+    return tris
 
 
 def open_knees(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.ndarray,
@@ -1130,7 +1230,9 @@ class PlateMesh:
             principal plane, or, for a curved plate, its least-squares conformal unrolling
             (:mod:`plate_recon.geometry.flatten`).
         simplices: ``(m, 3)`` int Delaunay triangles of ``uv`` (the convex hull's: the
-            steps peel what lies outside the plate themselves).
+            steps peel what lies outside the plate themselves), but where a concave corner's
+            pocket had a side crossed by a triangle: edges flipped to make it one
+            (:func:`recover_side`).
         neighbors: ``(m, 3)`` int, as ``scipy.spatial.Delaunay.neighbors``.
         coplanar: ``(c, 3)`` int, qhull's points left out (exact duplicates), as
             ``Delaunay.coplanar``.
@@ -1245,17 +1347,19 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True, n_holes: int | None =
     alive = open_knees(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
                        length_factor=PLATE_LENGTH_FACTOR)
     spacing = point_spacing(p)
-    alive = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
-                                 length_factor=PLATE_LENGTH_FACTOR, points=p, spacing=spacing)
-    rings, hole_like = hole_search(uv, tri.simplices, tri.neighbors, alive)
+    opened = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
+                                  length_factor=PLATE_LENGTH_FACTOR, points=p, spacing=spacing,
+                                  recover_sides=True)
+    alive, simplices, neighbors = opened.alive, opened.simplices, opened.neighbors
+    rings, hole_like = hole_search(uv, simplices, neighbors, alive)
     if n_holes is not None:
         rings, hole_like = counted_holes(rings, hole_like, n_holes), ()
-    hole = np.zeros(len(tri.simplices), dtype=bool)
+    hole = np.zeros(len(simplices), dtype=bool)
     for ring in rings:
         hole[ring.triangles] = True
     surface = alive & ~hole
-    outer, holes = rim_loops(uv, tri.simplices[surface])
-    return PlateMesh(uv=uv, simplices=tri.simplices, neighbors=tri.neighbors,
+    outer, holes = rim_loops(uv, simplices[surface])
+    return PlateMesh(uv=uv, simplices=simplices, neighbors=neighbors,
                      coplanar=tri.coplanar, unrolled=unrolled, normal_turn_deg=turn, hole=hole,
                      surface=surface, outer=outer, holes=holes, spacing=spacing,
                      hole_like_rings=hole_like,
