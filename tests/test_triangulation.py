@@ -503,7 +503,7 @@ def test_the_strip_between_a_sparse_butt_and_a_line_is_kept(name, line_points, m
     lines lie 0.12-0.26 of a butt gap from a butt point, behind slivers of 145-160 deg. The
     plate's rim keeps those slivers (_row_strips); peeled as every other sliver of the band
     (SLIVER_SURE_DEG at the plate's own 145 deg: no band), they expose the lines."""
-    from plate_recon.geometry import triangulation
+    from plate_recon.geometry import triangulation, wedges
     from plate_recon.lab.plates import read_plate
 
     plate = read_plate(Path(__file__).parent / "data" / name)
@@ -511,6 +511,8 @@ def test_the_strip_between_a_sparse_butt_and_a_line_is_kept(name, line_points, m
     assert not set(line_points) & outer
     assert outer == set(np.flatnonzero(plate.labels != 0).tolist())
     monkeypatch.setattr(triangulation, "SLIVER_SURE_DEG", triangulation.PLATE_FLAT_DEG)
+    # (and without the wedges given back, close_line_wedges, which take some of them back too)
+    monkeypatch.setattr(wedges, "line_wedges", lambda uv, outer: [])
     assert set(line_points) <= set(plate_mesh(plate.points).outer.tolist())
 
 

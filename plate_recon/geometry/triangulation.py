@@ -508,6 +508,29 @@ def open_concave_corners(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, ali
     return OpenedCorners(alive=alive, simplices=tris, neighbors=nbrs)
 
 
+def close_line_wedges(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray) -> np.ndarray:
+    """Give back the wedges the peeling cut out between an edge and a measuring line run
+    obliquely to it (:func:`plate_recon.geometry.wedges.line_wedges`) -> new ``alive``
+    ``(m,) bool``: the peeled triangles that make up each wedge exactly
+    (:func:`_pocket_triangles` among the peeled ones; a wedge they do not cover is left)."""
+    from .wedges import line_wedges
+
+    ids = np.flatnonzero(alive)
+    if ids.size < 2:
+        return alive
+    outer, _ = rim_loops(uv, tris[ids])
+    wedges = line_wedges(uv, outer)
+    if not wedges:
+        return alive
+    alive = alive.copy()
+    centroids = uv[tris].mean(axis=1)
+    for wedge in wedges:
+        mask = _pocket_triangles(uv, tris, ~alive, centroids, wedge)
+        if mask is not None:
+            alive |= mask
+    return alive
+
+
 def _with_sides(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, pocket: np.ndarray
                 ) -> np.ndarray | None:
     """``tris`` with every side of the polygon ``pocket`` an edge (:func:`recover_side`),
@@ -1242,7 +1265,8 @@ class PlateMesh:
             leave them out of the plate however they peel its outer rim.
         surface: ``(m,) bool`` the plate's triangles: peeled with :data:`PLATE_FLAT_DEG`,
             :data:`PLATE_LENGTH_FACTOR`, knees (:func:`open_knees`) and concave corners opened
-            (:func:`open_concave_corners`), holes removed.
+            (:func:`open_concave_corners`), the wedges beside oblique measuring lines given
+            back (:func:`close_line_wedges`), holes removed.
         outer: ``(k,) int`` the rim loop of ``surface``, counter-clockwise
             (:func:`rim_loops`).
         holes: one ``(h,) int`` rim loop per hole, clockwise (the plate on its left).
@@ -1350,7 +1374,8 @@ def plate_mesh(points: np.ndarray, *, unroll: bool = True, n_holes: int | None =
     opened = open_concave_corners(uv, tri.simplices, tri.neighbors, alive, flat=flat_rad,
                                   length_factor=PLATE_LENGTH_FACTOR, points=p, spacing=spacing,
                                   recover_sides=True)
-    alive, simplices, neighbors = opened.alive, opened.simplices, opened.neighbors
+    simplices, neighbors = opened.simplices, opened.neighbors
+    alive = close_line_wedges(uv, simplices, opened.alive)
     rings, hole_like = hole_search(uv, simplices, neighbors, alive)
     if n_holes is not None:
         rings, hole_like = counted_holes(rings, hole_like, n_holes), ()
