@@ -638,6 +638,14 @@ def test_a_notch_cut_where_a_hand_measured_grid_row_runs_is_opened(monkeypatch):
     assert c1 not in plate_mesh(lift(uv)).outer
 
 
+def _bundled_holes(name: str) -> tuple[np.ndarray, list[list[int]]]:
+    """A bundled plate (tests/data/NAME): its points about their mean, and its true hole rims
+    (sorted input indices, from the ``# holes=`` line)."""
+    cloud = read_points(Path(__file__).parent / "data" / name)
+    rims = [sorted(int(i) for i in h.split(",")) for h in cloud.meta["holes"].split(";")]
+    return cloud.points - cloud.points.mean(axis=0), rims
+
+
 def test_a_hawse_pipe_ringed_unevenly_beside_close_plate_points_is_hole_like(monkeypatch):
     # An independent-generator held-out plate (lab.fieldplates, seed 29154759,
     # outline-holes-001, read at stop 32): a pipe hole and a hawse pipe, each ringed by 6
@@ -647,9 +655,7 @@ def test_a_hawse_pipe_ringed_unevenly_beside_close_plate_points_is_hole_like(mon
     # spacings), hole-like. Missed before: the face spanned it, 214 mm off, and was ok.
     from plate_recon.geometry import triangulation
 
-    cloud = read_points(Path(__file__).parent / "data" / "heldout_hawse_uneven.csv")
-    pipe, hawse = (sorted(int(i) for i in h.split(",")) for h in cloud.meta["holes"].split(";"))
-    points = cloud.points - cloud.points.mean(axis=0)
+    points, (pipe, hawse) = _bundled_holes("heldout_hawse_uneven.csv")
     mesh = plate_mesh(points)
     assert [sorted(h.tolist()) for h in mesh.holes] == [pipe]
     (like,) = mesh.hole_like_rings
@@ -669,9 +675,7 @@ def test_a_hawse_pipe_in_a_grid_plate_is_hole_like_at_a_looser_vertex_limit(monk
     # the ring. Missed before: the face spanned it, 231 mm off, and was ok.
     from plate_recon.geometry import triangulation
 
-    cloud = read_points(Path(__file__).parent / "data" / "heldout_hawse_grid.csv")
-    rim = sorted(int(i) for i in cloud.meta["holes"].split(","))
-    points = cloud.points - cloud.points.mean(axis=0)
+    points, (rim,) = _bundled_holes("heldout_hawse_grid.csv")
     mesh = plate_mesh(points)
     assert mesh.holes == ()
     (like,) = mesh.hole_like_rings
@@ -692,9 +696,7 @@ def test_a_sea_chest_in_a_sparse_plate_is_split_off_at_its_neck_and_hole_like(mo
     # chest, 543 mm off, and was reported ok.
     from plate_recon.geometry import triangulation
 
-    cloud = read_points(Path(__file__).parent / "data" / "heldout_sea_chest_sparse.csv")
-    truth = sorted(int(i) for i in cloud.meta["holes"].split(","))
-    points = cloud.points - cloud.points.mean(axis=0)
+    points, (truth,) = _bundled_holes("heldout_sea_chest_sparse.csv")
     mesh = plate_mesh(points)
     assert mesh.holes == ()
     (like,) = mesh.hole_like_rings

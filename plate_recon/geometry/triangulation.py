@@ -217,8 +217,14 @@ def _outermost(uv: np.ndarray, cur: int, prev: int | None, cands: list[int]) -> 
 
 def twice_signed_areas(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
     """``(m,)`` twice the signed area of every triangle (positive counter-clockwise)."""
-    a, b, c = (uv[tris[:, j]] for j in range(3))
-    return (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
+    return _orient(uv, tris[:, 0], tris[:, 1], tris[:, 2])
+
+
+def _orient(uv: np.ndarray, a, b, c) -> np.ndarray:
+    """Twice the signed area of the triangles ``(a, b, c)`` (index arrays of one shape, or
+    ints): positive where ``a, b, c`` run counter-clockwise."""
+    return ((uv[b, 0] - uv[a, 0]) * (uv[c, 1] - uv[a, 1])
+            - (uv[b, 1] - uv[a, 1]) * (uv[c, 0] - uv[a, 0]))
 
 
 def _ccw_triangles(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
@@ -363,12 +369,6 @@ def triangle_neighbours(tris: np.ndarray) -> np.ndarray:
     return out.reshape(3, m).T.astype(tris.dtype)
 
 
-def _orient(uv: np.ndarray, a, b, c) -> np.ndarray:
-    """Twice the signed area of the triangles ``(a, b, c)`` (index arrays or ints)."""
-    return ((uv[b, 0] - uv[a, 0]) * (uv[c, 1] - uv[a, 1])
-            - (uv[b, 1] - uv[a, 1]) * (uv[c, 0] - uv[a, 0]))
-
-
 def recover_side(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, a: int, b: int
                  ) -> np.ndarray | None:
     """The triangulation with the segment ``a -> b`` as an edge, made by flipping the edges
@@ -377,15 +377,12 @@ def recover_side(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, a: int, b:
     into two), or None where a crossing edge lies on a triangle outside the plate or no
     crossing edge can be flipped. ``tris`` itself is not changed."""
     tris = tris.copy()
-    pa, pb = uv[a], uv[b]
     for _ in range(4 * len(tris)):
         p, q = tris[:, [1, 2, 0]], tris[:, [2, 0, 1]]        # edge opposite each vertex
         off = (p != a) & (p != b) & (q != a) & (q != b)
-        side_p = _orient(uv, np.full(p.shape, a), np.full(p.shape, b), p)
-        side_q = _orient(uv, np.full(q.shape, a), np.full(q.shape, b), q)
-        ab_p = (uv[q, 0] - uv[p, 0]) * (pa[1] - uv[p, 1]) - (uv[q, 1] - uv[p, 1]) * (pa[0] - uv[p, 0])
-        ab_q = (uv[q, 0] - uv[p, 0]) * (pb[1] - uv[p, 1]) - (uv[q, 1] - uv[p, 1]) * (pb[0] - uv[p, 0])
-        crossing = off & (side_p * side_q < 0) & (ab_p * ab_q < 0)
+        ea, eb = np.full(p.shape, a), np.full(p.shape, b)
+        crossing = off & (_orient(uv, ea, eb, p) * _orient(uv, ea, eb, q) < 0) & (
+            _orient(uv, p, q, ea) * _orient(uv, p, q, eb) < 0)
         if not crossing.any():
             return tris
         nbrs = triangle_neighbours(tris)

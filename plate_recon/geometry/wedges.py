@@ -101,7 +101,7 @@ def _is_wedge(uv: np.ndarray, q: np.ndarray, outer: np.ndarray, others: np.ndarr
     if not any(a <= go_on and (b <= go_on or b >= WEDGE_CORNER_DEG)
                for a, b in ((at_u, at_v), (at_v, at_u))):
         return False
-    polygon = uv[outer[np.arange(i, i + k + 2) % n]]
+    corners = outer[np.arange(i, i + k + 2) % n]
     inside = others.copy()
-    inside[outer[np.arange(i, i + k + 2) % n]] = False
-    return not points_in_polygon(uv[inside], polygon).any()
+    inside[corners] = False
+    return not points_in_polygon(uv[inside], uv[corners]).any()
