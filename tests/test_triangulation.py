@@ -685,6 +685,25 @@ def test_a_hawse_pipe_in_a_grid_plate_is_hole_like_at_a_looser_vertex_limit(monk
     assert plate_mesh(points).hole_like_rings == ()
 
 
+def test_a_ring_only_the_dense_search_finds_is_judged_by_every_hole_rule(monkeypatch):
+    # Held-out seed 30000001, outline-holes-011 (read at stop 33): a sea chest ringed by 9
+    # points, even (1.17 medians), round (0.90) and at 0.59 spacings: a hole by the rule for
+    # long, very even rings (and the dense-rim rule). No chord across it is long, so it makes
+    # no candidate region, and its points, up to 0.64 spacings from their second neighbours,
+    # are too far apart for the dense-rim search (0.6): only the hole-like search of close
+    # triangles finds it, which asked only whether it was close and convex (its straight sides
+    # turn too little). Missed before: the face spanned it, 418 mm off, and was ok.
+    from plate_recon.geometry import triangulation
+
+    points, (rim,) = _bundled_holes("heldout_sea_chest_dense.csv")
+    mesh = plate_mesh(points)
+    assert [sorted(h.tolist()) for h in mesh.holes] == [rim] and len(rim) == 9
+    # by no hole rule, as that search judged it before: no hole, nor a hole-like ring
+    monkeypatch.setattr(triangulation, "_hole_ring", lambda ring, grown=False: False)
+    missed = plate_mesh(points)
+    assert missed.holes == () and missed.hole_like_rings == ()
+
+
 def test_a_sea_chest_in_a_sparse_plate_is_split_off_at_its_neck_and_hole_like(monkeypatch):
     # An independent-generator held-out plate (lab.fieldplates, seed 22912605,
     # outline-holes-001, read at stop 31): a sea chest ringed by 16 points at 0.86 of the

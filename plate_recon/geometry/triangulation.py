@@ -858,15 +858,7 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
         for comp, ring in parts:
             if ring is None:
                 continue
-            measured = ring.within(points=HOLE_EVEN_RING_POINTS,
-                                   evenness=HOLE_EVEN_RING_EVENNESS,
-                                   roundness=HOLE_EVEN_RING_ROUNDNESS,
-                                   density=HOLE_EVEN_RING_SPACING)
-            round_enough = ring.within(
-                evenness=HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS,
-                roundness=HOLE_ROUNDNESS, density=HOLE_RING_SPACING)
-            if (measured or round_enough or _dense_ring(ring) or _large_ring(ring)
-                    or _long_ring(ring) or _regular_ring(ring) or _jittered_ring(ring)):
+            if _hole_ring(ring, grown=grown):
                 taken[comp] = True
                 found.append(ring.empty(comp))
             elif _hole_like(ring):
@@ -877,7 +869,7 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
     # points are to theirs.
     for comp, ring in _dense_cells(uv, tris, nbrs, alive, alive & ~taken, rim_tris, spacing,
                                    HOLE_DENSE_VERTEX_SPACING * plate_spacing):
-        if _dense_ring(ring):
+        if _hole_ring(ring):
             taken[comp] = True
             found.append(ring.empty(comp))
     # ... and one ringed as closely but more unevenly, or round a less round cut-out (a hawse
@@ -889,7 +881,12 @@ def hole_search(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, alive: np.nd
     for limit, convex in passes:
         for comp, ring in _dense_cells(uv, tris, nbrs, alive, alive & ~taken, rim_tris, spacing,
                                        limit * plate_spacing, convex=convex):
-            if _close_ring(ring):
+            if not convex and _hole_ring(ring) and not taken[comp].any():
+                # a ring only this search finds is judged by every hole rule too (not a
+                # convex core's: a core of close triangles can be cut out of a lattice)
+                taken[comp] = True
+                found.append(ring.empty(comp))
+            elif _close_ring(ring):
                 hole_like.append(ring.empty(comp))
     # a ring the second search took, or that another candidate region shares, is no longer
     # hole-like
@@ -1074,6 +1071,19 @@ def _convex_core(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, comp: np.nd
         if len(core) > len(best):
             best = core
     return np.array(best, dtype=comp.dtype)
+
+
+def _hole_ring(ring: _Ring, *, grown: bool = False) -> bool:
+    """A hole's rim by one of the hole rules (:func:`hole_search`): a long, very even ring
+    (:data:`HOLE_EVEN_RING_POINTS`), an even, round and close one (:data:`HOLE_RIM_EVENNESS`,
+    :data:`HOLE_GROWN_EVENNESS` for a region grown by ears), or a dense, large, long, regular
+    or jittered one."""
+    measured = ring.within(points=HOLE_EVEN_RING_POINTS, evenness=HOLE_EVEN_RING_EVENNESS,
+                           roundness=HOLE_EVEN_RING_ROUNDNESS, density=HOLE_EVEN_RING_SPACING)
+    round_enough = ring.within(evenness=HOLE_GROWN_EVENNESS if grown else HOLE_RIM_EVENNESS,
+                               roundness=HOLE_ROUNDNESS, density=HOLE_RING_SPACING)
+    return (measured or round_enough or _dense_ring(ring) or _large_ring(ring)
+            or _long_ring(ring) or _regular_ring(ring) or _jittered_ring(ring))
 
 
 def _dense_ring(ring: _Ring) -> bool:
