@@ -745,7 +745,7 @@ HOLE_LIKE_SMALL_VERTEX_SPACING = (0.7, 0.8, 0.9)
 #: Regions of close triangles larger than this are taken whole (:func:`_convex_core`): a small
 #: cut-out's ring of 6-8 points spans 4-6 triangles, and with the plate points beside it a
 #: dozen or so.
-CONVEX_CORE_MAX_TRIANGLES = 30
+CONVEX_CORE_MAX_TRIANGLES = 12
 #: A ring of at least HOLE_LIKE_WIDE_RING_POINTS points round an empty region at least
 #: HOLE_LIKE_WIDE_RING_BREADTH spacings broad (twice its area over its perimeter) is hole-like
 #: when it is even and round (HOLE_LIKE_WIDE_RING_EVENNESS, HOLE_LIKE_RING_ROUNDNESS) and its
@@ -1044,7 +1044,7 @@ def _convex_core(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, comp: np.nd
     of the rim negative. Inside a convex ring every such union is convex; a plate point beside
     the ring, joined to it by close triangles, makes the rim turn back at a ring point and
     stays out. A region of more than :data:`CONVEX_CORE_MAX_TRIANGLES` is returned whole."""
-    if len(comp) > CONVEX_CORE_MAX_TRIANGLES:
+    if len(comp) > CONVEX_CORE_MAX_TRIANGLES or _empty_convex(uv, tris[comp]):
         return comp
     order = comp[np.argsort(-circumradii(uv, tris[comp]), kind="stable")]
     best: list[int] = []
@@ -1059,11 +1059,7 @@ def _convex_core(uv: np.ndarray, tris: np.ndarray, nbrs: np.ndarray, comp: np.nd
             for t in order:
                 if t in core or not np.isin(nbrs[t], core).any():
                     continue
-                trial = np.array(core + [int(t)])
-                ring, inner = rim_loops(uv, tris[trial])
-                if inner or np.setdiff1d(np.unique(tris[trial]), ring).size:
-                    continue
-                if np.min(loop_turning(uv, ring)) < 0.0:
+                if not _empty_convex(uv, tris[np.array(core + [int(t)])]):
                     continue
                 core.append(int(t))
                 grew = True
@@ -1084,6 +1080,15 @@ def _hole_ring(ring: _Ring, *, grown: bool = False) -> bool:
                                roundness=HOLE_ROUNDNESS, density=HOLE_RING_SPACING)
     return (measured or round_enough or _dense_ring(ring) or _large_ring(ring)
             or _long_ring(ring) or _regular_ring(ring) or _jittered_ring(ring))
+
+
+def _empty_convex(uv: np.ndarray, tris: np.ndarray) -> bool:
+    """The triangles ``tris`` ``(t, 3)`` make one polygon with every point on its rim and no
+    turn of its rim negative."""
+    ring, inner = rim_loops(uv, tris)
+    if inner or np.setdiff1d(np.unique(tris), ring).size:
+        return False
+    return bool(np.min(loop_turning(uv, ring)) >= 0.0)
 
 
 def _dense_ring(ring: _Ring) -> bool:

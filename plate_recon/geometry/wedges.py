@@ -41,10 +41,10 @@ WEDGE_CORNER_DEG = 60.0
 WEDGE_MIN_DEPTH = 0.01
 
 
-def _turn_deg(d1: np.ndarray, d2: np.ndarray) -> float:
-    """Unsigned angle (deg) from direction ``d1`` to ``d2`` (``(2,)`` each)."""
-    cross = d1[0] * d2[1] - d1[1] * d2[0]
-    return abs(float(np.degrees(np.arctan2(cross, float(d1 @ d2)))))
+def _turn_deg(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
+    """Unsigned angles (deg) from directions ``d1`` to ``d2`` (``(m, 2)`` each)."""
+    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    return np.abs(np.degrees(np.arctan2(cross, np.einsum("ij,ij->i", d1, d2))))
 
 
 def line_wedges(uv: np.ndarray, outer: np.ndarray) -> list[np.ndarray]:
@@ -57,15 +57,12 @@ def line_wedges(uv: np.ndarray, outer: np.ndarray) -> list[np.ndarray]:
     if n < lo_k + 5:
         return []
     q = uv[outer]
-    others = np.ones(len(uv), dtype=bool)
-    found: list[tuple[int, int, int]] = []  # (points, start, k)
-    for i in range(n):
-        for k in range(lo_k, min(hi_k, n - 4) + 1):
-            if _is_wedge(uv, q, outer, others, i, k, n):
-                found.append((k, i, k))
+    found: list[tuple[int, int]] = []  # (points, start)
+    for k in range(lo_k, min(hi_k, n - 4) + 1):
+        found += [(k, int(i)) for i in _wedge_starts(uv, q, outer, k)]
     taken = np.zeros(n, dtype=bool)
     out = []
-    for _, i, k in sorted(found):
+    for k, i in sorted(found):
         span = np.arange(i, i + k + 2) % n
         if taken[span].any():
             continue
@@ -74,34 +71,41 @@ def line_wedges(uv: np.ndarray, outer: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def _is_wedge(uv: np.ndarray, q: np.ndarray, outer: np.ndarray, others: np.ndarray, i: int,
-              k: int, n: int) -> bool:
-    j = (i + k + 1) % n
-    line = np.arange(i + 1, i + k + 1) % n
-    s0, s1 = q[line[0]], q[line[-1]]
-    length = float(np.linalg.norm(s1 - s0))
-    if length <= 0.0:
-        return False
-    along = (s1 - s0) / length
-    off = np.abs((q[line] - s0) @ np.array([-along[1], along[0]]))
-    if off.max() > WEDGE_LINE_STRAIGHT * length:
-        return False
-    chord = q[j] - q[i]
-    span = float(np.linalg.norm(chord))
-    chord = chord / span
-    depth = (q[line] - q[i]) @ np.array([-chord[1], chord[0]])  # > 0: on the plate's side
-    if depth.min() < WEDGE_MIN_DEPTH * span:
-        return False
+def _wedge_starts(uv: np.ndarray, q: np.ndarray, outer: np.ndarray, k: int) -> np.ndarray:
+    """The loop positions ``i`` where the ``k`` rim points after ``i`` make a wedge's line
+    and ``i``, ``i + k + 1`` its ends (all positions at once)."""
+    n = len(q)
+    start = np.arange(n)
+    line = (start[:, None] + 1 + np.arange(k)) % n            # (n, k)
+    end = (start + k + 1) % n
+    s0, s1 = q[line[:, 0]], q[line[:, -1]]
+    length = np.linalg.norm(s1 - s0, axis=1)
+    ok = length > 0.0
+    along = (s1 - s0) / np.where(ok, length, 1.0)[:, None]
+    rel = q[line] - s0[:, None]
+    off = np.abs(rel[..., 0] * along[:, None, 1] - rel[..., 1] * along[:, None, 0])
+    ok &= off.max(axis=1) <= WEDGE_LINE_STRAIGHT * length
+    chord = q[end] - q[start]
+    span = np.linalg.norm(chord, axis=1)
+    chord = chord / np.where(span > 0, span, 1.0)[:, None]
+    rel = q[line] - q[start][:, None]
+    depth = chord[:, None, 0] * rel[..., 1] - chord[:, None, 1] * rel[..., 0]  # > 0: plate side
+    ok &= depth.min(axis=1) >= WEDGE_MIN_DEPTH * span
     oblique = _turn_deg(chord, along)
-    if not WEDGE_OBLIQUE_DEG[0] <= oblique <= WEDGE_OBLIQUE_DEG[1]:
-        return False
-    go_on = min(WEDGE_CONTINUE_DEG, WEDGE_CONTINUE_SHARE * oblique)
-    at_u = _turn_deg(q[i] - q[(i - 1) % n], chord)
-    at_v = _turn_deg(chord, q[(j + 1) % n] - q[j])
-    if not any(a <= go_on and (b <= go_on or b >= WEDGE_CORNER_DEG)
-               for a, b in ((at_u, at_v), (at_v, at_u))):
-        return False
-    corners = outer[np.arange(i, i + k + 2) % n]
-    inside = others.copy()
-    inside[corners] = False
-    return not points_in_polygon(uv[inside], uv[corners]).any()
+    ok &= (oblique >= WEDGE_OBLIQUE_DEG[0]) & (oblique <= WEDGE_OBLIQUE_DEG[1])
+    go_on = np.minimum(WEDGE_CONTINUE_DEG, WEDGE_CONTINUE_SHARE * oblique)
+    at_u = _turn_deg(q[start] - q[(start - 1) % n], chord)
+    at_v = _turn_deg(chord, q[(end + 1) % n] - q[end])
+
+    def goes_on(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return (a <= go_on) & ((b <= go_on) | (b >= WEDGE_CORNER_DEG))
+
+    ok &= goes_on(at_u, at_v) | goes_on(at_v, at_u)
+    keep = []
+    for i in np.flatnonzero(ok):
+        corners = outer[np.arange(i, i + k + 2) % n]
+        inside = np.ones(len(uv), dtype=bool)
+        inside[corners] = False
+        if not points_in_polygon(uv[inside], uv[corners]).any():
+            keep.append(i)
+    return np.asarray(keep, dtype=int)
