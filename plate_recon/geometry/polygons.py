@@ -59,9 +59,19 @@ def _segments(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return p, np.roll(p, -1, axis=0)
 
 
-def _cross(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def orientation(o: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Twice the signed area of the triangles ``o, a, b`` (``(..., 2)`` points each,
+    broadcast): positive where they run counter-clockwise."""
     return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (
         b[..., 0] - o[..., 0])
+
+
+def segments_cross(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray
+                   ) -> np.ndarray:
+    """``(...) bool``: segment ``p0 -> p1`` properly crosses ``q0 -> q1`` (``(..., 2)`` points
+    each, broadcast; touching end points do not count)."""
+    return ((orientation(q0, q1, p0) * orientation(q0, q1, p1) < 0)
+            & (orientation(p0, p1, q0) * orientation(p0, p1, q1) < 0))
 
 
 def crossing_pairs(poly_a: np.ndarray, poly_b: np.ndarray | None = None) -> np.ndarray:
@@ -75,11 +85,7 @@ def crossing_pairs(poly_a: np.ndarray, poly_b: np.ndarray | None = None) -> np.n
     a0, a1 = _segments(poly_a)
     same = poly_b is None
     b0, b1 = (a0, a1) if same else _segments(poly_b)
-    d1 = _cross(b0[None], b1[None], a0[:, None])
-    d2 = _cross(b0[None], b1[None], a1[:, None])
-    d3 = _cross(a0[:, None], a1[:, None], b0[None])
-    d4 = _cross(a0[:, None], a1[:, None], b1[None])
-    hit = (d1 * d2 < 0) & (d3 * d4 < 0)
+    hit = segments_cross(a0[:, None], a1[:, None], b0[None], b1[None])
     if same:
         k = len(a0)
         i, j = np.indices((k, k))

@@ -13,7 +13,7 @@ from plate_recon.errors import ClassificationError
 
 from .frames import point_spacing
 from .loops import knee_like, loop_turning, signed_area
-from .polygons import points_in_polygon
+from .polygons import orientation, points_in_polygon, segments_cross
 
 
 def surface_triangles(
@@ -217,14 +217,7 @@ def _outermost(uv: np.ndarray, cur: int, prev: int | None, cands: list[int]) -> 
 
 def twice_signed_areas(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
     """``(m,)`` twice the signed area of every triangle (positive counter-clockwise)."""
-    return _orient(uv, tris[:, 0], tris[:, 1], tris[:, 2])
-
-
-def _orient(uv: np.ndarray, a, b, c) -> np.ndarray:
-    """Twice the signed area of the triangles ``(a, b, c)`` (index arrays of one shape, or
-    ints): positive where ``a, b, c`` run counter-clockwise."""
-    return ((uv[b, 0] - uv[a, 0]) * (uv[c, 1] - uv[a, 1])
-            - (uv[b, 1] - uv[a, 1]) * (uv[c, 0] - uv[a, 0]))
+    return orientation(uv[tris[:, 0]], uv[tris[:, 1]], uv[tris[:, 2]])
 
 
 def _ccw_triangles(uv: np.ndarray, tris: np.ndarray) -> np.ndarray:
@@ -380,9 +373,7 @@ def recover_side(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, a: int, b:
     for _ in range(4 * len(tris)):
         p, q = tris[:, [1, 2, 0]], tris[:, [2, 0, 1]]        # edge opposite each vertex
         off = (p != a) & (p != b) & (q != a) & (q != b)
-        ea, eb = np.full(p.shape, a), np.full(p.shape, b)
-        crossing = off & (_orient(uv, ea, eb, p) * _orient(uv, ea, eb, q) < 0) & (
-            _orient(uv, p, q, ea) * _orient(uv, p, q, eb) < 0)
+        crossing = off & segments_cross(uv[p], uv[q], uv[a], uv[b])
         if not crossing.any():
             return tris
         nbrs = triangle_neighbours(tris)
@@ -395,13 +386,12 @@ def recover_side(uv: np.ndarray, tris: np.ndarray, alive: np.ndarray, a: int, b:
             ep, eq = tris[t, (j + 1) % 3], tris[t, (j + 2) % 3]
             s_ = next(int(v) for v in tris[u] if v != ep and v != eq)
             # the quad r, ep, s, eq must be strictly convex: r-s crosses ep-eq
-            if not (_orient(uv, r, s_, ep) * _orient(uv, r, s_, eq) < 0
-                    and _orient(uv, ep, eq, r) * _orient(uv, ep, eq, s_) < 0):
+            if not segments_cross(uv[ep], uv[eq], uv[r], uv[s_]):
                 continue
-            sign = np.sign(_orient(uv, tris[t, 0], tris[t, 1], tris[t, 2]))
+            sign = np.sign(orientation(*uv[tris[t]]))
             for k, tri in ((t, (r, ep, s_)), (u, (r, s_, eq))):
                 tri = np.array(tri, dtype=tris.dtype)
-                if np.sign(_orient(uv, *tri)) != sign:
+                if np.sign(orientation(*uv[tri])) != sign:
                     tri = tri[[0, 2, 1]]
                 tris[k] = tri
             flipped = True
