@@ -80,11 +80,16 @@ def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
     assert "checks" in result.timings_s
 
 
-def test_a_hole_ring_labelled_interior_puts_the_face_to_review():
+def test_a_hole_ring_labelled_interior_puts_the_face_to_review(monkeypatch):
     # An independent-generator dev plate (lab.fieldplates, seed 8080, outline-holes-004): a
     # sea chest found as a hole, and a small cut-out ringed by 8 points 0.66 spacings apart
-    # that no hole rule takes (a grown ring 1.33 medians even); its face spans the small hole
-    # (reported ok before). The ring is reported hole-like, and the face is to review.
+    # that no hole rule took before stop 34 (a grown ring 1.33 medians even); its face spans
+    # the small hole (reported ok before stop 28). The ring is reported hole-like, and the face
+    # is to review. Since stop 34 the convex close-ring rule takes it for a hole
+    # (test_triangulation); here the rules as they were, for the check.
+    from plate_recon.geometry import triangulation
+
+    monkeypatch.setattr(triangulation, "_convex_close_ring", lambda ring: False)
     path = Path(__file__).parent / "data" / "dev_holes_missed_ring.csv"
     rims = [sorted(int(i) for i in h.split(",")) for h in read_points(path).meta["holes"].split(";")]
     result = reconstruct(path)

@@ -125,9 +125,9 @@ def test_holes_option_reaches_the_config():
 
 
 def test_batch_plate_options_table_tells_one_plate_its_holes(tmp_path, capsys):
-    # The dev plate whose small cut-out the hole rules miss: the batch alone puts it to review
-    # (one hole, a hole-like ring); the plate options table says it has two, and only that
-    # plate is done again, both holes cut and ok.
+    # The held-out plate whose hawse pipe the hole rules miss (seed 29154759, outline-holes-001):
+    # the batch alone puts it to review (one hole, a hole-like ring); the plate options table
+    # says it has two, and only that plate is done again, both holes cut and ok.
     import shutil
     from pathlib import Path
 
@@ -135,7 +135,7 @@ def test_batch_plate_options_table_tells_one_plate_its_holes(tmp_path, capsys):
 
     folder = tmp_path / "block"
     folder.mkdir()
-    shutil.copy(Path(__file__).parent / "data" / "dev_holes_missed_ring.csv", folder / "P-0412.csv")
+    shutil.copy(Path(__file__).parent / "data" / "heldout_hawse_uneven.csv", folder / "P-0412.csv")
     out = tmp_path / "out"
     assert main(["batch", str(folder), "-o", str(out), "--workers", "1", "--no-progress"]) == 3
     (row,) = read_summary(out / "summary.csv")

@@ -284,15 +284,16 @@ def test_cli_classify_plot(tmp_path, capsys):
 
 
 def test_a_hole_like_ring_is_drawn_for_the_user_to_count(tmp_path):
-    # The bundled dev plate whose small cut-out the classifier missed (8080 outline-holes-004):
-    # its ring is drawn in its own colour; told the plate has two holes, it is a hole instead.
+    # The bundled held-out plate whose hawse pipe the classifier misses (29154759
+    # outline-holes-001): its ring is drawn in its own colour; told the plate has two holes, it
+    # is a hole instead.
     from pathlib import Path
 
     from plate_recon.config import ReconConfig
     from plate_recon.io import read_points
     from plate_recon.pipeline import reconstruct
 
-    path = Path(__file__).parent / "data" / "dev_holes_missed_ring.csv"
+    path = Path(__file__).parent / "data" / "heldout_hawse_uneven.csv"
     rim = sorted(int(i) for i in read_points(path).meta["holes"].split(";")[1].split(","))
     result = reconstruct(path)
     drawing = plate_drawing(result)
@@ -335,7 +336,7 @@ def test_a_notch_like_cell_is_drawn(tmp_path):
 
 
 def test_batch_pictures_show_hole_like_rings_and_notch_like_cells(tmp_path):
-    # The two bundled dev plates in review for a ring or a cell the user may know better: the
+    # Two bundled plates in review for a ring or a cell the user may know better: the
     # reports carry them (input indices), and the batch pictures, drawn from the reports, show
     # them as the in-process pictures do.
     import io
@@ -350,12 +351,12 @@ def test_batch_pictures_show_hole_like_rings_and_notch_like_cells(tmp_path):
     data = Path(__file__).parent / "data"
     folder = tmp_path / "in"
     folder.mkdir()
-    for name in ("dev_holes_missed_ring.csv", "dev_false_notch.csv"):
+    for name in ("heldout_hawse_uneven.csv", "dev_false_notch.csv"):
         shutil.copy(data / name, folder / name)
     out = tmp_path / "out"
     summary = run_batch(folder, out, workers=1, stream=io.StringIO())
     assert [o.status for o in summary.outcomes] == ["review", "review"]
-    for name, key, field in (("dev_holes_missed_ring", "hole_like", "hole_like"),
+    for name, key, field in (("heldout_hawse_uneven", "hole_like", "hole_like"),
                              ("dev_false_notch", "notch_like", "notch_like")):
         in_process = getattr(plate_drawing(reconstruct(folder / f"{name}.csv")), field)
         report = json.loads((out / f"{name}.json").read_text())
