@@ -70,3 +70,56 @@ def test_a_plate_measured_along_oblique_lines_keeps_its_butt(monkeypatch):
     assert outer[k:] + outer[:k] in (loop, [loop[0]] + loop[:0:-1])
     monkeypatch.setattr(wedges, "line_wedges", lambda uv, outer: [])
     assert sorted(plate_mesh(cloud.points).outer.tolist()) != sorted(loop)
+
+
+def _sawtooth_rim():
+    """A 10 x 10 counter-clockwise rim whose right edge, measured at its corners and at
+    y = 5 only, is run in along two oblique lines, one from each corner, end to end: the rim
+    leaves the corner (10, 0) along the first, comes back to the edge at (10, 5), leaves it at
+    once along the second and comes back at the corner (10, 10)."""
+    first = np.array([[9.5, 1.25], [9.0, 2.5], [8.5, 3.75]])     # 22 deg off the edge
+    second = np.array([[9.5, 6.25], [9.0, 7.5], [8.5, 8.75]])
+    rim = np.vstack([[[0, 0], [5, 0], [10, 0]], first, [[10, 5]], second,
+                     [[10, 10], [5, 10], [0, 10], [0, 5]]]).astype(float)
+    inner = np.array([[3.0, 3.0], [6.0, 4.0], [4.0, 7.0], [6.5, 7.0]])
+    return np.vstack([rim, inner]), np.arange(len(rim))
+
+
+def test_two_wedges_end_to_end_along_an_edge_are_both_wedges(monkeypatch):
+    # Each wedge's edge goes on beyond its inner end along the other's chord, not along the
+    # rim (which turns into the other's line there): read so, each is a wedge whose other end
+    # is a corner of the plate. Read along the rim alone, neither is.
+    from plate_recon.geometry import wedges
+
+    uv, outer = _sawtooth_rim()
+    assert sorted(w.tolist() for w in line_wedges(uv, outer)) == [[2, 3, 4, 5, 6],
+                                                                  [6, 7, 8, 9, 10]]
+    rim_only = wedges._going_on
+    monkeypatch.setattr(wedges, "_going_on", lambda found: [c for c in found if rim_only([c])])
+    assert line_wedges(uv, outer) == []
+
+
+def test_a_wedge_beside_a_chord_that_does_not_go_on_is_no_wedge():
+    # The same rim with the second line bent back towards the first: the second run is no
+    # straight line, so no chord goes on beyond (10, 5) and the first run is no wedge either.
+    uv, outer = _sawtooth_rim()
+    uv[8] = [9.6, 7.5]
+    assert line_wedges(uv, outer) == []
+
+
+def test_a_plate_measured_along_oblique_lines_keeps_a_butt_cut_into_two_wedges(monkeypatch):
+    # An independent-generator held-out plate (lab.fieldplates, seed 34641016, hard-rows-001,
+    # read at stop 33): lines 22 deg oblique to a butt measured only at its corners and where
+    # two lines end on it. The rim ran from the corner along one line to the butt, and from
+    # there at once along the next to the other corner (the first wedge's edge does not go on
+    # along the rim but along the second wedge's chord): corners were taken on the lines, the
+    # face 820 mm off. Both wedges are given back; the corners are the plate's.
+    from plate_recon.geometry import wedges
+    from plate_recon.pipeline import classify
+
+    path = Path(__file__).parent / "data" / "heldout_rows_wedge_row.csv"
+    truth = sorted(int(i) for i in read_points(path).meta["corners"].split(","))
+    assert sorted(classify(path).corners.tolist()) == truth
+    rim_only = wedges._going_on
+    monkeypatch.setattr(wedges, "_going_on", lambda found: [c for c in found if rim_only([c])])
+    assert sorted(classify(path).corners.tolist()) != truth

@@ -20,6 +20,8 @@ turns at a corner of the plate; and no other point lies inside the wedge.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .polygons import points_in_polygon
@@ -50,30 +52,62 @@ def _turn_deg(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
 def line_wedges(uv: np.ndarray, outer: np.ndarray) -> list[np.ndarray]:
     """The wedges along the rim loop ``outer`` (``(k,) int`` into ``uv`` ``(N, 2)``,
     counter-clockwise): one polygon ``[u, line..., v]`` (point indices in loop order) per wedge
-    (module docstring), none sharing a point; of wedges that overlap, the one with the fewest
-    points is kept (a longer one takes an edge point on the line for part of it)."""
+    (module docstring); two wedges may share an end, none a line point; of wedges that
+    overlap, the one with the fewest points is kept (a longer one takes an edge point on the
+    line for part of it)."""
     n = len(outer)
     lo_k, hi_k = WEDGE_LINE_POINTS
     if n < lo_k + 5:
         return []
     q = uv[outer]
-    found: list[tuple[int, int]] = []  # (points, start)
-    for k in range(lo_k, min(hi_k, n - 4) + 1):
-        found += [(k, int(i)) for i in _wedge_starts(uv, q, outer, k)]
-    taken = np.zeros(n, dtype=bool)
+    found = [c for k in range(lo_k, min(hi_k, n - 4) + 1) for c in _candidates(q, k)]
+    found = _going_on([c for c in found if _empty(uv, outer[c.span(n)])])
+    taken_line = np.zeros(n, dtype=bool)
+    taken_end = np.zeros(n, dtype=bool)
     out = []
-    for k, i in sorted(found):
-        span = np.arange(i, i + k + 2) % n
-        if taken[span].any():
+    for wedge in sorted(found, key=lambda c: (c.points, c.start)):
+        span = wedge.span(n)
+        line, ends = span[1:-1], span[[0, -1]]
+        if taken_line[span].any() or taken_end[line].any():
             continue
-        taken[span] = True
+        taken_line[line] = True
+        taken_end[ends] = True
         out.append(outer[span])
     return out
 
 
-def _wedge_starts(uv: np.ndarray, q: np.ndarray, outer: np.ndarray, k: int) -> np.ndarray:
-    """The loop positions ``i`` where the ``k`` rim points after ``i`` make a wedge's line
-    and ``i``, ``i + k + 1`` its ends (all positions at once)."""
+@dataclass(frozen=True)
+class _Candidate:
+    """A run of ``points`` rim points after loop position ``start`` that is a straight line
+    oblique to the chord from ``start`` to ``end`` and inside it (every test of a wedge but
+    how the edge goes on at its ends and whether it is empty): the chord's direction
+    ``chord`` ``(2,)``, the rim's turns (deg) from the edge before ``start`` into the chord
+    (``at_u``) and from the chord into the edge after ``end`` (``at_v``), and the most an edge
+    that goes on along the chord may turn (``go_on``, deg)."""
+
+    start: int
+    end: int
+    points: int
+    chord: np.ndarray
+    at_u: float
+    at_v: float
+    go_on: float
+
+    def span(self, n: int) -> np.ndarray:
+        """Its loop positions, ``start`` to ``end``, on a rim of ``n`` points."""
+        return np.arange(self.start, self.start + self.points + 2) % n
+
+
+def _empty(uv: np.ndarray, polygon: np.ndarray) -> bool:
+    """No point of ``uv`` but the polygon's own (``polygon``: indices) inside it."""
+    inside = np.ones(len(uv), dtype=bool)
+    inside[polygon] = False
+    return not points_in_polygon(uv[inside], uv[polygon]).any()
+
+
+def _candidates(q: np.ndarray, k: int) -> list[_Candidate]:
+    """The runs of ``k`` rim points (rim ``q`` ``(n, 2)`` in loop order) that could be a
+    wedge's line (:class:`_Candidate`), all positions tested at once."""
     n = len(q)
     start = np.arange(n)
     line = (start[:, None] + 1 + np.arange(k)) % n            # (n, k)
@@ -96,16 +130,34 @@ def _wedge_starts(uv: np.ndarray, q: np.ndarray, outer: np.ndarray, k: int) -> n
     go_on = np.minimum(WEDGE_CONTINUE_DEG, WEDGE_CONTINUE_SHARE * oblique)
     at_u = _turn_deg(q[start] - q[(start - 1) % n], chord)
     at_v = _turn_deg(chord, q[(end + 1) % n] - q[end])
+    return [_Candidate(int(i), int(end[i]), k, chord[i], float(at_u[i]), float(at_v[i]),
+                       float(go_on[i])) for i in np.flatnonzero(ok)]
 
-    def goes_on(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        return (a <= go_on) & ((b <= go_on) | (b >= WEDGE_CORNER_DEG))
 
-    ok &= goes_on(at_u, at_v) | goes_on(at_v, at_u)
-    keep = []
-    for i in np.flatnonzero(ok):
-        corners = outer[np.arange(i, i + k + 2) % n]
-        inside = np.ones(len(uv), dtype=bool)
-        inside[corners] = False
-        if not points_in_polygon(uv[inside], uv[corners]).any():
-            keep.append(i)
-    return np.asarray(keep, dtype=int)
+def _going_on(found: list[_Candidate]) -> list[_Candidate]:
+    """The candidates at whose ends the plate's edge goes on along the chord (or turns at a
+    corner) as the module docstring asks. Where the next (or previous) stretch of the edge is
+    itself a candidate's chord, the edge may be read along that chord: an edge crossed by
+    several measuring lines is cut into a row of wedges, end to end, and the rim between two of
+    them runs along the next line, not along the edge."""
+    into: dict[int, list[np.ndarray]] = {}      # chords coming into a loop position
+    out_of: dict[int, list[np.ndarray]] = {}    # chords leaving it
+    for c in found:
+        into.setdefault(c.end, []).append(c.chord)
+        out_of.setdefault(c.start, []).append(c.chord)
+
+    def least_turn(rim: float, chords: list[np.ndarray], chord: np.ndarray, before: bool) -> float:
+        if not chords:
+            return rim
+        pairs = (np.array(chords), np.broadcast_to(chord, (len(chords), 2)))
+        turns = _turn_deg(*pairs) if before else _turn_deg(*pairs[::-1])
+        return min(rim, float(turns.min()))
+
+    kept = []
+    for c in found:
+        at_u = least_turn(c.at_u, into.get(c.start, []), c.chord, True)
+        at_v = least_turn(c.at_v, out_of.get(c.end, []), c.chord, False)
+        u_on, v_on = at_u <= c.go_on, at_v <= c.go_on
+        if (u_on and (v_on or at_v >= WEDGE_CORNER_DEG)) or (v_on and at_u >= WEDGE_CORNER_DEG):
+            kept.append(c)
+    return kept
