@@ -15,7 +15,10 @@ step of an L-shaped plate): the points between ``u`` and ``v`` lie on one straig
 runs parallel to the edge); the plate's edge goes on straight through ``u`` or ``v`` along
 the chord, closer to it than to the line (at an L-shaped plate's step the edge beyond goes on
 along the step's side, which is the line); at the other end it goes on straight as well or
-turns at a corner of the plate; and no other point lies inside the wedge.
+turns at a corner of the plate; and no other point lies inside the wedge. Where lines from both
+ends of an edge meet it at one point, the edge is cut into two wedges end to end, and at the
+point they share the rim turns into the next line: there the edge goes on along the next
+wedge's chord.
 """
 
 from __future__ import annotations
