@@ -692,7 +692,7 @@ HOLE_JITTERED_RING_ROUNDNESS = 0.8
 HOLE_JITTERED_RING_SPACING = 0.75
 HOLE_JITTERED_RING_REVERSE = np.deg2rad(20.0)
 #: A ring of at least HOLE_CONVEX_RING_POINTS points that turns the same way all round (every
-#: turn at least HOLE_CONVEX_RING_TURN of the mean turn 2 pi / n) and is round
+#: turn at least HOLE_LIKE_RING_TURN of the mean turn 2 pi / n, as a hole-like ring) and is round
 #: (HOLE_CONVEX_RING_ROUNDNESS) is a measured rim up to HOLE_CONVEX_RING_SPACING spacings of its
 #: neighbours however unevenly its points are spread round it (gaps up to
 #: HOLE_CONVEX_RING_EVENNESS medians); a ring of HOLE_CONVEX_RING_POINTS points must be closer,
@@ -706,7 +706,6 @@ HOLE_JITTERED_RING_REVERSE = np.deg2rad(20.0)
 #: review as hole-like, and two 7-8 point rims that no rule called hole-like were covered by
 #: faces reported ok.
 HOLE_CONVEX_RING_POINTS = 7
-HOLE_CONVEX_RING_TURN = 0.5
 HOLE_CONVEX_RING_ROUNDNESS = 0.75
 HOLE_CONVEX_RING_EVENNESS = 1.8
 HOLE_CONVEX_RING_SPACING = 0.8
@@ -1124,13 +1123,13 @@ def _long_ring(ring: _Ring) -> bool:
 
 
 def _convex_close_ring(ring: _Ring) -> bool:
-    """A rim of 7 or more points spread unevenly round a convex, round cut-out, closer than the
-    plate (:data:`HOLE_CONVEX_RING_POINTS`)."""
+    """A rim of 7 or more points spread unevenly round a round cut-out, convex all round
+    (:func:`_convex_ring`) and closer than the plate (:data:`HOLE_CONVEX_RING_POINTS`)."""
     density = (HOLE_CONVEX_SMALL_RING_SPACING if ring.points == HOLE_CONVEX_RING_POINTS
                else HOLE_CONVEX_RING_SPACING)
     return (ring.within(points=HOLE_CONVEX_RING_POINTS, evenness=HOLE_CONVEX_RING_EVENNESS,
                         roundness=HOLE_CONVEX_RING_ROUNDNESS, density=density)
-            and ring.min_turn >= HOLE_CONVEX_RING_TURN * ring.mean_turn)
+            and _convex_ring(ring))
 
 
 def _jittered_ring(ring: _Ring) -> bool:

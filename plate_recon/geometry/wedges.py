@@ -148,19 +148,21 @@ def _going_on(found: list[_Candidate]) -> list[_Candidate]:
     for c in found:
         into.setdefault(c.end, []).append(c.chord)
         out_of.setdefault(c.start, []).append(c.chord)
-
-    def least_turn(rim: float, chords: list[np.ndarray], chord: np.ndarray, before: bool) -> float:
-        if not chords:
-            return rim
-        pairs = (np.array(chords), np.broadcast_to(chord, (len(chords), 2)))
-        turns = _turn_deg(*pairs) if before else _turn_deg(*pairs[::-1])
-        return min(rim, float(turns.min()))
-
     kept = []
     for c in found:
-        at_u = least_turn(c.at_u, into.get(c.start, []), c.chord, True)
-        at_v = least_turn(c.at_v, out_of.get(c.end, []), c.chord, False)
+        at_u = min(c.at_u, _least_turn(into.get(c.start, []), [c.chord]))
+        at_v = min(c.at_v, _least_turn([c.chord], out_of.get(c.end, [])))
         u_on, v_on = at_u <= c.go_on, at_v <= c.go_on
         if (u_on and (v_on or at_v >= WEDGE_CORNER_DEG)) or (v_on and at_u >= WEDGE_CORNER_DEG):
             kept.append(c)
     return kept
+
+
+def _least_turn(first: list[np.ndarray], then: list[np.ndarray]) -> float:
+    """The least unsigned turn (deg) from a direction of ``first`` into one of ``then``
+    (``(2,)`` unit vectors each); 180 where either list is empty."""
+    if not first or not then:
+        return 180.0
+    a = np.repeat(np.array(first), len(then), axis=0)
+    b = np.tile(np.array(then), (len(first), 1))
+    return float(_turn_deg(a, b).min())
