@@ -150,10 +150,11 @@ def _going_on(found: list[_Candidate]) -> list[_Candidate]:
         out_of.setdefault(c.start, []).append(c.chord)
     kept = []
     for c in found:
-        at_u = min(c.at_u, _least_turn(into.get(c.start, []), [c.chord]))
-        at_v = min(c.at_v, _least_turn([c.chord], out_of.get(c.end, [])))
-        u_on, v_on = at_u <= c.go_on, at_v <= c.go_on
-        if (u_on and (v_on or at_v >= WEDGE_CORNER_DEG)) or (v_on and at_u >= WEDGE_CORNER_DEG):
+        # the edge goes on along the rim or along a neighbour's chord; a corner is the rim's
+        u_on = min(c.at_u, _least_turn(into.get(c.start, []), [c.chord])) <= c.go_on
+        v_on = min(c.at_v, _least_turn([c.chord], out_of.get(c.end, []))) <= c.go_on
+        u_corner, v_corner = c.at_u >= WEDGE_CORNER_DEG, c.at_v >= WEDGE_CORNER_DEG
+        if (u_on and (v_on or v_corner)) or (v_on and u_corner):
             kept.append(c)
     return kept
 
