@@ -970,12 +970,10 @@ def _ring_measures(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, alive: np
     more than one loop, fewer than :data:`HOLE_MIN_POINTS` points, a point inside, a turn back
     beyond what any rule allows (:data:`HOLE_JITTERED_RING_REVERSE`; the rules' own limit is
     in :meth:`_Ring.within`) or no plate point beside it."""
-    ring, inner = rim_loops(uv, tris[comp])
-    if inner or len(ring) < HOLE_MIN_POINTS:
+    rim = _empty_rim(uv, tris[comp])
+    if rim is None or len(rim[0]) < HOLE_MIN_POINTS:
         return None
-    if np.setdiff1d(np.unique(tris[comp]), ring).size:
-        return None  # a point inside the region: not empty
-    turn = loop_turning(uv, ring)
+    ring, turn = rim
     if np.min(turn) < -max(HOLE_MAX_REVERSE_TURN, HOLE_JITTERED_RING_REVERSE):
         return None
     q = uv[ring]
@@ -1092,13 +1090,20 @@ def _hole_ring(ring: _Ring, *, grown: bool = False) -> bool:
             or _convex_close_ring(ring))
 
 
-def _empty_convex(uv: np.ndarray, tris: np.ndarray) -> bool:
-    """The triangles ``tris`` ``(t, 3)`` make one polygon with every point on its rim and no
-    turn of its rim negative."""
+def _empty_rim(uv: np.ndarray, tris: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(rim loop, its turning (rad))`` where the triangles ``tris`` ``(t, 3)`` make one
+    polygon with every point on its rim (an empty region), else None."""
     ring, inner = rim_loops(uv, tris)
     if inner or np.setdiff1d(np.unique(tris), ring).size:
-        return False
-    return bool(np.min(loop_turning(uv, ring)) >= 0.0)
+        return None
+    return ring, loop_turning(uv, ring)
+
+
+def _empty_convex(uv: np.ndarray, tris: np.ndarray) -> bool:
+    """The triangles ``tris`` ``(t, 3)`` make one empty polygon (:func:`_empty_rim`) with no
+    turn of its rim negative."""
+    rim = _empty_rim(uv, tris)
+    return rim is not None and bool(np.min(rim[1]) >= 0.0)
 
 
 def _dense_ring(ring: _Ring) -> bool:
