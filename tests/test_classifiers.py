@@ -246,6 +246,58 @@ def test_topo_keeps_the_s_bends_of_a_butt(name, kept):
         assert not set(kept) & set(found.dents.tolist())
 
 
+def test_a_butt_point_beside_its_corner_that_splits_no_gap_is_no_dent(monkeypatch):
+    # A butt leaving its corner (0, 2400) bending inwards (+x is the plate's inside): the
+    # point beside the corner sits 100 mm inside the chord to the next point, 1.8 outline
+    # gaps (600 mm) from the corner, so it splits no gap. The seam before the corner comes in
+    # along -x, so the corner turns 90 deg with the point left out.
+    from plate_recon.classifiers import topological
+
+    uv = np.array([[0.0, 2400.0], [100.0, 2050.0], [0.0, 1300.0], [-30.0, 650.0], [0.0, 0.0]])
+    chain = np.arange(5)
+    seams = np.array([[600.0, 2400.0], [600.0, 0.0]])
+    score = {}
+    for name, beyond in (("alone", None), ("corner", seams),
+                         ("straight on", np.array([[0.0, 3000.0], [600.0, 0.0]]))):
+        score[name] = topological.chain_dent_scores(uv, chain, sigma=0.0, knee_ref=600.0,
+                                                    beyond=beyond)[1][1]
+    assert score["alone"] == pytest.approx(1.50, abs=0.01)     # a dent, read without the corner
+    assert score["corner"] == 0.0                              # the edge's own point
+    # the edge runs on straight through the "corner": a turn the point itself makes, a dent
+    assert score["straight on"] == pytest.approx(score["alone"])
+    # a point whose neighbours are no more than BESIDE_CORNER_SPAN outline gaps apart splits one
+    monkeypatch.setattr(topological, "BESIDE_CORNER_SPAN", 2.0)
+    assert topological.chain_dent_scores(uv, chain, sigma=0.0, knee_ref=600.0,
+                                         beyond=seams)[1][1] == pytest.approx(1.50, abs=0.01)
+
+
+@pytest.mark.parametrize("name, boundary", [
+    # dev 9191 hull-bow-twisted-009 and dev 4040 hard-sparse-hull-002 (lab.fieldplates): a
+    # point of an S-shaped butt beside its corner, inside the chord from the corner to the
+    # next butt point, once taken off as a dent
+    ("dev_bow_twisted_beside_corner.csv", True),
+    ("dev_sparse_hull_beside_corner.csv", True),
+    # seen held-out 35355339 hard-sparse-hull-002: an interior point that turns the loop at
+    # the butt point beside it as sharply as a corner; without it that point is no corner,
+    # so the interior point stays a dent
+    ("heldout_dent_makes_corner.csv", False),
+    # the training generator's seed-7 near-edge-002: an interior point by a sparsely measured
+    # butt beside its corner, 1.2-1.4 outline gaps from the corner's next point
+    ("own_near_edge_beside_corner.csv", False),
+])
+def test_topo_keeps_a_butt_point_beside_its_corner(name, boundary, monkeypatch):
+    from plate_recon.classifiers import topological
+    from plate_recon.lab.plates import read_plate
+
+    plate = read_plate(DATA / name)
+    found = topo_boundary(plate.points)
+    np.testing.assert_array_equal(found.is_boundary, plate.labels != 0)
+    np.testing.assert_array_equal(np.sort(found.corners), np.sort(plate.corners))
+    monkeypatch.setattr(topological, "BESIDE_CORNER_SPAN", np.inf)   # the rule off: as before
+    before = topo_boundary(plate.points)
+    assert np.array_equal(before.is_boundary, plate.labels != 0) is not boundary
+
+
 @pytest.mark.parametrize("name", [
     # devx seed 9999 hard-rows-003 (line-by-line measuring, 612 mm between lines, 204 mm
     # along them): the first point of a line, 211 mm from a butt point and 1093 mm from the

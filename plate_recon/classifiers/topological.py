@@ -49,7 +49,9 @@ edges meeting at corners, around the plate and around each hole.
    the test repeated; two neighbouring dents, which hide each other, are tested as a pair
    once no single point is left (a pair beside a corner that keeps the edge's own gaps is the
    concave stretch of an S-shaped butt, no pair dent:
-   :func:`plate_recon.geometry.loops.pair_knee_like`).
+   :func:`plate_recon.geometry.loops.pair_knee_like`). Nor is a point beside a corner whose
+   neighbours are further apart than a gap (:data:`BESIDE_CORNER_SPAN`: a butt leaving its
+   corner bending inwards), where the corner turns like one without it.
 4. The corners are picked again on the cleaned loop and step 3 repeated if they moved.
 
 The result is exactly one closed outline with its corners and one loop per hole
@@ -69,7 +71,13 @@ import numpy as np
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import ClassificationError
 from plate_recon.geometry.frames import as_points, noise_sigma
-from plate_recon.geometry.loops import knee_like, pair_knee_like, pick_corners, place_on_loops
+from plate_recon.geometry.loops import (
+    CORNER_TURN_DEG,
+    knee_like,
+    pair_knee_like,
+    pick_corners,
+    place_on_loops,
+)
 from plate_recon.geometry.triangulation import (
     PLATE_FLAT_DEG,
     PLATE_LENGTH_FACTOR,
@@ -357,6 +365,19 @@ dev plates' edges split their two gaps 0.4 : 1 and more evenly (0.4 lost one, 0.
 the same labels)."""
 
 
+BESIDE_CORNER_SPAN = GAP_RATIO
+"""A point beside a corner whose neighbours (the corner and the next point along the edge)
+are further apart than this many outline gaps, as the gap factor reads it, splits no gap: it is
+the edge's own point where the edge leaves the corner bending inwards (an S-shaped butt), not
+an interior point exposed between two edge points (those are about one gap apart). It is no
+dent alone, so long as the corner turns like one without it (at least
+:data:`plate_recon.geometry.loops.CORNER_TURN_DEG`; an interior point beside an edge point
+makes that point turn as sharply as a corner). On the 7,776 independent dev and seen held-out
+plates (stop 35) every one of the 2,305 dents topo took off rightly was not so (all but one not
+beside a corner, that one 0.7 gaps), against 49 butt points taken off wrongly; at 1.2 gaps two
+near-edge plates of the training generator's seed-7 set lost an interior point to the edge."""
+
+
 def _split_gaps(gaps: np.ndarray, span: np.ndarray) -> np.ndarray:
     """``(m - 2,)`` the distance between each inner chain point's neighbours as the gap factor
     reads it: ``span`` (that distance), or twice the point's shorter gap where it splits its
@@ -383,6 +404,7 @@ def chain_dent_scores(
     dent_rel: float = DENT_REL,
     pair_support: float = 0.4,
     knee_ref: float | None = None,
+    beyond: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Dent scores of the points of one corner-to-corner chain (> 1: a dent).
 
@@ -409,6 +431,9 @@ def chain_dent_scores(
         uv: ``(N, 2)`` mm; chain: ``(m,) int`` point indices, corner to corner.
         sigma: noise standard deviation (mm).
         knee_ref: the outline's typical gap (mm); None tests no knee.
+        beyond: ``(2, 2)`` mm, the loop's points beyond the chain's first and last corner
+            (with ``knee_ref``: a point beside a corner that splits no gap is the edge's
+            own, :data:`BESIDE_CORNER_SPAN`); None tests no such point.
 
     Returns:
         ``(raw (m,), single (m,), pair (m - 1,))`` float: raw residual / tolerance of every
@@ -458,6 +483,15 @@ def chain_dent_scores(
             KNEE_SHARED_TURN_DEG)
         shared[[1, m - 2]] = True
         single = np.where(knee & shared, np.minimum(single, 0.0), single)
+        if beyond is not None:
+            # Beside a corner, a point whose neighbours (the corner and the next point) are
+            # further apart than BESIDE_CORNER_SPAN outline gaps splits no gap: it is the
+            # edge's own point where it leaves the corner bending inwards (an S-shaped
+            # butt), so long as the corner turns like one without it (a dent turns the loop
+            # at the point beside it too, and that turn is no corner).
+            ends = np.array([1, m - 2])
+            wide = (split[ends] > BESIDE_CORNER_SPAN * knee_ref) & _corners_stand(pts, beyond)
+            single[ends[wide]] = np.minimum(single[ends[wide]], 0.0)
     s2 = np.zeros(max(m - 1, 0))
     if m >= 5:
         gap2 = np.zeros(m - 1)
@@ -478,6 +512,17 @@ def chain_dent_scores(
             s2[j] = np.where(pair_knee_like(uv, chain[j - 1], chain[j], chain[j + 1],
                                             chain[j + 2], ref_j), 0.0, s2[j])
     return raw, single, s2
+
+
+def _corners_stand(pts: np.ndarray, beyond: np.ndarray) -> np.ndarray:
+    """``(2,) bool``: does the chain ``pts`` ``(m, 2)`` (m >= 3, corner to corner) turn at its
+    first and at its last corner by at least
+    :data:`~plate_recon.geometry.loops.CORNER_TURN_DEG`, convex or concave, with the point
+    beside that corner left out? ``beyond``: ``(2, 2)`` the loop's points before the first
+    corner and after the last."""
+    legs = ((pts[0] - beyond[0], pts[2] - pts[0]), (pts[-1] - pts[-3], beyond[1] - pts[-1]))
+    turns = [abs(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b)) for a, b in legs]
+    return np.asarray(turns) >= np.deg2rad(CORNER_TURN_DEG)
 
 
 def _edge_gaps(pts: np.ndarray, fallback: float) -> np.ndarray:
@@ -556,7 +601,9 @@ def remove_dents(
         singles: list[tuple[np.ndarray, list[int]]] = []
         pairs: list[tuple[np.ndarray, list[int]]] = []
         for span, lo, hi in _loop_spans(loop, corners):
-            _, single, s2 = chain_dent_scores(uv, loop[span], **opts)
+            beyond = uv[loop[[(span[0] - 1) % len(loop), (span[-1] + 1) % len(loop)]]]
+            _, single, s2 = chain_dent_scores(uv, loop[span], beyond=beyond if len(corners)
+                                              else None, **opts)
             singles += [(span, [i]) for i in np.flatnonzero(single > 1.0).tolist() if lo <= i < hi]
             pairs += [(span, [i, i + 1]) for i in np.flatnonzero(s2 > 1.0).tolist()
                       if lo <= i < hi]
