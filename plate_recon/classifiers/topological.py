@@ -77,6 +77,7 @@ from plate_recon.geometry.loops import (
     pair_knee_like,
     pick_corners,
     place_on_loops,
+    turn_angles,
 )
 from plate_recon.geometry.triangulation import (
     PLATE_FLAT_DEG,
@@ -459,9 +460,7 @@ def chain_dent_scores(
     # turning inside the chain; the corners count as turning fully (they are never dents)
     turn = np.full(m, np.pi)
     if m >= 3:
-        e_in, e_out = pts[1:-1] - pts[:-2], pts[2:] - pts[1:-1]
-        cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-        turn[1:-1] = np.arctan2(cross, np.einsum("ij,ij->i", e_in, e_out))
+        turn[1:-1] = turn_angles(pts[1:-1] - pts[:-2], pts[2:] - pts[1:-1])
     drop = np.zeros(m)
     if m >= 3:
         drop[1:-1] = np.minimum(turn[:-2], turn[2:]) - turn[1:-1]
@@ -520,9 +519,9 @@ def _corners_stand(pts: np.ndarray, beyond: np.ndarray) -> np.ndarray:
     :data:`~plate_recon.geometry.loops.CORNER_TURN_DEG`, convex or concave, with the point
     beside that corner left out? ``beyond``: ``(2, 2)`` the loop's points before the first
     corner and after the last."""
-    legs = ((pts[0] - beyond[0], pts[2] - pts[0]), (pts[-1] - pts[-3], beyond[1] - pts[-1]))
-    turns = [abs(np.arctan2(a[0] * b[1] - a[1] * b[0], a @ b)) for a, b in legs]
-    return np.asarray(turns) >= np.deg2rad(CORNER_TURN_DEG)
+    e_in = np.stack([pts[0] - beyond[0], pts[-1] - pts[-3]])
+    e_out = np.stack([pts[2] - pts[0], beyond[1] - pts[-1]])
+    return np.abs(turn_angles(e_in, e_out)) >= np.deg2rad(CORNER_TURN_DEG)
 
 
 def _edge_gaps(pts: np.ndarray, fallback: float) -> np.ndarray:

@@ -119,15 +119,19 @@ def signed_area(uv: np.ndarray, loop: np.ndarray) -> float:
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
 
+def turn_angles(e_in: np.ndarray, e_out: np.ndarray) -> np.ndarray:
+    """Signed angle (rad) from ``e_in`` to ``e_out``, ``(..., 2)`` each (an edge into a point
+    and the edge out of it): positive where the path turns left, in ``(-pi, pi]``."""
+    cross = e_in[..., 0] * e_out[..., 1] - e_in[..., 1] * e_out[..., 0]
+    return np.arctan2(cross, np.einsum("...i,...i->...", e_in, e_out))
+
+
 def loop_turning(uv: np.ndarray, loop: np.ndarray) -> np.ndarray:
     """``(k,)`` signed turning angle (rad) at every point of a counter-clockwise loop of
     ``(N, 2)`` points: positive where the loop turns left (a convex corner), ~0 on a straight
     edge, negative at a concave point."""
     q = uv[loop]
-    e_in = q - np.roll(q, 1, axis=0)
-    e_out = np.roll(q, -1, axis=0) - q
-    cross = e_in[:, 0] * e_out[:, 1] - e_in[:, 1] * e_out[:, 0]
-    return np.arctan2(cross, np.einsum("ij,ij->i", e_in, e_out))
+    return turn_angles(q - np.roll(q, 1, axis=0), np.roll(q, -1, axis=0) - q)
 
 
 def corner_like(turn: np.ndarray, convex: np.ndarray | None = None) -> np.ndarray:
