@@ -114,3 +114,31 @@ def test_statuses_benchmark_measures_faces_against_truth_files(tmp_path):
     assert 29.0 < float(wrong_ok.split("|")[3]) < 30.5  # true RMS of the moved truth (mm)
     row = next(line for line in text.splitlines() if line.startswith("| plates/analytic |"))
     assert row.split("|")[2:8] == [" 2 ", " 2 ", " 0 ", " 0 ", " 1 ", " 1 "]
+
+
+def test_dents_benchmark_reads_each_dent_against_the_truth(tmp_path, monkeypatch):
+    # Two bundled plates: the training generator's near-edge plate, whose interior point by the
+    # butt beside a corner topo takes off (right), and a twisted bow plate whose butt point
+    # beside its corner is no dent since stop 35; with that rule off it is a wrong dent.
+    import shutil
+
+    from plate_recon.classifiers import topological
+
+    dents = _load("dents")
+    for name in ("own_near_edge_beside_corner.csv", "dev_bow_twisted_beside_corner.csv"):
+        shutil.copy(ROOT / "tests" / "data" / name, tmp_path / name)
+    near = dents.plate_dents(tmp_path / "own_near_edge_beside_corner.csv")
+    assert near and all(d.right for d in near)
+    assert any(d.beside_corner and 1.0 < d.span < 1.4 for d in near)   # splits a gap
+    assert dents.plate_dents(tmp_path / "dev_bow_twisted_beside_corner.csv") == []
+    with monkeypatch.context() as m:
+        m.setattr(topological, "BESIDE_CORNER_SPAN", float("inf"))
+        before = dents.plate_dents(tmp_path / "dev_bow_twisted_beside_corner.csv")
+    assert [d.right for d in before] == [False] and before[0].beside_corner
+    assert before[0].span > topological.BESIDE_CORNER_SPAN                # two gaps, not one
+    out = tmp_path / "dents.md"
+    assert dents.main([str(tmp_path), "--workers", "1", "--markdown", str(out)]) == 0
+    text = out.read_text()
+    assert text.startswith(f"2 plates, {len(near)} dents")
+    right_row = next(line for line in text.splitlines() if line.startswith("| **all** |"))
+    assert right_row.split("|")[2:5] == [f" {len(near)} ", f" {len(near)} ", " 0 "]
