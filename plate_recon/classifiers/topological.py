@@ -601,8 +601,7 @@ def remove_dents(
         pairs: list[tuple[np.ndarray, list[int]]] = []
         for span, lo, hi in _loop_spans(loop, corners):
             beyond = uv[loop[[(span[0] - 1) % len(loop), (span[-1] + 1) % len(loop)]]]
-            _, single, s2 = chain_dent_scores(uv, loop[span], beyond=beyond if len(corners)
-                                              else None, **opts)
+            _, single, s2 = chain_dent_scores(uv, loop[span], beyond=beyond, **opts)
             singles += [(span, [i]) for i in np.flatnonzero(single > 1.0).tolist() if lo <= i < hi]
             pairs += [(span, [i, i + 1]) for i in np.flatnonzero(s2 > 1.0).tolist()
                       if lo <= i < hi]
