@@ -39,8 +39,8 @@ from plate_recon.dedup import remove_duplicates  # noqa: E402
 from plate_recon.errors import PlateReconError  # noqa: E402
 from plate_recon.geometry.loops import place_on_loops  # noqa: E402
 from plate_recon.geometry.triangulation import plate_mesh  # noqa: E402
-from plate_recon.io import POINT_SUFFIXES  # noqa: E402
-from plate_recon.lab.plates import read_plate  # noqa: E402
+from plate_recon.lab.evaluate import read_labelled_folder  # noqa: E402
+from plate_recon.lab.plates import LabelledPlate  # noqa: E402
 from plate_recon.labels import INTERIOR  # noqa: E402
 
 
@@ -56,37 +56,25 @@ class Dent:
     span: float           # distance of its two loop neighbours over the outline's median gap
 
 
-def plate_dents(path: str | Path) -> list[Dent]:
-    """The dents of one labelled plate file (``[]`` where ``topo`` cannot label it)."""
-    plate = read_plate(path)
+def plate_dents(plate: LabelledPlate) -> list[Dent]:
+    """The dents of one labelled plate (``[]`` where ``topo`` cannot label it)."""
     distinct = remove_duplicates(plate.points)
     truth = np.asarray(plate.labels)[distinct.kept]
-    mesh = plate_mesh(distinct.points)
     try:
+        mesh = plate_mesh(distinct.points)
         found = topo_boundary(distinct.points, mesh=mesh)
     except PlateReconError:
         return []
+    if not found.dents.size:
+        return []
     uv, loop = mesh.uv, found.loop
     gaps = np.linalg.norm(uv[loop] - uv[np.roll(loop, -1)], axis=1)
-    ref = float(np.median(gaps))
-    corners = set(found.corners.tolist())
-    out = []
-    for dent in found.dents.tolist():
-        place = place_on_loops(uv, [loop], np.array([dent]))[1][0]
-        i = int(np.floor(place)) % len(loop)
-        a, b = int(loop[i]), int(loop[(i + 1) % len(loop)])
-        out.append(Dent(str(path), str(plate.kind), int(dent), bool(truth[dent] == INTERIOR),
-                        a in corners or b in corners,
-                        float(np.linalg.norm(uv[b] - uv[a]) / ref)))
-    return out
-
-
-def labelled_files(folders: list[str]) -> list[str]:
-    files = []
-    for folder in folders:
-        files += sorted(str(p) for p in Path(folder).rglob("*")
-                        if p.is_file() and p.suffix.lower() in POINT_SUFFIXES)
-    return files
+    i = np.floor(place_on_loops(uv, [loop], found.dents)[1]).astype(int) % len(loop)
+    a, b = loop[i], loop[(i + 1) % len(loop)]
+    beside = np.isin(a, found.corners) | np.isin(b, found.corners)
+    span = np.linalg.norm(uv[b] - uv[a], axis=1) / float(np.median(gaps))
+    return [Dent(plate.name, str(plate.kind), int(d), bool(truth[d] == INTERIOR), bool(c), float(g))
+            for d, c, g in zip(found.dents.tolist(), beside, span)]
 
 
 def table(dents: list[Dent]) -> list[str]:
@@ -125,13 +113,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--markdown", help="write the tables here")
     args = ap.parse_args(argv)
-    files = labelled_files(args.folders)
-    if not files:
-        print(f"no labelled plate files in {', '.join(args.folders)}", file=sys.stderr)
+    try:
+        plates = [p for folder in args.folders for p in read_labelled_folder(folder)]
+    except PlateReconError as exc:
+        print(exc, file=sys.stderr)
         return 1
     with ProcessPoolExecutor(args.workers) as pool:
-        dents = [d for found in pool.map(plate_dents, files, chunksize=8) for d in found]
-    text = "\n".join([f"{len(files)} plates, {len(dents)} dents", "", *table(dents), ""])
+        dents = [d for found in pool.map(plate_dents, plates, chunksize=8) for d in found]
+    text = "\n".join([f"{len(plates)} plates, {len(dents)} dents", "", *table(dents), ""])
     print(text)
     if args.markdown:
         Path(args.markdown).write_text(text)

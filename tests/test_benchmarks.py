@@ -123,17 +123,18 @@ def test_dents_benchmark_reads_each_dent_against_the_truth(tmp_path, monkeypatch
     import shutil
 
     from plate_recon.classifiers import topological
+    from plate_recon.lab.plates import read_plate
 
     dents = _load("dents")
     for name in ("own_near_edge_beside_corner.csv", "dev_bow_twisted_beside_corner.csv"):
         shutil.copy(ROOT / "tests" / "data" / name, tmp_path / name)
-    near = dents.plate_dents(tmp_path / "own_near_edge_beside_corner.csv")
+    near = dents.plate_dents(read_plate(tmp_path / "own_near_edge_beside_corner.csv"))
     assert near and all(d.right for d in near)
     assert any(d.beside_corner and 1.0 < d.span < 1.4 for d in near)   # splits a gap
-    assert dents.plate_dents(tmp_path / "dev_bow_twisted_beside_corner.csv") == []
+    assert dents.plate_dents(read_plate(tmp_path / "dev_bow_twisted_beside_corner.csv")) == []
     with monkeypatch.context() as m:
         m.setattr(topological, "BESIDE_CORNER_SPAN", float("inf"))
-        before = dents.plate_dents(tmp_path / "dev_bow_twisted_beside_corner.csv")
+        before = dents.plate_dents(read_plate(tmp_path / "dev_bow_twisted_beside_corner.csv"))
     assert [d.right for d in before] == [False] and before[0].beside_corner
     assert before[0].span > topological.BESIDE_CORNER_SPAN                # two gaps, not one
     out = tmp_path / "dents.md"
