@@ -10,7 +10,8 @@ The surface is a clamped uniform bicubic B-spline (non-rational: all weights 1) 
 3. the interior points are parametrised on the current surface by orthogonal projection
    (base-surface method) and the interior control points are solved by least squares with
    the boundary rows fixed (eq. 10-15), plus a minimum-jerk fairing term (exact
-   ``integral |D^3 S|^2``: no bias on quadratic, i.e. ordinary curved, plates);
+   ``integral |D^3 S|^2`` on the parameter square, ``fairing.PARAMETER_SQUARE``: no bias on
+   quadratic, i.e. ordinary curved, plates);
 4. the points are re-projected onto the new surface and the interior control points
    re-solved, now minimising the linearised orthogonal distance (tangent-distance least
    squares with adaptive Levenberg-Marquardt damping; see ``_solve_interior``), until the

@@ -19,6 +19,7 @@ from plate_recon.geometry.bspline import DEGREE, clamped_uniform_knots, greville
 from .curves import _fit_curves, _rim_noise_variance, chord_length_params
 from .fairing import (
     FAIRING_FLOOR_REL,
+    PARAMETER_SQUARE,
     _check_criterion,
     _check_relative,
     _criterion_relative,
@@ -255,7 +256,7 @@ def _fit_fixed_size(chains: list[np.ndarray], interior: np.ndarray, pts: np.ndar
     ku, kv = bottom.knots, left.knots
     poles = coons_control_net(bottom.control_points, right.control_points,
                               top.control_points, left.control_points, knots_u=ku, knots_v=kv)
-    g = surface_fairing_matrix(nu, nv, lengths=_plate_lengths(chains))
+    g = surface_fairing_matrix(nu, nv, lengths=PARAMETER_SQUARE)
     uv_in = _project(poles, ku, kv, interior)            # base-surface parametrisation
     uv_b = _project(poles, ku, kv, pts[:n_boundary], uv_boundary)
     history: list[float] = []

@@ -338,6 +338,22 @@ def curve_fairing_matrix(n_ctrl: int) -> np.ndarray:
     return derivative_gram(clamped_uniform_knots(n_ctrl), 3)
 
 
+#: Lengths given to :func:`.fairing.surface_fairing_matrix` by the four-sided fit
+#: (:mod:`.coons`), its size search (:func:`.sizing.loo_score`) and its leave-one-out errors
+#: (:func:`.loo.interior_loo`):
+#: the jerk energy isotropic on the parameter square, each knot span of either direction
+#: weighed alike, instead of isotropic on the plate (``(L_u, L_v)``, which on a plate 3:1 long
+#: weighs a derivative across it 3^6 times one along it at the same parameter step; the
+#: trimmed path keeps that, its parameters being isotropic in mm). Measured on the six dev
+#: seeds of the independent generator, four-cornered plates, true boundary (stop 36,
+#: docs/evaluation.md): noise-free real-hull plates median true RMS 0.042 -> 0.036 mm
+#: (make_surface 0.035), within 1.25 x make_surface + 0.1 mm 94.2 -> 97.2 %, faces more than
+#: 2 mm off 21 -> 17 of 360; analytic and hard plates (1,008, noisy ones too) 56 -> 45 faces
+#: more than 2 mm off, 203 truer by more than 10 % against 122 less true (line-by-line rows
+#: median 0.009 -> 0.017 mm, noisy plates 0.56 -> 0.49 mm, sparse hull 1.10 -> 0.74 mm).
+PARAMETER_SQUARE = (1.0, 1.0)
+
+
 def _surface_fairing_terms(nu: int, nv: int, lengths: tuple[float, float]) -> list:
     """``(G_u, G_v, weight)`` of the jerk energy's four terms (:func:`surface_fairing_matrix`)."""
     ku, kv = clamped_uniform_knots(nu), clamped_uniform_knots(nv)
@@ -355,8 +371,10 @@ def surface_fairing_matrix(nu: int, nv: int, *, lengths: tuple[float, float] = (
 
     ``E = integral (f_xxx^2 + 3 f_xxy^2 + 3 f_xyy^2 + f_yyy^2) dx dy`` for each coordinate,
     with ``x = L_u u``, ``y = L_v v`` (``lengths`` = the plate's size along u and v, mm) so
-    that the energy is isotropic on the plate, not on the parameter square; flattened
-    row-major (``i * nv + j``), scaled by ``L_u^5 / L_v`` (only relative weights matter).
+    that the energy is isotropic on the plate, not on the parameter square (the trimmed fit);
+    :data:`PARAMETER_SQUARE` makes it isotropic on the parameter square (the four-sided fit);
+    flattened row-major (``i * nv + j``), scaled by ``L_u^5 / L_v`` (only relative weights
+    matter).
 
     Its null space is every quadratic: the fairing does not flatten a curved plate (a
     thin-plate energy, ``f_xx^2 + 2 f_xy^2 + f_yy^2``, biases every bilge and hull plate

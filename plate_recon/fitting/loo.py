@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fairing import FAIRING_FLOOR_REL, hat_diagonal, surface_fairing_matrix
+from .fairing import FAIRING_FLOOR_REL, PARAMETER_SQUARE, hat_diagonal, surface_fairing_matrix
 from .surface import _interior_design
 
 #: Leverage is capped here only to keep ``1 / (1 - h)`` finite: with any fairing the
@@ -53,16 +53,6 @@ def _loo(residuals: np.ndarray, leverage: np.ndarray, dims: int) -> LeaveOneOut:
     return LeaveOneOut(errors=norm / (1.0 - h), leverage=h, noise=noise)
 
 
-def _mid_lengths(fit) -> tuple[float, float]:
-    """Lengths (mm) of the face's iso-lines ``v = 0.5`` and ``u = 0.5``."""
-    t = np.linspace(0.0, 1.0, 17)
-    half = np.full_like(t, 0.5)
-    along_u = fit.evaluate(np.column_stack([t, half]))
-    along_v = fit.evaluate(np.column_stack([half, t]))
-    return (float(np.linalg.norm(np.diff(along_u, axis=0), axis=1).sum()),
-            float(np.linalg.norm(np.diff(along_v, axis=0), axis=1).sum()))
-
-
 def interior_loo(fit) -> LeaveOneOut:
     """Leave-one-out errors of the interior points along the face normal.
 
@@ -82,7 +72,7 @@ def interior_loo(fit) -> LeaveOneOut:
         return LeaveOneOut(np.zeros(0), np.zeros(0), None)
     nu, nv = fit.poles.shape[:2]
     full, inner, _ = _interior_design(uv, fit.knots_u, fit.knots_v, nu, nv)
-    g = surface_fairing_matrix(nu, nv, lengths=_mid_lengths(fit), dense=True)
+    g = surface_fairing_matrix(nu, nv, lengths=PARAMETER_SQUARE, dense=True)   # as the fit
     g_in = g[np.ix_(inner, inner)]
     rel = fit.fairing_weight if fit.fairing_weight > 0 else FAIRING_FLOOR_REL
     return _loo(d, hat_diagonal(full[:, inner], g_in, rel), 1)

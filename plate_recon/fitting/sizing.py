@@ -46,7 +46,7 @@ import numpy as np
 from plate_recon.geometry.bspline import DEGREE, clamped_uniform_knots
 from plate_recon.geometry.frames import knn
 
-from .fairing import LOO_GRID, _PenalisedLstsq, surface_fairing_matrix
+from .fairing import LOO_GRID, PARAMETER_SQUARE, _PenalisedLstsq, surface_fairing_matrix
 from .surface import SurfaceFit, _interior_design
 
 #: Multiples of (plate length / point spacing) tried as control-point spans.
@@ -115,14 +115,14 @@ def scored_rows(chain_sizes: Sequence[int], n_points: int) -> np.ndarray:
     return rows
 
 
-def loo_score(uv: np.ndarray, points: np.ndarray, rows: np.ndarray, nu: int, nv: int,
-              lengths: tuple[float, float]) -> float:
+def loo_score(uv: np.ndarray, points: np.ndarray, rows: np.ndarray, nu: int, nv: int) -> float:
     """Mean squared leave-one-out error (mm^2) over ``rows`` of the surrogate fit of
     ``points`` ``(n, 3)`` at parameters ``uv`` ``(n, 2)`` with an ``nu x nv`` net (all
-    control points unknown, minimum-jerk fairing at its best weight on ``LOO_GRID``)."""
+    control points unknown, the four-sided fit's minimum-jerk fairing,
+    :data:`.fairing.PARAMETER_SQUARE`, at its best weight on ``LOO_GRID``)."""
     ku, kv = clamped_uniform_knots(nu), clamped_uniform_knots(nv)
     design = _interior_design(uv, ku, kv, nu, nv)[0]
-    g = surface_fairing_matrix(nu, nv, lengths=lengths, dense=True)
+    g = surface_fairing_matrix(nu, nv, lengths=PARAMETER_SQUARE, dense=True)
     problem = _PenalisedLstsq(design, points, g, np.zeros((nu * nv, 3)))
     return float(problem.loo_grid(LOO_GRID)[:, rows].mean(axis=1).min())
 
@@ -151,13 +151,13 @@ def choose_net_size(pilot: SurfaceFit, chain_sizes: Sequence[int],
     # About the mean: the surrogate's solve is translation invariant, its rounding is not.
     centred = points - points.mean(axis=0)
     pilot_size = (m, int(pilot.poles.shape[1]))
-    pilot_score = loo_score(pilot.uv, centred, rows, *pilot_size, lengths)
+    pilot_score = loo_score(pilot.uv, centred, rows, *pilot_size)
     scores: list[tuple[int, int, float]] = []
     best: tuple[int, int, float] | None = None
     worse = 0
     for nu, nv in size_candidates(lengths, spacing, m, max_ctrl=max_ctrl):
         score = pilot_score if (nu, nv) == pilot_size else loo_score(pilot.uv, centred, rows,
-                                                                      nu, nv, lengths)
+                                                                      nu, nv)
         scores.append((nu, nv, score))
         if best is None or score < best[2]:
             best, worse = scores[-1], 0
