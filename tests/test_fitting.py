@@ -772,6 +772,30 @@ def _rms_to(fit, samples: np.ndarray) -> float:
     return float(np.sqrt(np.mean(surface_distances(fit, samples)[0] ** 2)))
 
 
+def test_the_fairing_on_the_parameter_square_is_truer_between_the_points():
+    """The four-sided fit weighs its jerk energy on the parameter square
+    (``fairing.PARAMETER_SQUARE``, stop 36), not on the plate (a derivative across a 3:1 plate
+    weighed 729 times one along it). Two independent-generator dev plates, true boundary, 300
+    true samples each bundled; the nets are the same either way:
+
+    * dev 6464 hull-bilge-010: 24 points along two seams and one line between them, 5 x 4 net:
+      8.41 -> 2.71 mm RMS from the true plate (make_surface 8.54), 0.28 -> 0.07 mm from its
+      own points;
+    * dev 6464 hull-bow-twisted-010: 83 points, 12 x 12 net, through its points either way:
+      0.030 -> 0.012 mm (make_surface 0.014).
+    """
+    from plate_recon.lab.labelled import fit_labelled
+
+    plate, truth = _bundled_dev_plate("dev_sparse_bilge_three_rows")
+    fit = fit_labelled(plate)
+    assert fit.n_ctrl == (5, 4)
+    assert _rms_to(fit, truth) < 3.5 and fit.rmse < 0.1
+    plate, truth = _bundled_dev_plate("dev_bow_twisted_010")
+    fit = fit_labelled(plate)
+    assert fit.n_ctrl == (12, 12)
+    assert _rms_to(fit, truth) < 0.02
+
+
 def test_net_refinement_grows_the_net_of_a_twisted_bow_plate():
     """A bow plate with S-shaped butts (independent generator, dev split; 84 points, true
     boundary): the size search keeps eq. 4's 7 x 7 net, whose own leave-one-out error says it
