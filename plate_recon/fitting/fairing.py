@@ -338,7 +338,7 @@ def curve_fairing_matrix(n_ctrl: int) -> np.ndarray:
     return derivative_gram(clamped_uniform_knots(n_ctrl), 3)
 
 
-#: Lengths given to :func:`.fairing.surface_fairing_matrix` by the four-sided fit
+#: Lengths given to :func:`surface_fairing_matrix` by the four-sided fit
 #: (:mod:`.coons`), its size search (:func:`.sizing.loo_score`) and its leave-one-out errors
 #: (:func:`.loo.interior_loo`):
 #: the jerk energy isotropic on the parameter square, each knot span of either direction
@@ -350,7 +350,8 @@ def curve_fairing_matrix(n_ctrl: int) -> np.ndarray:
 #: (make_surface 0.035), within 1.25 x make_surface + 0.1 mm 94.2 -> 97.2 %, faces more than
 #: 2 mm off 21 -> 17 of 360; analytic and hard plates (1,008, noisy ones too) 56 -> 45 faces
 #: more than 2 mm off, 203 truer by more than 10 % against 122 less true (line-by-line rows
-#: median 0.009 -> 0.017 mm, noisy plates 0.56 -> 0.49 mm, sparse hull 1.10 -> 0.74 mm).
+#: median 0.009 -> 0.017 mm, noisy plates 0.56 -> 0.49 mm, sparse hull 1.10 -> 0.74 mm). It costs
+#: the own generator's long plates, where the size search takes other nets (docs/sizing.md).
 PARAMETER_SQUARE = (1.0, 1.0)
 
 
