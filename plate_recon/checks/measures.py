@@ -29,6 +29,7 @@ from plate_recon.geometry.frames import (
     plate_frame,
     sheet_normal,
 )
+from plate_recon.geometry.loops import turn_angles
 from plate_recon.geometry.polygons import point_polyline_distances, points_in_polygon
 
 __all__ = [
@@ -255,8 +256,7 @@ def loop_geometry(points: np.ndarray, loop: np.ndarray, corners: np.ndarray
         reach_b = max(1, int(round(0.2 * gaps[j - 1])))
         a = xy[(i + reach_f) % k] - xy[i]
         b = xy[(i - reach_b) % k] - xy[i]
-        cross = a[0] * b[1] - a[1] * b[0]          # loop is counter-clockwise
-        ang = np.degrees(np.arctan2(cross, a @ b))
+        ang = np.degrees(turn_angles(a, b))        # loop is counter-clockwise
         angles.append(ang % 360.0)
     return float(steps.max()), np.array(angles), _is_simple(xy)
 

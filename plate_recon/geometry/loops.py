@@ -120,8 +120,9 @@ def signed_area(uv: np.ndarray, loop: np.ndarray) -> float:
 
 
 def turn_angles(e_in: np.ndarray, e_out: np.ndarray) -> np.ndarray:
-    """Signed angle (rad) from ``e_in`` to ``e_out``, ``(..., 2)`` each (an edge into a point
-    and the edge out of it): positive where the path turns left, in ``(-pi, pi]``."""
+    """Signed angle (rad) from ``e_in`` to ``e_out``, ``(..., 2)`` each (e.g. an edge into a
+    point and the edge out of it): positive where the path turns left, in ``(-pi, pi]``; its
+    absolute value is the angle between the two vectors."""
     cross = e_in[..., 0] * e_out[..., 1] - e_in[..., 1] * e_out[..., 0]
     return np.arctan2(cross, np.einsum("...i,...i->...", e_in, e_out))
 

@@ -12,7 +12,7 @@ import numpy as np
 from plate_recon.errors import ClassificationError
 
 from .frames import point_spacing
-from .loops import knee_like, loop_turning, signed_area
+from .loops import knee_like, loop_turning, signed_area, turn_angles
 from .polygons import orientation, points_in_polygon, segments_cross
 
 
@@ -52,9 +52,7 @@ def surface_triangles(
     angles = np.empty(tris.shape)
     lengths = np.empty(tris.shape)
     for j, (o, u, v) in enumerate(corners):
-        e1, e2 = u - o, v - o
-        cross = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-        angles[:, j] = np.arctan2(cross, np.einsum("ij,ij->i", e1, e2))
+        angles[:, j] = np.abs(turn_angles(u - o, v - o))
         lengths[:, j] = np.linalg.norm(v - u, axis=1)
 
     spacing = _second_shortest_edge(tris, nbrs, lengths, len(uv))
@@ -209,7 +207,7 @@ def _outermost(uv: np.ndarray, cur: int, prev: int | None, cands: list[int]) -> 
     best, best_turn = cands[0], np.inf
     for v in cands:
         d = uv[v] - uv[cur]
-        turn = np.arctan2(d_in[0] * d[1] - d_in[1] * d[0], d_in @ d)
+        turn = float(turn_angles(d_in, d))
         if turn < best_turn:
             best, best_turn = v, turn
     return int(best)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .loops import turn_angles
 from .polygons import points_in_polygon
 
 #: A wedge's line has at least this many points and at most this many.
@@ -48,8 +49,7 @@ WEDGE_MIN_DEPTH = 0.01
 
 def _turn_deg(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
     """Unsigned angles (deg) from directions ``d1`` to ``d2`` (``(m, 2)`` each)."""
-    cross = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
-    return np.abs(np.degrees(np.arctan2(cross, np.einsum("ij,ij->i", d1, d2))))
+    return np.abs(np.degrees(turn_angles(d1, d2)))
 
 
 def line_wedges(uv: np.ndarray, outer: np.ndarray) -> list[np.ndarray]:
