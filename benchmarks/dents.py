@@ -1,6 +1,6 @@
 """Every point ``topo`` takes off its rim loop as a dent, against the truth (issue 10).
 
-One command (about 4 minutes for the six dev seeds on this 2-core machine)::
+One command (about 40 s for the six dev seeds, 1,728 plates, on this 2-core machine)::
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/dents.py /work/data/dev_* --markdown dents.md
 
