@@ -505,6 +505,67 @@ def test_hull_cuts_follow_frames_and_lie_on_the_hull(kind):
     assert t.area_mm2 > 5e6
 
 
+def _sheared_side() -> HullFace:
+    """A flat ship side (y = 8 m, 40 m long, 12 m deep) whose v lines lean by 15 deg in its
+    plane above the C0 knot v = 0.75 (z = 0): a parametrisation the chart's 40 x 40 sample
+    misses by some 25 mm along the surface there, as Series 60's near its waterline."""
+    from plate_recon.fitting.occ import occ_surface
+
+    xs = np.linspace(-20_000.0, 20_000.0, 4)
+    zs = np.r_[np.linspace(-6000.0, 0.0, 4), np.linspace(0.0, 6000.0, 4)[1:]]
+    lean = np.maximum(0.0, zs) * np.tan(np.radians(15.0))
+    poles = np.stack([np.c_[x + lean, np.full(7, 8000.0), zs] for x in xs])
+    net = SimpleNamespace(poles=poles, degree=3, knots_u=np.r_[[0.0] * 4, [1.0] * 4],
+                          knots_v=np.r_[[0.0] * 4, [0.75] * 3, [1.0] * 4])
+    face = HullFace(hull="sheared", index=0, surface=occ_surface(net),
+                    bounds=(0.0, 1.0, 0.0, 1.0), scale=1.0)
+    us, vs = face.uv_grid(24)
+    uu, vv = np.meshgrid(us, vs, indexing="ij")
+    face.grid = face.exact_uv(np.c_[uu.ravel(), vv.ravel()]).reshape(24, 24, 3)
+    return face
+
+
+def test_frame_butts_stay_on_their_planes_where_the_chart_interpolant_is_off():
+    """The cuts meet the hull itself, not the chart's fast interpolant: across a parameter
+    line where the face's parametrisation turns, butts cut on the interpolant came out 23-26
+    mm off their frame planes (Series 60 plates up to 10 mm, stop 37)."""
+    from plate_recon.lab.fieldplates.hullcuts import cut_plate
+
+    lib = HullLibrary(files={})
+    lib.faces["sheared"] = [_sheared_side()]
+    rng = np.random.default_rng(3)
+    across = 0
+    t = np.linspace(0.0, 1.0, 201)
+    for _ in range(40):
+        try:
+            sheet, outline, _ = cut_plate(rng, lib, "side")
+        except ValueError:
+            continue
+        corners = np.array([edge.start for edge in outline.edges])
+        across += bool(sheet.kinked(corners))
+        for butt in (outline.edges[1], outline.edges[3]):
+            assert butt.label == "butt"
+            assert np.ptp(sheet.exact(butt.at(t))[:, 0]) < 1e-3
+        if across == 2:
+            break
+    assert across == 2
+
+
+def test_a_cut_through_a_scan_point_is_found_there():
+    """A cut that is zero exactly on a point of the coarse scan across the chord (a frame
+    butt on a flat side, straight in the layout: -0.0 there) is found there, not one scan
+    step off (the bracket beside it, taken on a rounding of the two brackets' distances,
+    was bisected to its far end: 172.8 mm off on a flat test side)."""
+    from plate_recon.lab.fieldplates.layout import cut_edge
+
+    t = np.linspace(0.0, 1.0, 11)
+    for chord in (1141.0, 1500.0, 2303.0):  # 1141: the near bracket is the one beyond
+        edge = cut_edge(lambda ab: -(ab[:, 0] - 500.0), np.array([500.0, 0.0]),
+                        np.array([500.0, chord]))
+        assert np.abs(edge.offset(t)).max() < 1e-6
+        assert np.allclose(edge.at(t)[:, 0], 500.0)
+
+
 # --------------------------------------------------------------------------------------------
 # seeds, files, command line
 

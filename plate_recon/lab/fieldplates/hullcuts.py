@@ -188,7 +188,10 @@ def cut_plate(rng: np.random.Generator, lib: HullLibrary, kind: str) -> tuple[Sh
     else:
         length, width = rng.uniform(6000, 12000), rng.uniform(2000, 3500)
     sheet, info = chart(rng, lib, region, length, width)
-    xyz = sheet.xyz
+    # The cuts meet the hull itself: on the chart's fast interpolant (Series 60's face has a
+    # parametrisation that a 40 x 40 sample misses by up to 31 mm along the surface) a frame
+    # butt came out up to 10 mm off its plane.
+    xyz = sheet.exact
     ex = np.array([1.0, 0.0, 0.0])
     b_plus, b_minus = xyz(np.array([[0.5 * length, 0.0], [-0.5 * length, 0.0]]))
     dx = b_plus[0] - b_minus[0]
