@@ -73,3 +73,19 @@ def test_interpolating_curve_refuses_repeated_parameters():
         interpolating_curve(np.array([0.0, 1.0, 1.0]), np.zeros((3, 3)))
     with pytest.raises(ValueError, match="2 or more"):
         interpolating_curve(np.array([0.0]), np.zeros((1, 3)))
+
+
+def test_natural_spline_points_match_scipy_on_uneven_parameters():
+    from scipy.interpolate import make_interp_spline
+
+    from plate_recon.geometry.bspline import natural_spline_points
+
+    rng = np.random.default_rng(0)
+    for n in (3, 4, 9):
+        t = np.cumsum(rng.uniform(100.0, 900.0, n)) - 100.0
+        y = rng.normal(size=(n, 3)) * 100.0
+        s = np.linspace(t[0], t[-1], 301)
+        assert np.allclose(natural_spline_points(t, y, s),
+                           make_interp_spline(t, y, k=3, bc_type="natural")(s), atol=1e-8)
+        # through its points, with no bend at either end
+        assert np.allclose(natural_spline_points(t, y, t), y, atol=1e-8)

@@ -603,6 +603,52 @@ def test_edge_courses_measure_the_bend_and_its_change_between_points():
     assert bent.bow[2] == 0.0 and bent.change[2] == 0.0
 
 
+def test_edge_courses_part_the_two_smoothest_runs_into_the_corners():
+    from scipy.interpolate import make_interp_spline
+
+    from plate_recon.checks.measures import edge_courses
+
+    # A circular edge (R = 6 m) measured every 800 mm: the not-a-knot curve runs into its
+    # corners on the bend of the points, the natural spline straightens there; they part
+    # most in the segment next to a corner, by about what the bend carries the edge over it.
+    x = np.arange(0.0, 4000.0 + 1, 800.0)
+    arc = np.column_stack([6000.0 * np.sin(x / 6000.0), 6000.0 * (1 - np.cos(x / 6000.0)), 0 * x])
+    ends = edge_courses([arc]).ends[0]
+    chord = np.linalg.norm(np.diff(arc, axis=0), axis=1)
+    tt = np.r_[0.0, np.cumsum(chord)]
+    ss = (tt[:-1, None] + np.linspace(0, 1, 9)[1:-1][None, :] * chord[:, None]).ravel()
+    reference = np.linalg.norm(make_interp_spline(tt, arc, k=3, bc_type="natural")(ss)
+                               - make_interp_spline(tt, arc, k=3)(ss), axis=1).max()
+    assert ends == pytest.approx(reference, rel=1e-6)
+    assert 0.5 < ends < 800.0 ** 2 / 6000.0 / 2
+    # Four times as dense, far less open; straight or through three points, nothing.
+    dense = np.column_stack([6000.0 * np.sin(x / 24000.0), 6000.0 * (1 - np.cos(x / 24000.0)),
+                             0 * x])
+    assert edge_courses([dense]).ends[0] < ends / 10
+    line = np.column_stack([x, 0.5 * x, 0 * x])
+    assert edge_courses([line, arc[:3]]).ends.tolist() == [pytest.approx(0.0, abs=1e-9), 0.0]
+
+
+def test_an_edge_that_runs_off_between_its_last_point_and_a_corner_is_review():
+    """A held-out plate (independent generator, seed 48989794 analytic-concave-008, read at
+    stop 37): a concave edge measured at its corners and two points 900 mm apart runs 16 mm
+    beyond the true edge in the segment next to a corner. The bow and the change of the bend
+    estimated 8.7 mm and the face was `ok`; how far its two smoothest runs into the corners
+    part sends it to `review`."""
+    path = Path(__file__).resolve().parent / "data" / "heldout_concave_end_segment.csv"
+    result = reconstruct(path)
+    checks = {c.name: c for c in result.checks}
+    assert result.status == REVIEW and result.reason.startswith("edge_sampling")
+    assert checks["edge_sampling"].value == pytest.approx(15.1, abs=0.2)
+    assert "smoothest runs into its corners part by 15.1 mm" in checks["edge_sampling"].message
+    assert checks["edges_between_points"].passed and checks["sampling"].passed
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("plate_recon.checks.face.EDGE_END_FRACTION", 0.0)
+        before = reconstruct(path)
+    assert before.status == OK
+    assert {c.name: c for c in before.checks}["edge_sampling"].value == pytest.approx(8.7, abs=0.1)
+
+
 def test_edge_error_adds_the_two_edge_figures_edge_by_edge():
     from plate_recon.checks.face import edge_error, edge_sampling
     from plate_recon.checks.limits import EDGE_BOW_FRACTION
@@ -612,23 +658,24 @@ def test_edge_error_adds_the_two_edge_figures_edge_by_edge():
     # an S-shaped butt whose face passes through every point but runs 15.9 mm off the true
     # edge near a corner. The face strays 9.8 mm from the smoothest curve through the edge's
     # points; that curve bows 45 mm and the change of its bend carries it 421 mm over a
-    # segment, estimated 12.6 mm off; together 16.0 mm.
+    # segment (12.6 mm by those two parts), and its two smoothest runs into the corners part
+    # by 26.6 mm: estimated 26.6 mm off; together 28.3 mm.
     result = reconstruct(Path(__file__).resolve().parent / "data" / "dev_bow_twisted_002.csv")
     checks = {c.name: c for c in result.checks}
     assert result.status == REVIEW and result.reason.startswith("edge_sampling")
     assert checks["edges_between_points"].passed
     assert checks["edges_between_points"].value == pytest.approx(9.8, abs=0.1)
     assert not checks["edge_sampling"].passed
-    assert checks["edge_sampling"].value == pytest.approx(12.6, abs=0.1)
+    assert checks["edge_sampling"].value == pytest.approx(26.6, abs=0.1)
     both = checks["edge_error"]
-    assert not both.passed and both.value == pytest.approx(16.0, abs=0.3)
+    assert not both.passed and both.value == pytest.approx(28.3, abs=0.3)
     # Per edge, in quadrature: two parts each under the limit fail together, and a large
     # estimate on one edge does not add to another edge's deviation.
     ev = _evidence(result, result.surface, result.distances[result.dedup.kept])
     k = len(result.chains)
     dev, bow = np.zeros(k), np.zeros(k)
     dev[1], bow[1], bow[2] = 9.0, 6.0 / EDGE_BOW_FRACTION, 9.0 / EDGE_BOW_FRACTION
-    courses = EdgeCourses(bow, np.zeros(k))
+    courses = EdgeCourses(bow, np.zeros(k), np.zeros(k))
     joint = edge_error(ev, 0.0, ReconConfig(), deviation=dev, courses=courses)
     assert not joint.passed and joint.value == pytest.approx(np.hypot(9.0, 6.0))
     assert edge_sampling(ev, ReconConfig(), courses=courses).value == pytest.approx(9.0)

@@ -22,6 +22,7 @@ from .limits import (
     CURVATURE_CHANGE_FRACTION,
     EDGE_BOW_FRACTION,
     EDGE_CHANGE_FRACTION,
+    EDGE_END_FRACTION,
     EDGE_NOISE_FACTOR,
     FACE_MAX_TURN_DEG,
     FACE_MIN_JACOBIAN,
@@ -222,9 +223,12 @@ def edges_between_points(ev: FaceEvidence, noise: float, config: ReconConfig, *,
 
 def edge_unsure(courses: EdgeCourses) -> np.ndarray:
     """``(k,)`` mm: how far each edge's smoothest curve may be from the true edge between its
-    points, the larger of ``EDGE_BOW_FRACTION`` x its bow and ``EDGE_CHANGE_FRACTION`` x the
-    change of its bend over a segment (:func:`~plate_recon.checks.measures.edge_courses`)."""
-    return np.maximum(EDGE_BOW_FRACTION * courses.bow, EDGE_CHANGE_FRACTION * courses.change)
+    points, the largest of ``EDGE_BOW_FRACTION`` x its bow, ``EDGE_CHANGE_FRACTION`` x the
+    change of its bend over a segment, and ``EDGE_END_FRACTION`` x how far its two smoothest
+    runs into its corners part (:func:`~plate_recon.checks.measures.edge_courses`)."""
+    return np.maximum.reduce([EDGE_BOW_FRACTION * courses.bow,
+                              EDGE_CHANGE_FRACTION * courses.change,
+                              EDGE_END_FRACTION * courses.ends])
 
 
 def edge_sampling(ev: FaceEvidence, config: ReconConfig, *,
@@ -232,18 +236,20 @@ def edge_sampling(ev: FaceEvidence, config: ReconConfig, *,
     """The boundary points dense enough to pin each edge: between two neighbouring points an
     edge may run straight or curved, and its bend may change
     (:func:`~plate_recon.checks.measures.edge_courses`: how far the smoothest curve through
-    the points bows from the chord, and how far the change of its bend carries it over a
-    segment); the edge's error there is estimated by :func:`edge_unsure`, within
+    the points bows from the chord, how far the change of its bend carries it over a
+    segment, and how far it and the natural spline part, the two smoothest runs into the
+    corners); the edge's error there is estimated by :func:`edge_unsure`, within
     ``check_max_mm``. A blunt corner missed on a sparse edge, a curved edge measured with too
-    few points, or an S-shaped butt. ``courses``: the figures already measured."""
+    few points, an S-shaped butt, or an edge that runs off between its last point and a
+    corner. ``courses``: the figures already measured."""
     courses = edge_courses(ev.chains_xyz()) if courses is None else courses
     value, chain = worst_edge(edge_unsure(courses))
     ok = value <= config.check_max_mm
-    bow = float(courses.bow[chain]) if chain >= 0 else 0.0
-    change = float(courses.change[chain]) if chain >= 0 else 0.0
-    message = (f"edge {chain + 1} bows {bow:.1f} mm between two neighbouring points, and the "
-               f"change of its bend {change:.1f} mm over one: estimated {value:.1f} mm along "
-               "the edge")
+    bow, change, ends = (float(figure[chain]) if chain >= 0 else 0.0
+                         for figure in (courses.bow, courses.change, courses.ends))
+    message = (f"edge {chain + 1} bows {bow:.1f} mm between two neighbouring points, the "
+               f"change of its bend {change:.1f} mm over one, and its two smoothest runs into "
+               f"its corners part by {ends:.1f} mm: estimated {value:.1f} mm along the edge")
     if not ok:
         message += " (too few points on it: a corner missed, or a curve unpinned?)"
     return check("edge_sampling", value, config.check_max_mm, ok=ok, message=message)

@@ -76,6 +76,16 @@ EDGE_BOW_FRACTION = 0.25
 #: change of the bend read 365-607 mm (estimated 10.9-18.2 mm); this part puts them to
 #: `review`, and two right faces (4.9 and 5.0 mm off at an edge).
 EDGE_CHANGE_FRACTION = 0.03
+#: ...and this fraction of how far the two smoothest ways to run the edge into its corners
+#: part (``measures.edge_courses``: the not-a-knot curve, carried on the bend of the points
+#: before the corner, against the natural spline, unbent there). Chosen on the six dev seeds
+#: regenerated at stop 37 (their noise-free edges of four or more points): the bow and
+#: change parts estimate the error of an interior segment within 0.2-0.4 of it (95th-99th
+#: percentile) but that of a segment next to a corner at 1.7 x (4.4 x at the 99th); with
+#: this part at 1, 1.0 x (2.3 x), as the next segments in. On the dev statuses it puts 51 right faces of
+#: 1,609 to review (their edges a median 1.8 mm off), and on the held-out splits of stops 36
+#: and 37 four of the five edges that ran 10-16 mm off next to a corner while `ok`.
+EDGE_END_FRACTION = 1.0
 
 #: An edge measured only at its two corners may run straight or curved between them; an edge
 #: cut along a curve of this radius (mm, in the plate's plane) bows ``L^2 / (8 R)`` from the

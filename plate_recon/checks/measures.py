@@ -21,7 +21,12 @@ from scipy.spatial import Delaunay, QhullError, cKDTree
 from plate_recon.fitting import SurfaceFit, TrimmedSurfaceFit, surface_distances
 from plate_recon.fitting.loo import LeaveOneOut, interior_loo  # with the fit: it sizes nets by them
 from plate_recon.fitting.trimmed import face_uv_sample
-from plate_recon.geometry.bspline import curve_points, interpolating_curve, surface_derivatives
+from plate_recon.geometry.bspline import (
+    curve_points,
+    interpolating_curve,
+    natural_spline_points,
+    surface_derivatives,
+)
 from plate_recon.geometry.frames import (
     knn,
     local_normals,
@@ -506,19 +511,25 @@ class EdgeCourses(NamedTuple):
             the change of the bend alone carries the curve over one segment. Points placed
             on a bend show it; they do not show the bend changing between them (an
             S-shaped butt, an edge that tightens towards a corner).
+        ends: ``(k,)`` mm, how far the curve and the natural cubic spline through the same
+            points part (most in the segments next to the corners): the two smoothest ways
+            to run an edge into its corners, on the bend of the points before them or
+            unbent. Nothing beyond a corner says which, and the segment next to a corner is
+            where edges run furthest from the true one (0 for a chain of fewer than 4
+            points).
     """
 
     bow: np.ndarray
     change: np.ndarray
+    ends: np.ndarray
 
 
 def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> EdgeCourses:
     """:class:`EdgeCourses` of the C2 interpolating cubic through each chain's points
     (:func:`_chain_spline`, the curve :func:`edge_deviation` measures the face's edges
-    against): both 0 for a chain of fewer than 3 points or
-    with coinciding neighbours (a straight edge), and the change 0 for one of 3 (a
-    parabola)."""
-    bow, change = np.zeros(len(chains_xyz)), np.zeros(len(chains_xyz))
+    against): all 0 for a chain of fewer than 3 points or with coinciding neighbours (a
+    straight edge), and the change and the ends 0 for one of 3 (a parabola)."""
+    bow, change, ends = (np.zeros(len(chains_xyz)) for _ in range(3))
     for i, chain in enumerate(chains_xyz):
         spline = _chain_spline(chain)
         if spline is None:
@@ -535,7 +546,9 @@ def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> E
         if degree == 3:
             jerk = np.linalg.norm(curve[3], axis=1).reshape(len(seg), -1).max(axis=1)
             change[i] = float((jerk * seg ** 3).max())
-    return EdgeCourses(bow, change)
+            ends[i] = float(np.linalg.norm(natural_spline_points(t, pts, s) - curve[0],
+                                           axis=1).max())
+    return EdgeCourses(bow, change, ends)
 
 
 def bare_edge(chains_xyz: Sequence[np.ndarray]) -> tuple[float, int]:

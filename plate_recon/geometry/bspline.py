@@ -230,6 +230,30 @@ def interpolating_curve(t: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, 
     return np.linalg.solve(collocation, pts), knots, degree
 
 
+def natural_spline_points(t: np.ndarray, points: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The natural cubic spline through ``points`` ``(n, d)`` at parameters ``t`` ``(n,)``
+    (strictly increasing, ``n >= 3``; no bend at either end), evaluated at ``s`` ``(m,)``
+    within ``[t[0], t[-1]]``: ``(m, d)``."""
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(points, dtype=float)
+    s = np.asarray(s, dtype=float)
+    h = np.diff(t)
+    n = len(t)
+    # the second derivatives at the inner points (zero at both ends): a tridiagonal system
+    inner = np.arange(n - 2)
+    system = np.zeros((n - 2, n - 2))
+    system[inner, inner] = 2.0 * (h[:-1] + h[1:])
+    system[inner[1:], inner[:-1]] = h[1:-1]
+    system[inner[:-1], inner[1:]] = h[1:-1]
+    bend = np.zeros_like(y)
+    bend[1:-1] = np.linalg.solve(system, 6.0 * np.diff(np.diff(y, axis=0) / h[:, None], axis=0))
+    i = np.clip(np.searchsorted(t, s, side="right") - 1, 0, n - 2)
+    hi, left, right = h[i][:, None], (t[i + 1] - s)[:, None], (s - t[i])[:, None]
+    return ((bend[i] * left ** 3 + bend[i + 1] * right ** 3) / (6.0 * hi)
+            + (y[i] / hi - bend[i] * hi / 6.0) * left
+            + (y[i + 1] / hi - bend[i + 1] * hi / 6.0) * right)
+
+
 def surface_points(poles: np.ndarray, knots_u: np.ndarray, knots_v: np.ndarray,
                    uv: np.ndarray, *, degree: int = DEGREE) -> np.ndarray:
     """Points of a tensor-product B-spline surface.
