@@ -82,9 +82,10 @@ EDGE_CHANGE_FRACTION = 0.03
 #: regenerated at stop 37 (their noise-free edges of four or more points): the bow and
 #: change parts estimate the error of an interior segment within 0.2-0.4 of it (95th-99th
 #: percentile) but that of a segment next to a corner at 1.7 x (4.4 x at the 99th); with
-#: this part at 1, 1.0 x (2.3 x), as the next segments in. On the dev statuses it puts 51 right faces of
-#: 1,609 to review (their edges a median 1.8 mm off), and on the held-out splits of stops 36
-#: and 37 four of the five edges that ran 10-16 mm off next to a corner while `ok`.
+#: this part at 1, 1.0 x (2.3 x), as the next segments in. On the dev statuses it puts 51
+#: right faces of 1,609 to review (their edges a median 1.8 mm off), and on the held-out
+#: splits of stops 36 and 37 four of the five edges that ran 10-16 mm off next to a corner
+#: while `ok`.
 EDGE_END_FRACTION = 1.0
 
 #: An edge measured only at its two corners may run straight or curved between them; an edge

@@ -191,9 +191,9 @@ def cut_plate(rng: np.random.Generator, lib: HullLibrary, kind: str) -> tuple[Sh
     # The cuts meet the hull itself: on the chart's fast interpolant (Series 60's face has a
     # parametrisation that a 40 x 40 sample misses by up to 31 mm along the surface) a frame
     # butt came out up to 10 mm off its plane.
-    xyz = sheet.exact
+    on_hull = sheet.exact
     ex = np.array([1.0, 0.0, 0.0])
-    b_plus, b_minus = xyz(np.array([[0.5 * length, 0.0], [-0.5 * length, 0.0]]))
+    b_plus, b_minus = on_hull(np.array([[0.5 * length, 0.0], [-0.5 * length, 0.0]]))
     dx = b_plus[0] - b_minus[0]
     if abs(dx) < (0.5 if kind == "bow-twisted" else 0.7) * length:
         raise ValueError("the chart does not run along the ship here")
@@ -207,7 +207,7 @@ def cut_plate(rng: np.random.Generator, lib: HullLibrary, kind: str) -> tuple[Sh
         e_b = _unit(sb[0] - (sb[0] @ ex) * ex)
 
         def g(ab: np.ndarray) -> np.ndarray:
-            p = xyz(ab) - base
+            p = on_hull(ab) - base
             wave = amp * np.sin(2 * np.pi * (p @ e_b) / width) if amp else 0.0
             return side * sgn * (p[:, 0] - wave)
 
@@ -216,7 +216,7 @@ def cut_plate(rng: np.random.Generator, lib: HullLibrary, kind: str) -> tuple[Sh
     tilt_max = np.tan(np.radians(6.0 if kind == "bow-twisted" else 2.5))
 
     def seam(side: float):
-        q = xyz(np.array([[0.0, side * 0.5 * width]]))[0]
+        q = on_hull(np.array([[0.0, side * 0.5 * width]]))[0]
         _, sb, _ = sheet.frame(np.array([[0.0, side * 0.5 * width]]))
         if kind == "flat-bottom":
             m = np.array([0.0, np.sign(side * sb[0][1]), 0.0])
@@ -227,7 +227,7 @@ def cut_plate(rng: np.random.Generator, lib: HullLibrary, kind: str) -> tuple[Sh
             curve = rng.uniform(-150, 150) / (0.5 * length) ** 2
 
         def g(ab: np.ndarray) -> np.ndarray:
-            p = xyz(ab) - q
+            p = on_hull(ab) - q
             t = p[:, 0]
             return p @ m - (tilt * t + curve * t * t)
 
