@@ -409,20 +409,26 @@ def test_an_outline_that_zig_zags_between_its_corners_is_redrawn():
     assert _sharp_turns_off_corners(square) == 3
 
 
+def _bicubic_face(name: str, poles: np.ndarray, knots_u: np.ndarray, knots_v: np.ndarray
+                  ) -> HullFace:
+    """A full-scale (mm) bicubic B-spline face over the unit parameter square."""
+    from plate_recon.fitting.occ import occ_surface
+
+    net = SimpleNamespace(poles=poles, degree=3, knots_u=knots_u, knots_v=knots_v)
+    return HullFace(hull=name, index=0, surface=occ_surface(net), bounds=(0.0, 1.0, 0.0, 1.0),
+                    scale=1.0)
+
+
 def _kinked_plane() -> HullFace:
     """A flat 6 x 3 m face whose u lines turn by 15 deg in its plane at the C0 knot u = 0.5
     (a triple knot): smooth as a surface, kinked as a parametrisation (as Series 60 at
     u = 0.6406)."""
-    from plate_recon.fitting.occ import occ_surface
-
     xs = np.linspace(0.0, 6000.0, 7)
     drift = np.maximum(0.0, xs - 3000.0) * np.tan(np.radians(15.0))
     ys = np.linspace(0.0, 3000.0, 4)
     poles = np.stack([np.c_[np.full(4, x), ys + d, np.zeros(4)] for x, d in zip(xs, drift)])
-    net = SimpleNamespace(poles=poles, degree=3, knots_u=np.r_[[0.0] * 4, [0.5] * 3, [1.0] * 4],
-                          knots_v=np.r_[[0.0] * 4, [1.0] * 4])
-    return HullFace(hull="kinked", index=0, surface=occ_surface(net), bounds=(0.0, 1.0, 0.0, 1.0),
-                    scale=1.0)
+    return _bicubic_face("kinked", poles, np.r_[[0.0] * 4, [0.5] * 3, [1.0] * 4],
+                         np.r_[[0.0] * 4, [1.0] * 4])
 
 
 def test_a_chart_across_a_c0_knot_line_says_so():
@@ -509,19 +515,13 @@ def _sheared_side() -> HullFace:
     """A flat ship side (y = 8 m, 40 m long, 12 m deep) whose v lines lean by 15 deg in its
     plane above the C0 knot v = 0.75 (z = 0): a parametrisation the chart's 40 x 40 sample
     misses by some 25 mm along the surface there, as Series 60's near its waterline."""
-    from plate_recon.fitting.occ import occ_surface
-
     xs = np.linspace(-20_000.0, 20_000.0, 4)
     zs = np.r_[np.linspace(-6000.0, 0.0, 4), np.linspace(0.0, 6000.0, 4)[1:]]
     lean = np.maximum(0.0, zs) * np.tan(np.radians(15.0))
     poles = np.stack([np.c_[x + lean, np.full(7, 8000.0), zs] for x in xs])
-    net = SimpleNamespace(poles=poles, degree=3, knots_u=np.r_[[0.0] * 4, [1.0] * 4],
-                          knots_v=np.r_[[0.0] * 4, [0.75] * 3, [1.0] * 4])
-    face = HullFace(hull="sheared", index=0, surface=occ_surface(net),
-                    bounds=(0.0, 1.0, 0.0, 1.0), scale=1.0)
-    us, vs = face.uv_grid(24)
-    uu, vv = np.meshgrid(us, vs, indexing="ij")
-    face.grid = face.exact_uv(np.c_[uu.ravel(), vv.ravel()]).reshape(24, 24, 3)
+    face = _bicubic_face("sheared", poles, np.r_[[0.0] * 4, [1.0] * 4],
+                         np.r_[[0.0] * 4, [0.75] * 3, [1.0] * 4])
+    face.grid = face.sample_grid(24)
     return face
 
 

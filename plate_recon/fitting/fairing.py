@@ -365,7 +365,7 @@ def _surface_fairing_terms(nu: int, nv: int, lengths: tuple[float, float]) -> li
             (gu[0], gv[3], r**6)]
 
 
-def surface_fairing_matrix(nu: int, nv: int, *, lengths: tuple[float, float] = (1.0, 1.0),
+def surface_fairing_matrix(nu: int, nv: int, *, lengths: tuple[float, float] = PARAMETER_SQUARE,
                            dense: bool = False) -> scipy.sparse.csr_matrix | np.ndarray:
     """Exact jerk energy of a clamped uniform bicubic as a sparse ``(nu*nv, nu*nv)`` matrix
     (``dense=True``: a dense array, faster to build for small nets).

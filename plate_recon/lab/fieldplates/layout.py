@@ -100,8 +100,7 @@ def cut_edge(cut: CutFn, start: np.ndarray, end: np.ndarray, *, reach: float = 0
             raise ValueError("the cut does not cross the line across the chord")
         lo, hi = scan[j].copy(), scan[j + 1].copy()
         glo = g[np.arange(len(t)), j]
-        # a root on a scan point is the bracket's low end, which the bisection would leave
-        on_scan, root_on_scan = glo == 0, lo.copy()
+        on_scan = glo == 0  # the root is the scan point: the bisection would leave it
         for _ in range(iterations):
             m = 0.5 * (lo + hi)
             gm = cut(base + m[:, None] * nrm)
@@ -109,7 +108,7 @@ def cut_edge(cut: CutFn, start: np.ndarray, end: np.ndarray, *, reach: float = 0
             lo = np.where(left, m, lo)
             glo = np.where(left, gm, glo)
             hi = np.where(left, hi, m)
-        out = np.where(on_scan, root_on_scan, 0.5 * (lo + hi))
+        out = np.where(on_scan, scan[j], 0.5 * (lo + hi))
         out[(t <= 0) | (t >= 1)] = 0.0
         return out
 

@@ -212,6 +212,13 @@ class HullFace:
         u0, u1, v0, v1 = self.bounds
         return np.linspace(u0, u1, n), np.linspace(v0, v1, n)
 
+    def sample_grid(self, n: int) -> np.ndarray:
+        """(n, n, 3) mm: the face at the ``n x n`` parameters of :meth:`uv_grid` (OCCT); the
+        coarse ``grid`` that :class:`~.hullcuts.HullLibrary` finds its spots on."""
+        us, vs = self.uv_grid(n)
+        uu, vv = np.meshgrid(us, vs, indexing="ij")
+        return self.exact_uv(np.column_stack([uu.ravel(), vv.ravel()])).reshape(n, n, 3)
+
     def sheet(self, centre_uv: np.ndarray, half_uv: np.ndarray, *, along_u: bool, flip: bool,
               grid: int = 40) -> Sheet:
         """A chart of the face around ``centre_uv`` (a along u when ``along_u``, else along v;
@@ -319,8 +326,6 @@ def read_hull_faces(path: str | Path, *, grid: int = 24, scale: float | None = N
         surface = BRep_Tool.Surface_s(face)
         bounds = tuple(float(x) for x in BRepTools.UVBounds_s(face))
         hf = HullFace(hull=path.stem, index=i, surface=surface, bounds=bounds, scale=scale)
-        us, vs = hf.uv_grid(grid)
-        uu, vv = np.meshgrid(us, vs, indexing="ij")
-        hf.grid = hf.exact_uv(np.column_stack([uu.ravel(), vv.ravel()])).reshape(grid, grid, 3)
+        hf.grid = hf.sample_grid(grid)
         out.append(hf)
     return out
