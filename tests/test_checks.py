@@ -120,6 +120,21 @@ def test_a_sea_chest_ringed_as_closely_as_a_sparse_plate_puts_the_face_to_review
     holed = reconstruct(path, config=ReconConfig(n_holes=1))
     assert holed.status == OK and len(holed.holes) == 1 and len(holed.holes[0]) == 16
 
+
+def test_an_oblong_sea_chest_beside_a_plate_point_puts_the_face_to_review():
+    # The held-out plate of test_triangulation's oblong sea-chest test (seed 50990195,
+    # outline-holes-004): reported ok at stop 37, the face across the sea chest 430 mm off
+    # while 0.0003 mm RMS from the true plate elsewhere. Its ring is hole-like with the broad
+    # ring's limit; told the plate has a hole, the face is trimmed by it and ok.
+    path = Path(__file__).parent / "data" / "heldout_sea_chest_oblong.csv"
+    result = reconstruct(path)
+    ring = next(c for c in result.checks if c.name == "hole_like_rings")
+    assert not ring.passed and ring.value == pytest.approx(0.78, abs=0.01) and ring.limit == 1.0
+    assert "16 points" in ring.message
+    assert result.status == REVIEW and result.reason.startswith("hole_like_rings")
+    holed = reconstruct(path, config=ReconConfig(n_holes=1))
+    assert holed.status == OK and len(holed.holes) == 1 and len(holed.holes[0]) == 16
+
 def test_a_hawse_pipe_ringed_unevenly_puts_the_face_to_review():
     # The held-out plate of test_triangulation's hawse-pipe test (seed 29154759,
     # outline-holes-001): reported ok before, the face across the hawse pipe 214 mm off. Its

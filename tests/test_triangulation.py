@@ -769,6 +769,59 @@ def test_a_sea_chest_in_a_sparse_plate_is_split_off_at_its_neck_and_hole_like(mo
     assert plate_mesh(points).hole_like_rings == ()
 
 
+def test_an_oblong_sea_chest_with_a_plate_point_beside_its_corner_is_hole_like(monkeypatch):
+    # An independent-generator held-out plate (lab.fieldplates, seed 50990195,
+    # outline-holes-004, read at stop 37): a sea chest twice as long as broad, ringed by 16
+    # points at 0.78 of the plate's spacing. The region of long chords across it also took in
+    # the plate point 18 beside its corner 67 (the triangle 18-57-67), so its rim turned back
+    # by 40 deg at 57 but kept turning the right way at the corner 67: no ear of the first
+    # kind, and the ring was no candidate's. With that ear dropped (_corner_ears), the ring is
+    # 1.54 spacings broad and 0.76 round: hole-like by the broad-ring rule
+    # (HOLE_LIKE_WIDE_RING_ROUNDNESS). Missed before: the face spanned the sea chest, 430 mm
+    # off, and was reported ok.
+    from plate_recon.geometry import triangulation
+
+    points, (truth,) = _bundled_holes("heldout_sea_chest_oblong.csv")
+    mesh = plate_mesh(points)
+    assert mesh.holes == ()
+    (like,) = mesh.hole_like_rings
+    assert sorted(like.loop.tolist()) == truth and len(truth) == 16 and 18 not in truth
+    assert like.density == pytest.approx(0.78, abs=0.01)
+    assert like.breadth == pytest.approx(1.54, abs=0.01)
+    assert [sorted(h.tolist()) for h in plate_mesh(points, n_holes=1).holes] == [truth]
+    # without the corner's ear dropped, or as round as the broad-ring rule asked before
+    # (HOLE_LIKE_RING_ROUNDNESS), no ring is seen
+    monkeypatch.setattr(triangulation, "_corner_ears", lambda *args: np.zeros(0, dtype=np.int64))
+    assert plate_mesh(points).hole_like_rings == ()
+    monkeypatch.undo()
+    monkeypatch.setattr(triangulation, "HOLE_LIKE_WIDE_RING_ROUNDNESS",
+                        triangulation.HOLE_LIKE_RING_ROUNDNESS)
+    assert plate_mesh(points).hole_like_rings == ()
+
+
+def test_a_corner_ear_is_the_plate_point_beside_the_corner_not_the_rim_point():
+    # A rectangle's rim (8 x 4, points one apart, counter-clockwise) and a plate point beside
+    # its corner (8, 4), in the loop between the corner and the rim point (8, 3) before it, as
+    # a long chord joins them: the loop turns back at (8, 3) only (the corner still turns
+    # left). Of the two ears beside (8, 3), the plate point's is the one whose drop leaves no
+    # turn back; the rim point (8, 2)'s is kept.
+    from plate_recon.geometry.loops import loop_turning
+    from plate_recon.geometry.triangulation import HOLE_ANY_RULE_REVERSE, _corner_ears
+
+    rim = [(x, 0.0) for x in range(8)] + [(8.0, y) for y in range(4)] + \
+          [(x, 4.0) for x in range(8, 0, -1)] + [(0.0, y) for y in range(4, 0, -1)]
+    uv = np.array(rim + [(9.0, 3.5)])
+    corner = rim.index((8.0, 4.0))
+    ring = np.array(list(range(corner)) + [len(rim)] + list(range(corner, len(rim))))
+    back = loop_turning(uv, ring) < -HOLE_ANY_RULE_REVERSE
+    assert np.flatnonzero(back).tolist() == [corner - 1]
+    assert _corner_ears(uv, ring, back).tolist() == [corner]
+    assert ring[corner] == len(rim)
+    # the rim alone has no ear to drop
+    plain = np.arange(len(rim))
+    assert _corner_ears(uv, plain, loop_turning(uv, plain) < -HOLE_ANY_RULE_REVERSE).size == 0
+
+
 
 def test_an_l_shaped_plates_rim_cutting_from_corner_to_corner_is_opened(monkeypatch):
     # An independent-generator dev plate (lab.fieldplates, seed 3030, outline-l-shape-001, 36

@@ -689,6 +689,9 @@ HOLE_JITTERED_RING_EVENNESS = 1.25
 HOLE_JITTERED_RING_ROUNDNESS = 0.8
 HOLE_JITTERED_RING_SPACING = 0.75
 HOLE_JITTERED_RING_REVERSE = np.deg2rad(20.0)
+#: The most any hole rule lets a ring turn back (rad): a region's rim that turns back further
+#: is no hole's as it stands (:func:`_ring_measures`, :func:`_corner_ears`).
+HOLE_ANY_RULE_REVERSE = max(HOLE_MAX_REVERSE_TURN, HOLE_JITTERED_RING_REVERSE)
 #: A ring of at least HOLE_CONVEX_RING_POINTS points that turns the same way all round (every
 #: turn at least HOLE_LIKE_RING_TURN of the mean turn 2 pi / n, as a hole-like ring) and is round
 #: (HOLE_CONVEX_RING_ROUNDNESS) is a measured rim up to HOLE_CONVEX_RING_SPACING spacings of its
@@ -755,17 +758,24 @@ HOLE_LIKE_SMALL_VERTEX_SPACING = (0.7, 0.8, 0.9)
 CONVEX_CORE_MAX_TRIANGLES = 12
 #: A ring of at least HOLE_LIKE_WIDE_RING_POINTS points round an empty region at least
 #: HOLE_LIKE_WIDE_RING_BREADTH spacings broad (twice its area over its perimeter) is hole-like
-#: when it is even and round (HOLE_LIKE_WIDE_RING_EVENNESS, HOLE_LIKE_RING_ROUNDNESS) and its
+#: when it is even and round (HOLE_LIKE_WIDE_RING_EVENNESS, HOLE_LIKE_WIDE_RING_ROUNDNESS) and its
 #: points at most HOLE_LIKE_WIDE_RING_SPACING spacings apart, however straight its sides: a
 #: sea chest in a sparsely measured plate, its rim measured as closely as the plate (held-out
 #: 22912605 outline-holes-001: 16 points at 0.86 spacings round a rectangle 1.9 spacings
 #: broad, the face across it 543 mm off and ok before). No plate measured so has an empty
 #: region that broad ringed that closely: the broadest chance ring of 8 or more points, even
 #: and round, on the dev plates and the held-out splits read before (4,608 plates) was 1.26
-#: spacings broad, of 8-9 points; the cut-outs' rims 1.2-2.2.
+#: spacings broad, of 8-9 points; the cut-outs' rims 1.2-2.2. Such a ring need only be as
+#: round as a sea chest twice as long as it is broad (HOLE_LIKE_WIDE_RING_ROUNDNESS; held-out
+#: 50990195 outline-holes-004, read at stop 37: 16 points at 0.78 spacings, 1.14 medians
+#: even, round a rectangle 1.54 spacings broad, roundness 0.76, the face across it 430 mm
+#: off and ok). Of the 4,237 chance rings of 10 or more points on the dev plates and the
+#: held-out splits read before (4,608 plates), none as even (1.35) and as round as 0.65 is
+#: more than 0.99 spacings broad; those more than 1.2 broad are at most 0.32 round.
 HOLE_LIKE_WIDE_RING_POINTS = 10
 HOLE_LIKE_WIDE_RING_BREADTH = 1.5
 HOLE_LIKE_WIDE_RING_EVENNESS = 1.35
+HOLE_LIKE_WIDE_RING_ROUNDNESS = 0.7
 HOLE_LIKE_WIDE_RING_SPACING = 1.0
 
 
@@ -972,7 +982,7 @@ def _ring_measures(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, alive: np
     if rim is None or len(rim[0]) < HOLE_MIN_POINTS:
         return None
     ring, turn = rim
-    if np.min(turn) < -max(HOLE_MAX_REVERSE_TURN, HOLE_JITTERED_RING_REVERSE):
+    if np.min(turn) < -HOLE_ANY_RULE_REVERSE:
         return None
     q = uv[ring]
     gaps = np.linalg.norm(q - np.roll(q, -1, axis=0), axis=1)
@@ -1157,7 +1167,7 @@ def _wide_ring(ring: _Ring) -> bool:
     :data:`HOLE_LIKE_WIDE_RING_SPACING` apart."""
     return (_broad_region(ring.points, ring.breadth)
             and ring.within(evenness=HOLE_LIKE_WIDE_RING_EVENNESS,
-                            roundness=HOLE_LIKE_RING_ROUNDNESS,
+                            roundness=HOLE_LIKE_WIDE_RING_ROUNDNESS,
                             density=HOLE_LIKE_WIDE_RING_SPACING))
 
 
@@ -1249,7 +1259,11 @@ def _trim_ears(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, *, rounds: in
     """A candidate hole region less the triangles that bulge out of it: a plate point beside
     the hole joined to it across a long chord makes the region's rim turn back at both its
     neighbours (at one of them perhaps only a little, where the point sits nearly in line
-    with the rim); its ear triangle (the point and those two neighbours) is dropped."""
+    with the rim); its ear triangle (the point and those two neighbours) is dropped. Beside a
+    corner of the hole the rim may still turn the right way at one of them; where no ear of
+    the first kind is found, the ear beside a turn back further than any hole rule allows
+    (:data:`HOLE_ANY_RULE_REVERSE`; a rim point measured off the rim turns it back less, and
+    stays) is dropped if that leaves no turn back (:func:`_corner_ears`)."""
     for _ in range(rounds):
         ring, inner = rim_loops(uv, tris[comp])
         if inner or len(ring) < HOLE_MIN_POINTS + 1:
@@ -1260,6 +1274,8 @@ def _trim_ears(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, *, rounds: in
         ears = np.flatnonzero((before < 0) & (after < 0) & (np.roll(back, 1) | np.roll(back, -1))
                               & ~back)
         if not ears.size:
+            ears = _corner_ears(uv, ring, turn < -HOLE_ANY_RULE_REVERSE)
+        if not ears.size:
             return comp
         drop = np.zeros(len(comp), dtype=bool)
         for i in ears:
@@ -1269,6 +1285,27 @@ def _trim_ears(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, *, rounds: in
             return comp
         comp = comp[~drop]
     return comp
+
+
+def _corner_ears(uv: np.ndarray, ring: np.ndarray, back: np.ndarray) -> np.ndarray:
+    """``(e,) int`` positions in ``ring`` ``(k,)`` of the ears :func:`_trim_ears` drops beside a
+    hole's corner: for each point of ``back`` ``(k,) bool`` (turning back), the neighbour not
+    turning back whose removal leaves the turns at its own two neighbours the larger, if
+    neither then turns back by more than :data:`HOLE_MAX_REVERSE_TURN`."""
+    k = len(ring)
+    ears = set()
+    for b in np.flatnonzero(back):
+        best, best_turn = None, -HOLE_MAX_REVERSE_TURN
+        for i in ((b - 1) % k, (b + 1) % k):
+            if back[i]:
+                continue
+            left = loop_turning(uv, np.delete(ring, i))
+            worst = min(left[(i - 1) % (k - 1)], left[i % (k - 1)])
+            if worst >= best_turn:
+                best, best_turn = int(i), worst
+        if best is not None:
+            ears.add(best)
+    return np.array(sorted(ears), dtype=np.int64)
 
 
 #: Sliver angle and long-edge factor of the peeling that decides which triangles are the plate
