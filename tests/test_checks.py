@@ -715,3 +715,40 @@ def test_a_trimmed_face_judges_its_interior_points_at_its_own_foot_points():
     np.testing.assert_allclose(margins, inside_margins(fit, ev.points[inner], fit.uv[first:]),
                                atol=0)
     assert margins.min() > 0
+
+
+def test_noise_the_points_cannot_show_is_credited_up_to_the_tolerance():
+    # Where the smoother has too few residual degrees of freedom to tell noise from shape, the
+    # points' RMS distance to the face bounds the noise; taken whole it would excuse any face.
+    from plate_recon.checks.face import noise_of
+    from plate_recon.fitting.loo import LeaveOneOut
+
+    ev = SimpleNamespace(distances=np.array([3.0, -4.0, 5.0, 0.0]))   # RMS 3.54 mm
+    unknown = LeaveOneOut(errors=np.zeros(4), leverage=np.zeros(4), noise=None)
+    assert noise_of(unknown, ev, ReconConfig()) == 2.0
+    assert noise_of(unknown, ev, ReconConfig(check_rms_mm=5.0)) == pytest.approx(np.sqrt(12.5))
+    measured = LeaveOneOut(errors=np.zeros(4), leverage=np.zeros(4), noise=3.0)
+    assert noise_of(measured, ev, ReconConfig()) == 3.0
+
+
+def test_a_face_far_from_its_points_is_not_excused_as_noise(monkeypatch):
+    # An independent-generator held-out plate (seed 51961524, hard-sparse-uneven-003, read at
+    # stop 38): 20 noise-free points on a twisted plate 4.8 times longer than wide, fitted by
+    # one 4 x 4 patch 5.45 mm RMS from them (11.7 mm at a corner); the face is 11.7 mm off the
+    # true plate at an edge. The smoother could not tell noise from shape, and the noise was
+    # taken to be the whole 5.45 mm: points_rms's limit came to 5.80 and between_points took
+    # it all out, and the face was ok. With at most check_rms_mm credited as noise it is
+    # review, by points_rms.
+    from plate_recon.checks import face
+
+    path = Path(__file__).parent / "data" / "heldout_sparse_face_off_points.csv"
+    result = reconstruct(path)
+    rms = next(c for c in result.checks if c.name == "points_rms")
+    assert not rms.passed and rms.value == pytest.approx(5.45, abs=0.01)
+    assert rms.limit == pytest.approx(np.hypot(2.0, 2.0))
+    assert "noise allowed 2.00 mm" in rms.message
+    assert result.status == REVIEW and result.reason.startswith("points_rms")
+    uncapped = face.noise_of
+    monkeypatch.setattr(face, "noise_of", lambda loo, ev, config: uncapped(
+        loo, ev, replace(config, check_rms_mm=np.inf)))
+    assert reconstruct(path).status == OK

@@ -94,13 +94,22 @@ class FaceEvidence:
         return [self.points[c] for c in self.chains]
 
 
-def noise_of(loo: LeaveOneOut, ev: FaceEvidence) -> float:
+def noise_of(loo: LeaveOneOut, ev: FaceEvidence, config: ReconConfig) -> float:
     """The noise sigma (mm) the checks allow for: what the face's own smoother sees in its
     residuals, or where it cannot tell (fewer residual degrees of freedom than 3), the
-    points' RMS distance to the face (an upper bound)."""
+    points' RMS distance to the face (an upper bound), but no more than ``check_rms_mm``.
+
+    Taken whole, that bound would excuse any face: ``points_rms``'s limit
+    ``hypot(check_rms_mm, noise)`` would exceed its figure whatever it was, and
+    ``between_points`` would take it all out as noise (held-out 51961524
+    hard-sparse-uneven-003, read at stop 38: 20 noise-free points 5.45 mm RMS from their face,
+    the face 11.7 mm off the true plate, every check passed). Noise the points cannot show is
+    credited up to the job's tolerance: a face further from its points than that is no face
+    the checks can vouch for."""
     if loo.noise is not None:
         return float(loo.noise)
-    return float(np.sqrt(np.mean(ev.distances ** 2))) if ev.distances.size else 0.0
+    rms = float(np.sqrt(np.mean(ev.distances ** 2))) if ev.distances.size else 0.0
+    return min(rms, config.check_rms_mm)
 
 
 def _interior_margins(ev: FaceEvidence) -> tuple[np.ndarray, np.ndarray]:
@@ -150,7 +159,7 @@ def points_rms(ev: FaceEvidence, noise: float, config: ReconConfig) -> Check:
     ok = rms <= limit
     message = f"the points are {rms:.2f} mm RMS from the face"
     if not ok:
-        message += f" (noise {noise:.2f} mm): the face does not follow its points"
+        message += f" (noise allowed {noise:.2f} mm): the face does not follow its points"
     return check("points_rms", rms, limit, ok=ok, message=message)
 
 
@@ -453,7 +462,7 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
     """Every check of the face, and the interior points that lie on or beyond its edge
     (candidates to relabel as boundary)."""
     loo = interior_loo(ev.fit)
-    noise = noise_of(loo, ev)
+    noise = noise_of(loo, ev, config)
     inside, offenders = interior_inside(ev, noise)
     chains = ev.chains_xyz()
     deviation, courses = edge_deviation(ev.fit, chains), edge_courses(chains)  # once for three
