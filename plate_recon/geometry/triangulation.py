@@ -1263,7 +1263,8 @@ def _trim_ears(uv: np.ndarray, tris: np.ndarray, comp: np.ndarray, *, rounds: in
     corner of the hole the rim may still turn the right way at one of them; where no ear of
     the first kind is found, the ear beside a turn back further than any hole rule allows
     (:data:`HOLE_ANY_RULE_REVERSE`; a rim point measured off the rim turns it back less, and
-    stays) is dropped if that leaves no turn back (:func:`_corner_ears`)."""
+    stays) is dropped if that leaves neither of its neighbours turning back by more than
+    :data:`HOLE_MAX_REVERSE_TURN` (:func:`_corner_ears`)."""
     for _ in range(rounds):
         ring, inner = rim_loops(uv, tris[comp])
         if inner or len(ring) < HOLE_MIN_POINTS + 1:
@@ -1299,8 +1300,9 @@ def _corner_ears(uv: np.ndarray, ring: np.ndarray, back: np.ndarray) -> np.ndarr
         for i in ((b - 1) % k, (b + 1) % k):
             if back[i]:
                 continue
-            left = loop_turning(uv, np.delete(ring, i))
-            worst = min(left[(i - 1) % (k - 1)], left[i % (k - 1)])
+            # the turns of the ring without point i, at its two neighbours
+            without = loop_turning(uv, np.delete(ring, i))
+            worst = min(without[(i - 1) % (k - 1)], without[i % (k - 1)])
             if worst >= best_turn:
                 best, best_turn = int(i), worst
         if best is not None:
