@@ -465,31 +465,95 @@ def test_batch_writes_review_plates_and_counts_them_apart(tmp_path, capsys):
     assert not (out / "b_outlier.step").exists()
 
 
+def _cut_corner_plate(cut_mm: float, *, long_edge_radius_mm: float | None = None):
+    """A five-sided flat plate (z = 0): a 4 x 2 m rectangle with one corner cut off by cut_mm
+    along both edges, the cut measured only at its two ends, every other edge at 5 points;
+    with ``long_edge_radius_mm`` its two long edges bow out along circles of that radius."""
+    from plate_recon.checks.face import FaceEvidence
+
+    corners = np.array([[0.0, 0, 0], [4000, 0, 0], [4000, 2000 - cut_mm, 0],
+                        [4000 - cut_mm, 2000, 0], [0, 2000, 0]])
+    points, chains = [], []
+    for i, (a, b) in enumerate(zip(corners, np.roll(corners, -1, axis=0))):
+        n = 2 if i == 2 else 5            # the cut (edge 3): its two ends only
+        chains.append(len(points) + np.arange(n))
+        for t in np.linspace(0, 1, n)[:-1]:
+            p = a + (b - a) * t
+            if long_edge_radius_mm and i in (0, 4) and 0 < t:
+                # the circle through a and b of that radius, bowing away from the plate
+                half = 0.5 * np.linalg.norm(b - a)
+                x = (t - 0.5) * 2 * half
+                bow = np.sqrt(long_edge_radius_mm ** 2 - x ** 2) - np.sqrt(
+                    long_edge_radius_mm ** 2 - half ** 2)
+                p = p + np.array([0.0, -bow if i == 0 else bow, 0.0])
+            points.append(p)
+    flat = _bezier_height([0.0, 0.0, 0.0, 0.0], size=6000.0)
+    flat.poles[..., :2] -= 1000.0                   # the plane over -1..5 m both ways
+    return FaceEvidence(points=np.array(points), labels=None, loop=None, corners=None,
+                        chains=tuple(c % len(points) for c in chains), fit=flat,
+                        distances=None, input_index=None, spacing=1000.0)
+
+
 def test_bare_edges_asks_for_a_point_on_a_long_edge_measured_only_at_its_corners():
-    from plate_recon.checks.face import FaceEvidence, bare_edges
+    from plate_recon.checks.face import bare_edges
     from plate_recon.checks.limits import BARE_EDGE_RADIUS_MM
 
-    def evidence(cut_mm):
-        # a five-sided plate: a 4 x 2 m rectangle with one corner cut off by cut_mm along
-        # both edges, the cut measured only at its two ends
-        corners = np.array([[0.0, 0, 0], [4000, 0, 0], [4000, 2000 - cut_mm, 0],
-                            [4000 - cut_mm, 2000, 0], [0, 2000, 0]])
-        points, chains = [], []
-        for i, (a, b) in enumerate(zip(corners, np.roll(corners, -1, axis=0))):
-            n = 2 if i == 2 else 5            # the cut (edge 3): its two ends only
-            chains.append(len(points) + np.arange(n))
-            points += [a + (b - a) * t for t in np.linspace(0, 1, n)[:-1]]
-        return FaceEvidence(points=np.array(points), labels=None, loop=None, corners=None,
-                            chains=tuple(c % len(points) for c in chains), fit=None,
-                            distances=None, input_index=None, spacing=1000.0)
-
     cut = 1300.0 / np.sqrt(2.0)          # a bare edge 1.3 m long: may bow 15.1 mm
-    failing = bare_edges(evidence(cut), ReconConfig())
+    failing = bare_edges(_cut_corner_plate(cut), ReconConfig())
     assert not failing.passed and "edge 3" in failing.message
     assert failing.value == pytest.approx(1300.0 ** 2 / (8 * BARE_EDGE_RADIUS_MM))
     assert failing.value == pytest.approx(15.09, abs=0.01)
-    assert bare_edges(evidence(cut), ReconConfig(check_max_mm=16.0)).passed
-    assert bare_edges(evidence(800.0 / np.sqrt(2.0)), ReconConfig()).passed   # 0.8 m: 5.7 mm
+    assert "the tightest the check assumes" in failing.message
+    assert bare_edges(_cut_corner_plate(cut), ReconConfig(check_max_mm=16.0)).passed
+    assert bare_edges(_cut_corner_plate(800.0 / np.sqrt(2.0)), ReconConfig()).passed  # 5.7 mm
+
+
+def test_a_bare_edge_may_turn_as_tightly_as_the_measured_edges_of_its_plate():
+    from plate_recon.checks.face import bare_edges
+    from plate_recon.checks.measures import edge_turn_radius
+
+    # the long edges bow along 6 m circles in the plate: a 0.8 m bare edge that would pass
+    # at the check's own 14 m (5.7 mm) may bow 0.8^2 / (8 x 6) m = 13.3 mm
+    cut = 800.0 / np.sqrt(2.0)
+    bowed = _cut_corner_plate(cut, long_edge_radius_mm=6000.0)
+    radius = edge_turn_radius(bowed.fit, bowed.chains_xyz())
+    assert radius == pytest.approx(6000.0, rel=0.03)
+    failing = bare_edges(bowed, ReconConfig())
+    assert not failing.passed
+    assert failing.value == pytest.approx(800.0 ** 2 / (8 * radius))
+    assert "6 m radius (as the plate's measured edges turn in its surface)" in failing.message
+    # straight edges turn nowhere in the plate
+    assert edge_turn_radius(bowed.fit, _cut_corner_plate(cut).chains_xyz()) > 1e12
+
+
+def test_edge_turn_radius_leaves_out_the_bend_the_face_gives_an_edge():
+    from plate_recon.checks.measures import edge_turn_radius
+
+    # z = x^2 / 2000 over a 1 m square: an edge along x follows the face's bend (normal
+    # curvature up to 1 / 1 m) but runs straight within the face
+    bent = _bezier_height([0.0, 0.0, 1000.0 / 6.0, 500.0])
+    x = np.linspace(0.0, 1000.0, 6)
+    along = np.column_stack([x, np.full_like(x, 500.0), x ** 2 / 2000.0])
+    assert edge_turn_radius(bent, [along]) > 1e6           # over 1 km
+    # a circle of 2 m radius on a flat face turns within it at that radius
+    flat = _bezier_height([0.0, 0.0, 0.0, 0.0])
+    t = np.linspace(-0.2, 0.2, 6)
+    arc = np.column_stack([500.0 + 2000.0 * np.sin(t), 2100.0 - 2000.0 * np.cos(t), np.zeros(6)])
+    assert edge_turn_radius(flat, [np.c_[along[:, :2], np.zeros(6)],
+                                   arc]) == pytest.approx(2000.0, rel=0.01)
+
+
+def test_a_bare_edge_beside_turning_butts_puts_the_face_to_review():
+    # Held-out 55677643 outline-l-shape-005 (stop 39): the L's inner edge, 0.9 m, is measured
+    # only at its corners; the plate's butts turn within its surface at about 6.8 m radius
+    # and the inner edge with them, 17 mm off the face's edge, which was ok (7.2 mm at 14 m).
+    path = Path(__file__).parent / "data" / "heldout_l_shape_turning_bare_edge.csv"
+    result = reconstruct(path)
+    bare = next(c for c in result.checks if c.name == "bare_edges")
+    assert not bare.passed and bare.value == pytest.approx(14.76, abs=0.05)
+    assert "0.9 m apart" in bare.message and "6.8 m radius" in bare.message
+    assert result.status == REVIEW and result.reason.startswith("bare_edges")
+    assert [c.name for c in result.checks if not c.passed] == ["bare_edges"]
 
 
 def test_bare_notches_doubts_a_notch_one_spacing_wide_measured_only_at_its_corners():

@@ -40,6 +40,7 @@ from .measures import (
     bend_between_points,
     edge_courses,
     edge_deviation,
+    edge_turn_radius,
     face_turning,
     inside_margins,
     interior_loo,
@@ -294,17 +295,25 @@ def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig, *,
 def bare_edges(ev: FaceEvidence, config: ReconConfig) -> Check:
     """Every edge pinned between its corners: an edge measured only at its two corners, of
     length L (:func:`~plate_recon.checks.measures.bare_edge`), may bow up to
-    ``L^2 / (8 BARE_EDGE_RADIUS_MM)`` from the straight edge the face gives it, within
-    ``check_max_mm``. A longer bare edge needs a point between its corners."""
-    length, chain = bare_edge(ev.chains_xyz())
-    value = length * length / (8.0 * BARE_EDGE_RADIUS_MM)
+    ``L^2 / (8 R)`` from the edge the face gives it, within ``check_max_mm``. ``R`` is
+    ``BARE_EDGE_RADIUS_MM``, or the tighter radius at which the plate's measured edges turn
+    within its surface (:func:`~plate_recon.checks.measures.edge_turn_radius`): a plate whose
+    edges were cut along curves, or bent by the forming, may have its bare edge turn as
+    much. A longer bare edge needs a point between its corners."""
+    chains = ev.chains_xyz()
+    length, chain = bare_edge(chains)
+    turn = edge_turn_radius(ev.fit, chains) if chain >= 0 else np.inf
+    radius = min(BARE_EDGE_RADIUS_MM, turn)
+    value = length * length / (8.0 * radius)
     ok = value <= config.check_max_mm
     if chain < 0:
         message = "every edge has a point between its corners"
     else:
+        why = ("as the plate's measured edges turn in its surface" if turn < BARE_EDGE_RADIUS_MM
+               else "the tightest the check assumes")
         message = (f"edge {chain + 1} is measured only at its corners, {length / 1000:.2g} m "
-                   f"apart: cut along a curve it may bow {value:.1f} mm from the straight edge "
-                   "of the face")
+                   f"apart: cut along a curve of {radius / 1000:.2g} m radius ({why}) it may "
+                   f"bow {value:.1f} mm from the edge of the face")
         if not ok:
             message += " (measure a point on it)"
     return check("bare_edges", value, config.check_max_mm, ok=ok, message=message)

@@ -57,6 +57,7 @@ __all__ = [
     "widest_gaps",
     "bare_edge",
     "bare_notch",
+    "edge_turn_radius",
 ]
 
 
@@ -549,6 +550,42 @@ def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> E
             ends[i] = float(np.linalg.norm(natural_spline_points(t, pts, s) - curve[0],
                                            axis=1).max())
     return EdgeCourses(bow, change, ends)
+
+
+def edge_turn_radius(fit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> float:
+    """The tightest radius (mm) at which the plate's measured edges turn within its surface:
+    over the chains of three or more points, the smallest of ``1 / median |kappa_g|``, the
+    geodesic curvature of the smoothest curve through a chain's points (:func:`_chain_spline`,
+    its curvature less the part along the face's normal), sampled ``per_segment`` times a
+    segment; ``inf`` where no chain bends within the face. A plate whose edges were cut along
+    curves of the plate, or along lines that the forming bent, turns its edges so; an edge
+    measured only at its corners may turn as much (:func:`bare_edge`).
+
+    Args:
+        fit: the face (``poles``, ``knots_u``, ``knots_v``), in the chains' frame.
+        chains_xyz: ``(k_i, 3)`` float mm per chain, corner to corner.
+    """
+    radius = np.inf
+    for chain in chains_xyz:
+        spline = _chain_spline(chain)
+        if spline is None:
+            continue
+        seg, t, (ctrl, knots, degree) = spline
+        f = np.arange(per_segment) / per_segment
+        s = np.append((t[:-1, None] + f[None, :] * seg[:, None]).ravel(), t[-1])
+        point, d1, d2 = curve_points(ctrl, knots, s, degree=degree, derivatives=2)[:3]
+        speed2 = np.einsum("ij,ij->i", d1, d1)
+        tangent = d1 / np.sqrt(speed2)[:, None]
+        curvature = (d2 - np.einsum("ij,ij->i", d2, tangent)[:, None] * tangent) / speed2[:, None]
+        uv = surface_distances(fit, point)[1]
+        d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
+        normal = np.cross(d["Su"], d["Sv"])
+        normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
+        geodesic = curvature - np.einsum("ij,ij->i", curvature, normal)[:, None] * normal
+        kappa = float(np.median(np.linalg.norm(geodesic, axis=1)))
+        if kappa > 0.0:
+            radius = min(radius, 1.0 / kappa)
+    return float(radius)
 
 
 def bare_edge(chains_xyz: Sequence[np.ndarray]) -> tuple[float, int]:
