@@ -331,9 +331,11 @@ def intro() -> list[str]:
         "noise | an edge off the true one by the sum of both, though each is below its own "
         "limit (a face through its points that bows between them where an S-shaped butt's "
         "course is open) | review |",
-        f"| `bare_edges` | L^2 / (8 x {lim.BARE_EDGE_RADIUS_MM / 1000:g} m): how far the longest "
-        "edge measured only at its two corners (length L) may bow from the straight edge the "
-        f"face gives it, were it cut at that radius | <= check_max_mm ({c.check_max_mm:g}) | "
+        "| `bare_edges` | L^2 / (8 R): how far the longest edge measured only at its two "
+        "corners (length L) may bow from the edge the face gives it, were it cut at radius R: "
+        f"{lim.BARE_EDGE_RADIUS_MM / 1000:g} m, or the tighter radius at which the plate's "
+        "measured edges turn within its surface (since stop 39) | <= check_max_mm "
+        f"({c.check_max_mm:g}) | "
         "an edge whose course between its corners the points do not show | review |",
         f"| `rim_loop` | longest step of the rim loop / spacing (the spacing of the points' "
         "coarser direction where larger: the median longest edge of the triangles inside the "
@@ -351,6 +353,11 @@ def intro() -> list[str]:
         f"{lim.NOTCH_BARE_MAX_WIDTH:g} | a notch so narrow and so measured and the row next to "
         "an edge of a sparse grid are drawn by the same points: the face runs straight past "
         "it, or stops a spacing short of the true edge | review |",
+        "| `shallow_notches` | depth of the shallowest notch measured only at its four corners "
+        "over its width; 0 where there is none | none, or an opened one at least "
+        f"{lim.NOTCH_BARE_MIN_DEPTH:g} of its width deep | a notch so shallow and so measured "
+        "and the first points of two measuring lines across an edge are drawn by the same "
+        "points: the face stops short of the true edge | review |",
         "| `hole_like_rings` | median gap of the densest ring of interior points round an empty "
         "region that looks like a small hole's rim (6 or more points, even, round, convex all "
         "round) but that no hole rule takes, over the spacing of the points beside it; 0 where "

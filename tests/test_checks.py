@@ -70,7 +70,7 @@ def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
     assert names == ["single_cloud", "one_sided", "interior_inside", "points_rms", "points_max",
                      "between_points", "sampling", "edges_between_points", "edge_sampling",
                      "edge_error", "bare_edges", "rim_loop", "corner_angles", "bare_notches",
-                     "hole_like_rings", "face_folds", "face_turn"]
+                     "shallow_notches", "hole_like_rings", "face_folds", "face_turn"]
     assert all(c.passed for c in result.checks)
     report = result.report()
     assert report["status"] == "ok" and report["reason"] == ""
@@ -556,41 +556,87 @@ def test_a_bare_edge_beside_turning_butts_puts_the_face_to_review():
     assert [c.name for c in result.checks if not c.passed] == ["bare_edges"]
 
 
-def test_bare_notches_doubts_a_notch_one_spacing_wide_measured_only_at_its_corners():
-    from plate_recon.checks.face import FaceEvidence, bare_notches
-    from plate_recon.checks.limits import NOTCH_BARE_MAX_WIDTH
+def _notched_plate(width_mm: float, *, depth_mm: float = 1000.0, side_point: bool = False):
+    """A 6 x 3 m flat plate, points every 1 m on its edges, with a notch depth_mm deep and
+    width_mm wide cut into its top edge; its sides measured at their ends only, or
+    (side_point) the first side also half way."""
+    from plate_recon.checks.face import FaceEvidence
+
+    x0, x1 = 3000.0 - width_mm / 2, 3000.0 + width_mm / 2
+    bottom = 3000.0 - depth_mm
+    corners = [[0.0, 0], [6000, 0], [6000, 3000], [x1, 3000], [x1, bottom], [x0, bottom],
+               [x0, 3000], [0, 3000]]
+    points, chains = [], []
+    for i, (a, b) in enumerate(zip(corners, corners[1:] + corners[:1])):
+        a, b = np.array(a), np.array(b)
+        n = 3 if (i == 3 and side_point) else 2 if i in (3, 4, 5) else \
+            int(round(np.linalg.norm(b - a) / 1000.0)) + 1
+        chains.append(len(points) + np.arange(n))
+        points += [a + (b - a) * t for t in np.linspace(0, 1, n)[:-1]]
+    points = np.c_[np.array(points), np.zeros(len(points))]
+    chains = tuple(c % len(points) for c in chains)
+    return FaceEvidence(points=points, labels=None, loop=np.arange(len(points)),
+                        corners=np.array([c[0] for c in chains]), chains=chains, fit=None,
+                        distances=None, input_index=np.arange(len(points)) + 100,
+                        spacing=1000.0)
+
+
+def _corner_angles(ev) -> np.ndarray:
     from plate_recon.checks.measures import loop_geometry
 
-    def evidence(width_mm, side_point=False):
-        # a 6 x 3 m plate, points every 1 m on its edges, with a notch 1 m deep and width_mm
-        # wide cut into its top edge; its sides measured at their ends only, or (side_point)
-        # the first side also half way
-        x0, x1 = 3000.0 - width_mm / 2, 3000.0 + width_mm / 2
-        corners = [[0.0, 0], [6000, 0], [6000, 3000], [x1, 3000], [x1, 2000], [x0, 2000],
-                   [x0, 3000], [0, 3000]]
-        points, chains = [], []
-        for i, (a, b) in enumerate(zip(corners, corners[1:] + corners[:1])):
-            a, b = np.array(a), np.array(b)
-            n = 3 if (i == 3 and side_point) else 2 if i in (3, 4, 5) else \
-                int(round(np.linalg.norm(b - a) / 1000.0)) + 1
-            chains.append(len(points) + np.arange(n))
-            points += [a + (b - a) * t for t in np.linspace(0, 1, n)[:-1]]
-        points = np.c_[np.array(points), np.zeros(len(points))]
-        chains = tuple(c % len(points) for c in chains)
-        ev = FaceEvidence(points=points, labels=None, loop=np.arange(len(points)),
-                          corners=np.array([c[0] for c in chains]), chains=chains, fit=None,
-                          distances=None, input_index=np.arange(len(points)) + 100,
-                          spacing=1000.0)
-        return bare_notches(ev, loop_geometry(ev.points, ev.loop, ev.corners)[1])
+    return loop_geometry(ev.points, ev.loop, ev.corners)[1]
 
-    one_cell = evidence(1000.0)
+
+def test_bare_notches_doubts_a_notch_one_spacing_wide_measured_only_at_its_corners():
+    from plate_recon.checks.face import bare_notches
+    from plate_recon.checks.limits import NOTCH_BARE_MAX_WIDTH
+
+    def judged(width_mm, side_point=False):
+        ev = _notched_plate(width_mm, side_point=side_point)
+        return bare_notches(ev, _corner_angles(ev))
+
+    one_cell = judged(1000.0)
     assert not one_cell.passed and one_cell.value == pytest.approx(1.0)
     assert one_cell.limit == NOTCH_BARE_MAX_WIDTH
     assert "inner corners at points" in one_cell.message and "measure a point" in one_cell.message
-    wide = evidence(1500.0)
+    wide = judged(1500.0)
     assert wide.passed and wide.value == pytest.approx(1.5)
-    pinned = evidence(1000.0, side_point=True)
+    pinned = judged(1000.0, side_point=True)
     assert pinned.passed and pinned.value == 0.0 and pinned.message.startswith("no notch")
+
+
+def test_shallow_notches_doubts_a_notch_as_shallow_as_the_first_points_of_measuring_lines():
+    from plate_recon.checks.face import shallow_notches
+    from plate_recon.checks.limits import NOTCH_BARE_MIN_DEPTH
+
+    def judged(width_mm, depth_mm, side_point=False):
+        ev = _notched_plate(width_mm, depth_mm=depth_mm, side_point=side_point)
+        return shallow_notches(ev, _corner_angles(ev))
+
+    strip = judged(2000.0, 700.0)            # 0.35 of its width deep
+    assert not strip.passed and strip.value == pytest.approx(0.35)
+    assert strip.limit == NOTCH_BARE_MIN_DEPTH == pytest.approx(0.42)
+    assert "inner corners at points 112 and 113" in strip.message
+    assert "measure a point on each of its sides" in strip.message
+    stiffener = judged(2000.0, 1000.0)        # 0.5 deep
+    assert stiffener.passed and stiffener.value == pytest.approx(0.5)
+    pinned = judged(2000.0, 700.0, side_point=True)
+    assert pinned.passed and pinned.value == 0.0 and pinned.message.startswith("no notch")
+
+
+def test_a_notch_taken_from_the_ends_of_measuring_lines_puts_the_face_to_review():
+    # Held-out 56568542 analytic-long-001 (stop 39): a 14 m plate measured along 4 lines 870 mm
+    # apart, every 290 mm on a line. At one butt the rim ran in along two lines to their second
+    # points and back (a notch 0.75 m wide, 0.29 m deep, measured only at its corners); the
+    # lines bend 3.4 deg there, past the 3 deg that tells the classification they go on, so the
+    # notch was opened, the face 292 mm short of the butt and ok. shallow_notches doubts it.
+    result = reconstruct(Path(__file__).parent / "data" / "heldout_long_rows_shallow_notch.csv")
+    assert len(result.corners) == 8
+    shallow = next(c for c in result.checks if c.name == "shallow_notches")
+    assert not shallow.passed and shallow.value == pytest.approx(0.39, abs=0.01)
+    assert "points 163 and 81" in shallow.message
+    assert result.status == REVIEW and [c.name for c in result.checks if not c.passed] == [
+        "shallow_notches"]
 
 
 def test_rim_loop_steps_are_judged_by_the_coarser_spacing_of_a_plate_measured_in_lines():

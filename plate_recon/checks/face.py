@@ -29,6 +29,7 @@ from .limits import (
     INSIDE_MIN_SPACING,
     INSIDE_NOISE_FACTOR,
     NOTCH_BARE_MAX_WIDTH,
+    NOTCH_BARE_MIN_DEPTH,
     POINTS_MAX_NOISE_FACTOR,
     RIM_MAX_STEP_SPACINGS,
 )
@@ -46,6 +47,7 @@ from .measures import (
     interior_loo,
     loop_geometry,
     row_spacing,
+    shallow_notch,
     worst_edge,
 )
 
@@ -344,16 +346,37 @@ def bare_notches(ev: FaceEvidence, angles_deg: np.ndarray) -> Check:
             return check("bare_notches", closed, NOTCH_BARE_MAX_WIDTH, ok=False,
                          message=message, unit="")
     ok = where < 0 or value > NOTCH_BARE_MAX_WIDTH
-    if where < 0:
-        message = "no notch measured only at its corners"
-    else:
-        a, b = (int(ev.input_index[ev.corners[i % len(ev.corners)]]) for i in (where, where + 1))
-        message = (f"the notch with inner corners at points {a} and {b} is measured only at its "
-                   f"corners and is {value:.2f} spacings wide")
-        if not ok:
-            message += (": the same points fit a plate without it (two interior points taken "
-                        "for its corners?); measure a point on each of its sides")
+    message = _notch_message(ev, where, f"{value:.2f} spacings wide",
+                             None if ok else "two interior points taken for its corners?")
     return check("bare_notches", value, NOTCH_BARE_MAX_WIDTH, ok=ok, message=message, unit="")
+
+
+def _notch_message(ev: FaceEvidence, where: int, size: str, doubt: str | None) -> str:
+    """A notch check's message: the notch whose first inner corner is corner ``where`` of
+    ``ev.corners`` (-1: none), how big it is (``size``), and why it is in doubt (None: not)."""
+    if where < 0:
+        return "no notch measured only at its corners"
+    a, b = (int(ev.input_index[ev.corners[i % len(ev.corners)]]) for i in (where, where + 1))
+    message = (f"the notch with inner corners at points {a} and {b} is measured only at its "
+               f"corners and is {size}")
+    if doubt is not None:
+        message += (f": the same points fit a plate without it ({doubt}); measure a point on "
+                    "each of its sides")
+    return message
+
+
+def shallow_notches(ev: FaceEvidence, angles_deg: np.ndarray) -> Check:
+    """No notch measured only at its four corners shallower than ``NOTCH_BARE_MIN_DEPTH`` of
+    its width (:func:`~plate_recon.checks.measures.shallow_notch`; ``angles_deg`` as
+    :func:`bare_notches`'): its inner corners sit where the first points of two measuring lines
+    across the edge would, and the same points fit a plate whose edge runs straight past it.
+    The figure is the shallowest one's depth over its width (0: none)."""
+    value, where = shallow_notch(ev.points, ev.chains, angles_deg)
+    ok = where < 0 or value >= NOTCH_BARE_MIN_DEPTH
+    message = _notch_message(ev, where, f"{value:.2f} of its width deep", None if ok else
+                             "the first points of two measuring lines taken for its corners?")
+    return check("shallow_notches", value, NOTCH_BARE_MIN_DEPTH, ok=ok, message=message,
+                 unit="")
 
 
 def _notch_like_cell(ev: FaceEvidence) -> np.ndarray | None:
@@ -482,7 +505,7 @@ def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...
               edge_sampling(ev, config, courses=courses),
               edge_error(ev, noise, config, deviation=deviation, courses=courses),
               bare_edges(ev, config), *rim_loop(ev, geometry), bare_notches(ev, geometry[1]),
-              hole_like_rings(ev), *face_shape(ev))
+              shallow_notches(ev, geometry[1]), hole_like_rings(ev), *face_shape(ev))
     if isinstance(ev.fit, TrimmedSurfaceFit):
         checks = (*checks, hole_rims(ev, noise, config))
     return checks, offenders

@@ -57,6 +57,7 @@ __all__ = [
     "widest_gaps",
     "bare_edge",
     "bare_notch",
+    "shallow_notch",
     "edge_turn_radius",
 ]
 
@@ -602,27 +603,46 @@ def bare_edge(chains_xyz: Sequence[np.ndarray]) -> tuple[float, int]:
     return worst, where
 
 
-def bare_notch(points: np.ndarray, chains: Sequence[np.ndarray], angles_deg: np.ndarray
-               ) -> tuple[float, int]:
-    """The narrowest notch measured only at its corners: ``(width_mm, corner)``, ``(0.0, -1)``
-    where there is none.
-
-    A notch is two neighbouring concave corners (interior angle above 180 deg,
-    :func:`loop_geometry`); it is bare when the chain between them (its bottom) and the chains
-    leading to them from the outline (its sides) hold only their corners. ``width``: the
-    bottom's length; ``corner``: the position (in ``chains`` order) of the first of the two
-    concave corners, whose chain is the bottom.
-    """
+def _bare_notches(points: np.ndarray, chains: Sequence[np.ndarray], angles_deg: np.ndarray
+                  ) -> list[tuple[int, float, float]]:
+    """The notches measured only at their corners, as ``(corner, width_mm, depth_mm)``: two
+    neighbouring concave corners (interior angle above 180 deg, :func:`loop_geometry`) whose
+    chain between them (the bottom) and the chains leading to them from the outline (the
+    sides) hold only their corners. ``corner``: the position (in ``chains`` order) of the first
+    of the two concave corners, whose chain is the bottom; ``width``: the bottom's length;
+    ``depth``: the sides' mean length."""
     k = len(chains)
     concave = np.asarray(angles_deg) > 180.0
     bare = np.array([len(c) == 2 for c in chains])
-    width, where = 0.0, -1
-    for j in range(k):
-        if concave[j] and concave[(j + 1) % k] and bare[j - 1] and bare[j] and bare[(j + 1) % k]:
-            w = float(np.linalg.norm(points[chains[j][-1]] - points[chains[j][0]]))
-            if where < 0 or w < width:
-                width, where = w, j
-    return width, where
+
+    def length(chain: np.ndarray) -> float:
+        return float(np.linalg.norm(points[chain[-1]] - points[chain[0]]))
+
+    return [(j, length(chains[j]), 0.5 * (length(chains[j - 1]) + length(chains[(j + 1) % k])))
+            for j in range(k)
+            if concave[j] and concave[(j + 1) % k] and bare[j - 1] and bare[j] and bare[(j + 1) % k]]
+
+
+def bare_notch(points: np.ndarray, chains: Sequence[np.ndarray], angles_deg: np.ndarray
+               ) -> tuple[float, int]:
+    """The narrowest notch measured only at its corners (:func:`_bare_notches`): ``(width_mm,
+    corner)``, ``(0.0, -1)`` where there is none."""
+    notches = _bare_notches(points, chains, angles_deg)
+    if not notches:
+        return 0.0, -1
+    corner, width, _ = min(notches, key=lambda n: n[1])
+    return width, corner
+
+
+def shallow_notch(points: np.ndarray, chains: Sequence[np.ndarray], angles_deg: np.ndarray
+                  ) -> tuple[float, int]:
+    """The shallowest notch measured only at its corners (:func:`_bare_notches`), its depth
+    over its width: ``(depth / width, corner)``, ``(0.0, -1)`` where there is none."""
+    notches = [n for n in _bare_notches(points, chains, angles_deg) if n[1] > 0.0]
+    if not notches:
+        return 0.0, -1
+    corner, width, depth = min(notches, key=lambda n: n[2] / n[1])
+    return depth / width, corner
 
 
 def _inside_triangles(points: np.ndarray, loop: np.ndarray
