@@ -26,6 +26,7 @@ from plate_recon.geometry.bspline import (
     interpolating_curve,
     natural_spline_points,
     surface_derivatives,
+    surface_normals,
 )
 from plate_recon.geometry.frames import (
     knn,
@@ -578,10 +579,8 @@ def edge_turn_radius(fit, chains_xyz: Sequence[np.ndarray], *, per_segment: int 
         speed2 = np.einsum("ij,ij->i", d1, d1)
         tangent = d1 / np.sqrt(speed2)[:, None]
         curvature = (d2 - np.einsum("ij,ij->i", d2, tangent)[:, None] * tangent) / speed2[:, None]
-        uv = surface_distances(fit, point)[1]
-        d = surface_derivatives(fit.poles, fit.knots_u, fit.knots_v, uv)
-        normal = np.cross(d["Su"], d["Sv"])
-        normal /= np.maximum(np.linalg.norm(normal, axis=1), 1e-300)[:, None]
+        normal = surface_normals(fit.poles, fit.knots_u, fit.knots_v,
+                                 surface_distances(fit, point)[1])
         geodesic = curvature - np.einsum("ij,ij->i", curvature, normal)[:, None] * normal
         kappa = float(np.median(np.linalg.norm(geodesic, axis=1)))
         if kappa > 0.0:

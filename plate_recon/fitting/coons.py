@@ -14,7 +14,12 @@ import scipy.sparse.linalg
 
 from plate_recon.config import DEFAULT_CONFIG, ReconConfig
 from plate_recon.errors import FitError
-from plate_recon.geometry.bspline import DEGREE, clamped_uniform_knots, greville_abscissae
+from plate_recon.geometry.bspline import (
+    DEGREE,
+    clamped_uniform_knots,
+    greville_abscissae,
+    surface_normals,
+)
 
 from .curves import _fit_curves, _rim_noise_variance, chord_length_params
 from .fairing import (
@@ -28,7 +33,7 @@ from .fairing import (
 )
 from .joint import _joint_rounds
 from .loo import interior_loo
-from .projection import _project, _signed_distances, _unit_normals
+from .projection import _project, _signed_distances
 from .sizing import choose_net_size
 from .surface import (
     DAMPING_START,
@@ -270,7 +275,7 @@ def _fit_fixed_size(chains: list[np.ndarray], interior: np.ndarray, pts: np.ndar
         choose = auto and it == 2 and best is not None
         if interior.shape[0] and best is not None and not choose:
             # Later rounds: tangent-distance least squares on the current foot points.
-            normals = _unit_normals(best.poles, ku, kv, uv_in)
+            normals = surface_normals(best.poles, ku, kv, uv_in)
             new_poles, _, _ = _solve_interior(best.poles, ku, kv, interior, uv_in, g, relative,
                                               normals, damping, weight)
         elif interior.shape[0]:

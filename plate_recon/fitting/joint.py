@@ -11,11 +11,11 @@ import scipy.sparse
 
 from plate_recon.config import ReconConfig
 from plate_recon.errors import FitError
-from plate_recon.geometry.bspline import surface_points
+from plate_recon.geometry.bspline import surface_normals, surface_points
 
 from .curves import CurveFit
 from .fairing import _solve_spd_banded, curve_fairing_matrix
-from .projection import _edge_uv, _project, _project_on_edges, _signed_distances, _unit_normals
+from .projection import _edge_uv, _project, _project_on_edges, _signed_distances
 from .surface import DAMPING_START, SurfaceFit, _interior_design
 
 JOINT_ROUNDS = 1
@@ -152,7 +152,7 @@ def _joint_rounds(best: SurfaceFit, chains: Sequence[np.ndarray], interior: np.n
     objective = _joint_objective(poles, fair, d_in, d_b)
     damping, rejected, accepted = DAMPING_START, 0, 0
     while accepted < JOINT_ROUNDS and rejected < 2:
-        normals = _unit_normals(poles, ku, kv, uv_in)
+        normals = surface_normals(poles, ku, kv, uv_in)
         new = _solve_joint(poles, ku, kv, interior, uv_in, normals, bpts, uv_b, fair,
                            damping)
         new_uv_in = _project(new, ku, kv, interior, uv_in, iterations=10)

@@ -36,8 +36,9 @@ from dataclasses import replace
 
 import numpy as np
 
+from plate_recon.geometry.bspline import surface_normals
+
 from .curves import CurveFit
-from .projection import _unit_normals
 from .surface import SurfaceFit
 from .trimmed import TrimmedSurfaceFit
 
@@ -56,7 +57,7 @@ def plate_centre(fit: SurfaceFit | TrimmedSurfaceFit) -> tuple[np.ndarray, np.nd
     k = int(np.argmin(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))
     uv = np.asarray(fit.uv, dtype=float)[k:k + 1]
     centre = fit.evaluate(uv)[0]
-    normal = _unit_normals(fit.poles, fit.knots_u, fit.knots_v, uv)[0]
+    normal = surface_normals(fit.poles, fit.knots_u, fit.knots_v, uv)[0]
     return centre, normal
 
 

@@ -120,15 +120,6 @@ def _project(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray, points: np.ndarr
     return uv
 
 
-def _unit_normals(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray,
-                  uv: np.ndarray) -> np.ndarray:
-    """Unit normals ``Su x Sv`` ``(n, 3)`` (zero where the surface is degenerate)."""
-    d = surface_derivatives(poles, ku, kv, uv)
-    n = np.cross(d["Su"], d["Sv"])
-    length = np.linalg.norm(n, axis=1, keepdims=True)
-    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
-
-
 def _signed_distances(poles: np.ndarray, ku: np.ndarray, kv: np.ndarray,
                       points: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """Signed distances ``(n,)`` mm: ``|p - S(uv)|`` with the sign of ``(p - S) . (Su x Sv)``."""

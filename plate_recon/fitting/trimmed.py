@@ -53,6 +53,7 @@ from plate_recon.geometry.bspline import (
     basis_matrices,
     clamped_uniform_knots,
     surface_derivatives,
+    surface_normals,
 )
 from plate_recon.geometry.polygons import (
     crossing_pairs,
@@ -74,7 +75,7 @@ from .fairing import (
 )
 from .joint import _solve_joint
 from .pcurves import PCurve, fit_pcurves
-from .projection import _project, _signed_distances, _unit_normals
+from .projection import _project, _signed_distances
 from .start_params import start_parameters
 from .surface import DAMPING_START, FittedSurface, _interior_design
 
@@ -439,7 +440,7 @@ def _fit_surface(pts: np.ndarray, uv0: np.ndarray, nu: int, nv: int,
         if best[4] < config.tau_mm:
             break
         poles, uv = best[0], best[1]
-        normals = _unit_normals(poles, ku, kv, uv)
+        normals = surface_normals(poles, ku, kv, uv)
         new = _solve_joint(poles, ku, kv, pts, uv, normals, empty3, empty2, fair, damping)
         new_uv = _project(new, ku, kv, pts, uv, iterations=REPROJECT_ITERATIONS)
         new_dist = _signed_distances(new, ku, kv, pts, new_uv)
