@@ -541,8 +541,17 @@ def _fit_face(cls: Classification, config: ReconConfig) -> tuple[SurfaceFit, np.
     interior_u = np.flatnonzero(~np.isin(np.arange(len(local)), rim))
     chains_xyz = [local[c] for c in chains]
     if trimmed:
-        fit = fit_trimmed_surface(chains_xyz, [local[h] for h in holes], local[interior_u],
-                                  config=config)
+        try:
+            fit = fit_trimmed_surface(chains_xyz, [local[h] for h in holes], local[interior_u],
+                                      config=config)
+        except FitError as exc:
+            if not holes or config.n_holes is not None:
+                raise
+            # holes the classification found, not the user: say which way out there is
+            where = f"{cls.source}: " if cls.source else ""
+            raise FitError(f"{where}{exc}; the points were read as a plate with {len(holes)} "
+                           "hole(s): if it has fewer, say how many with --holes N "
+                           "(ReconConfig.n_holes)") from exc
     else:
         fit = fit_coons_surface(chains_xyz, local[interior_u], config=config)
     oriented = orient_fit(fit, towards=config.normal_towards, origin=cls.origin)

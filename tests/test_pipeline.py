@@ -280,3 +280,29 @@ def test_a_long_plate_bent_further_than_it_is_wide_is_one_plate():
                                                                 np.linspace(0, 1, 9)), -1).reshape(-1, 2))
     r = np.hypot(face[:, 0], radius - face[:, 2])
     assert np.max(np.abs(r - radius)) < 1.0
+
+
+def test_a_chance_hole_that_the_face_cannot_have_names_the_file_and_the_way_out(capsys, tmp_path):
+    # Held-out 56568542 outline-five-corner-008 (stop 39): a five-cornered plate without
+    # holes, sampled unevenly; six points, one of them on the outline, ring an empty region
+    # and are taken for a hole's rim, and a hole across the outline bounds no face.
+    from pathlib import Path
+
+    from plate_recon.cli import EXIT_ERROR, main
+
+    path = Path(__file__).parent / "data" / "heldout_five_corner_chance_hole.csv"
+    with pytest.raises(FitError) as failed:
+        reconstruct(path)
+    message = str(failed.value)
+    assert message.startswith(f"{path}: hole 0 crosses the outline (rim points)")
+    assert "read as a plate with 1 hole(s)" in message and "--holes N" in message
+    told = reconstruct(path, config=ReconConfig(n_holes=0))
+    assert told.status == "ok" and told.holes == () and len(told.corners) == 5
+    # the user's own count is not second-guessed in the message
+    with pytest.raises(FitError) as given:
+        reconstruct(path, config=ReconConfig(n_holes=1))
+    assert "--holes" not in str(given.value)
+    step = tmp_path / "plate.step"
+    assert main(["reconstruct", str(path), "-o", str(step)]) == EXIT_ERROR
+    assert f"plate-recon: error: {path}: hole 0" in capsys.readouterr().err
+    assert not step.exists()
