@@ -567,20 +567,26 @@ def edge_turn_radius(fit, chains_xyz: Sequence[np.ndarray], *, per_segment: int 
         fit: the face (``poles``, ``knots_u``, ``knots_v``), in the chains' frame.
         chains_xyz: ``(k_i, 3)`` float mm per chain, corner to corner.
     """
-    radius = np.inf
+    f = np.arange(per_segment) / per_segment
+    curves = []                                   # (points, C', C'') of each chain's curve
     for chain in chains_xyz:
         spline = _chain_spline(chain)
         if spline is None:
             continue
         seg, t, (ctrl, knots, degree) = spline
-        f = np.arange(per_segment) / per_segment
         s = np.append((t[:-1, None] + f[None, :] * seg[:, None]).ravel(), t[-1])
-        point, d1, d2 = curve_points(ctrl, knots, s, degree=degree, derivatives=2)[:3]
+        curves.append(curve_points(ctrl, knots, s, degree=degree, derivatives=2)[:3])
+    if not curves:
+        return np.inf
+    # one projection for every chain's samples: its search of the face is the costly part
+    uv = surface_distances(fit, np.vstack([c[0] for c in curves]))[1]
+    normals = np.split(surface_normals(fit.poles, fit.knots_u, fit.knots_v, uv),
+                       np.cumsum([len(c[0]) for c in curves])[:-1])
+    radius = np.inf
+    for (_, d1, d2), normal in zip(curves, normals):
         speed2 = np.einsum("ij,ij->i", d1, d1)
         tangent = d1 / np.sqrt(speed2)[:, None]
         curvature = (d2 - np.einsum("ij,ij->i", d2, tangent)[:, None] * tangent) / speed2[:, None]
-        normal = surface_normals(fit.poles, fit.knots_u, fit.knots_v,
-                                 surface_distances(fit, point)[1])
         geodesic = curvature - np.einsum("ij,ij->i", curvature, normal)[:, None] * normal
         kappa = float(np.median(np.linalg.norm(geodesic, axis=1)))
         if kappa > 0.0:

@@ -309,7 +309,6 @@ def surface_derivatives(poles: np.ndarray, knots_u: np.ndarray, knots_v: np.ndar
             "Suu": along_v(2, 0), "Suv": along_v(1, 1), "Svv": along_v(0, 2)}
 
 
-
 def surface_normals(poles: np.ndarray, knots_u: np.ndarray, knots_v: np.ndarray,
                     uv: np.ndarray, *, degree: int = DEGREE) -> np.ndarray:
     """Unit normals ``Su x Sv`` ``(n, 3)`` of a B-spline surface at ``uv`` ``(n, 2)`` (zero
@@ -318,6 +317,7 @@ def surface_normals(poles: np.ndarray, knots_u: np.ndarray, knots_v: np.ndarray,
     n = np.cross(d["Su"], d["Sv"])
     length = np.linalg.norm(n, axis=1, keepdims=True)
     return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+
 
 def derivative_gram(knots: np.ndarray, order: int, *, degree: int = DEGREE) -> np.ndarray:
     """Exact Gram matrix of the ``order``-th derivatives of the B-spline basis.
