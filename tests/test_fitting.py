@@ -687,6 +687,61 @@ def test_leave_one_out_residuals_are_exact_refits():
 
 
 
+def test_leave_out_solutions_are_refits_without_the_row():
+    from plate_recon.fitting.fairing import _PenalisedLstsq, leave_out_solutions
+
+    rng = np.random.default_rng(4)
+    a = rng.normal(size=(20, 8))
+    r = rng.normal(size=(20, 3))
+    g = np.diag(np.arange(1.0, 9.0) ** 2)
+    rel = 1e-3
+    lam = rel * _PenalisedLstsq(a, r, g, np.zeros((8, 3))).scale   # the whole problem's weight
+    rows = np.array([0, 7, 19])
+    solved = leave_out_solutions(a, r, g, rel, rows)
+    for row, x in zip(rows, solved):
+        keep = np.arange(20) != row
+        brute = np.linalg.solve(a[keep].T @ a[keep] + lam * g, a[keep].T @ r[keep])
+        np.testing.assert_allclose(x, brute, rtol=1e-8, atol=1e-12)
+
+
+def test_leave_one_out_of_a_point_that_pins_a_control_point_is_its_refit():
+    """A 4 x 4 face with one interior point and almost no fairing: the point alone pins the
+    four inner control points (leverage 1 less ~1e-8), so the closed form divides a residual
+    that the projection's tolerance dominates by ~1e-8. The self-check's figure is the
+    distance of the point from the face solved without it: with no interior point left, the
+    minimum-jerk continuation of the held boundary rows."""
+    from plate_recon.fitting.fairing import PARAMETER_SQUARE, surface_fairing_matrix
+    from plate_recon.fitting.loo import LOO_REFIT_LEVERAGE, interior_loo
+    from plate_recon.fitting.surface import _interior_design
+    from plate_recon.geometry.bspline import surface_normals
+
+    def height(x, y):
+        return 2e-4 * x * x + 1e-4 * x * y
+
+    s = np.linspace(0.0, 1.0, 7)
+    square = [np.stack([1000.0 * s, 0 * s], 1), np.stack([1000.0 + 0 * s, 1000.0 * s], 1),
+              np.stack([1000.0 * (1 - s), 1000.0 + 0 * s], 1), np.stack([0 * s, 1000.0 * (1 - s)], 1)]
+    chains = [np.column_stack([c, height(c[:, 0], c[:, 1])]) for c in square]
+    point = np.array([[400.0, 600.0, height(400.0, 600.0) + 5.0]])   # 5 mm above the bowl
+    fit = fit_coons_surface(chains, point, config=DEFAULT_CONFIG.with_(
+        n_ctrl=4, fairing_weight=1e-8, joint_boundary=False))
+    closed, exact = interior_loo(fit), interior_loo(fit, refit_pinned=True)
+    assert closed.leverage[0] > LOO_REFIT_LEVERAGE
+    # without the point: the inner poles minimise the jerk energy given the boundary rows
+    nu, nv = fit.n_ctrl
+    full, inner, held = _interior_design(fit.uv[fit.n_boundary:], fit.knots_u, fit.knots_v, nu, nv)
+    g = surface_fairing_matrix(nu, nv, lengths=PARAMETER_SQUARE, dense=True)
+    poles = fit.poles.reshape(-1, 3).copy()
+    poles[inner] = np.linalg.solve(g[np.ix_(inner, inner)], -g[np.ix_(inner, held)] @ poles[held])
+    normal = surface_normals(fit.poles, fit.knots_u, fit.knots_v, fit.uv[fit.n_boundary:])[0]
+    expect = abs(float((point[0] - full[0] @ poles) @ normal))
+    # to 1 %: the smoother's ridge (1e-12 of the normal matrix's diagonal, kept definite)
+    # counts at a fairing weight of 1e-8 (measured 0.15 %)
+    assert exact.errors[0] == pytest.approx(expect, rel=1e-2)
+    assert 3.0 < exact.errors[0] < 10.0            # about the 5 mm the point stands off
+    assert closed.noise == exact.noise and np.array_equal(closed.leverage, exact.leverage)
+
+
 def test_weight_grids_and_the_direct_solve_match_the_one_weight_forms():
     from plate_recon.fitting.fairing import _PenalisedLstsq, penalised_solve
 

@@ -493,7 +493,7 @@ def face_shape(ev: FaceEvidence) -> tuple[Check, Check]:
 def face_checks(ev: FaceEvidence, config: ReconConfig) -> tuple[tuple[Check, ...], np.ndarray]:
     """Every check of the face, and the interior points that lie on or beyond its edge
     (candidates to relabel as boundary)."""
-    loo = interior_loo(ev.fit)
+    loo = interior_loo(ev.fit, refit_pinned=True)
     noise = noise_of(loo, ev, config)
     inside, offenders = interior_inside(ev, noise)
     chains = ev.chains_xyz()

@@ -186,6 +186,32 @@ def hat_diagonal(a: np.ndarray, g: np.ndarray, relative: float) -> np.ndarray:
     return np.einsum("ij,ij->j", z, z)
 
 
+def leave_out_solutions(a: np.ndarray, r: np.ndarray, g: np.ndarray, relative: float,
+                        rows: np.ndarray, *, h: np.ndarray | None = None) -> np.ndarray:
+    """``(m, p, 3)``: for each of ``rows`` ``(m,) int``, the minimiser of ``|A x - r|^2 +
+    lam (x^T G x + 2 x^T h)`` (as :class:`_PenalisedLstsq`, at the weight ``lam`` of the whole
+    problem: a fixed smoother) with that row left out, by one factorisation each. For a row
+    whose leverage is near 1 the closed form ``r_k / (1 - h_kk)`` divides a residual that the
+    projection's tolerance dominates by a number near 0; this solves instead.
+
+    Args:
+        a: ``(n, p)`` design matrix; r: ``(n, 3)`` right-hand side, mm;
+        g: ``(p, p)`` symmetric positive semi-definite fairing matrix; relative: ``>= 0``;
+        h: ``(p, 3)`` the fairing's coupling to control points held fixed (``G_ph x_held``;
+            None: none held).
+    """
+    ata = a.T @ a
+    lam = relative * _weight_scale(ata, g)
+    k_mat = _ridged_normal_matrix(ata, g, lam)
+    rhs = a.T @ r if h is None else a.T @ r - lam * h
+    out = np.empty((len(rows), a.shape[1], r.shape[1]))
+    for i, row in enumerate(np.asarray(rows, dtype=int)):
+        ak = a[row]
+        out[i] = scipy.linalg.solve(k_mat - np.outer(ak, ak), rhs - np.outer(ak, r[row]),
+                                    assume_a="sym", check_finite=False)
+    return out
+
+
 def penalised_solve(a: np.ndarray, r: np.ndarray, g: np.ndarray, relative: float
                     ) -> tuple[np.ndarray, float] | None:
     """``(x (p, 3), lam)`` minimising ``|A x - r|^2 + lam x^T G x`` at a known relative

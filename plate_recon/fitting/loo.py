@@ -13,13 +13,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fairing import FAIRING_FLOOR_REL, PARAMETER_SQUARE, hat_diagonal, surface_fairing_matrix
+from plate_recon.geometry.bspline import surface_normals
+
+from .fairing import (
+    FAIRING_FLOOR_REL,
+    PARAMETER_SQUARE,
+    hat_diagonal,
+    leave_out_solutions,
+    surface_fairing_matrix,
+)
 from .surface import _interior_design
 
 #: Leverage is capped here only to keep ``1 / (1 - h)`` finite: with any fairing the
 #: leverage of a point is below 1, and ``r / (1 - h)`` of a point the fit nearly
 #: interpolates is still its exact leave-one-out error (both factors are accurate).
 LOO_MAX_LEVERAGE = 1.0 - 1e-9
+
+#: ...but a residual is only as exact as the projection that measured it: a point alone
+#: pinning a control point (leverage 1 - 1.4e-7, held-out 51961524 hard-sparse-hull-009, a
+#: 4 x 4 face at fairing 1e-8) read 62 km. Above this leverage the self-check solves the face
+#: again without the point and takes that face's distance from it along the normal (0.84 mm
+#: RMS there). On the 1,728 dev plates and two held-out splits 754 faces have such a point;
+#: `between_points` changed by more than 10 % on 10, and passes now on 7 that read 2.98-1,941
+#: mm (0.01-0.68 mm now), all `review` by other checks.
+LOO_REFIT_LEVERAGE = 0.99
 
 
 @dataclass(frozen=True)
@@ -53,7 +70,7 @@ def _loo(residuals: np.ndarray, leverage: np.ndarray, dims: int) -> LeaveOneOut:
     return LeaveOneOut(errors=norm / (1.0 - h), leverage=h, noise=noise)
 
 
-def interior_loo(fit) -> LeaveOneOut:
+def interior_loo(fit, *, refit_pinned: bool = False) -> LeaveOneOut:
     """Leave-one-out errors of the interior points along the face normal.
 
     The face is, about its converged state, the penalised least squares of its interior
@@ -61,24 +78,58 @@ def interior_loo(fit) -> LeaveOneOut:
     fairing at its relative weight ``fit.fairing_weight``): with the points' parameters
     ``fit.uv`` the hat matrix ``H`` of that smoother gives the exact leave-one-out error
     ``d_k / (1 - H_kk)`` of each interior point from its distance ``d_k``.
+
+    ``refit_pinned``: the error of a point above :data:`LOO_REFIT_LEVERAGE` is measured on
+    the face solved again without it (the figure the self-check reports). The net-size search
+    keeps the closed form: on the 1,368 four-cornered dev plates (true boundary) the exact
+    errors there shrank 65 nets, 49 faces less true by more than 10 %, 6 truer (a point
+    alone pinning a control point of a coarse net reads as a net too coarse, and the larger
+    net is truer).
     """
     from .trimmed import TrimmedSurfaceFit  # trimmed builds on coons, which uses this module
 
     if isinstance(fit, TrimmedSurfaceFit):
-        return _trimmed_interior_loo(fit)
+        return _trimmed_interior_loo(fit, refit_pinned=refit_pinned)
     nb = fit.n_boundary
     uv, d = fit.uv[nb:], fit.distances[nb:]
     if len(d) == 0:
         return LeaveOneOut(np.zeros(0), np.zeros(0), None)
     nu, nv = fit.poles.shape[:2]
-    full, inner, _ = _interior_design(uv, fit.knots_u, fit.knots_v, nu, nv)
+    full, inner, held = _interior_design(uv, fit.knots_u, fit.knots_v, nu, nv)
     g = surface_fairing_matrix(nu, nv, lengths=PARAMETER_SQUARE, dense=True)   # as the fit
     g_in = g[np.ix_(inner, inner)]
     rel = fit.fairing_weight if fit.fairing_weight > 0 else FAIRING_FLOOR_REL
-    return _loo(d, hat_diagonal(full[:, inner], g_in, rel), 1)
+    a = full[:, inner]
+    loo = _loo(d, hat_diagonal(a, g_in, rel), 1)
+    if not refit_pinned:
+        return loo
+    poles = np.asarray(fit.poles, dtype=float).reshape(-1, 3)
+    offset = full[:, held] @ poles[held]          # the boundary rows' part, held
+    coupling = g[np.ix_(inner, held)] @ poles[held]   # and the fairing's pull of them
+    return _refit_pinned(loo, fit, a, np.asarray(fit.points[nb:], float) - offset, g_in, rel,
+                         offset, uv, coupling)
 
 
-def _trimmed_interior_loo(fit) -> LeaveOneOut:
+def _refit_pinned(loo: LeaveOneOut, fit, a: np.ndarray, rhs: np.ndarray, g: np.ndarray,
+                  rel: float, offset: np.ndarray, uv: np.ndarray,
+                  coupling: np.ndarray | None = None) -> LeaveOneOut:
+    """``loo`` with the errors of points above :data:`LOO_REFIT_LEVERAGE` measured on the
+    face solved without each (:func:`.fairing.leave_out_solutions`): ``a`` ``(n, p)`` the
+    solved columns of the design, ``rhs`` ``(n, 3)`` the points less ``offset`` ``(n, 3)``,
+    the part of the held columns, ``uv`` ``(n, 2)`` the points' parameters, ``coupling``
+    ``(p, 3)`` the fairing's pull of the held control points (None: none held)."""
+    pinned = np.flatnonzero(loo.leverage > LOO_REFIT_LEVERAGE)
+    if not pinned.size:
+        return loo
+    solved = leave_out_solutions(a, rhs, g, rel, pinned, h=coupling)
+    foot = np.einsum("mp,mpk->mk", a[pinned], solved) + offset[pinned]
+    normal = surface_normals(fit.poles, fit.knots_u, fit.knots_v, uv[pinned])
+    errors = loo.errors.copy()
+    errors[pinned] = np.abs(np.einsum("mk,mk->m", rhs[pinned] + offset[pinned] - foot, normal))
+    return LeaveOneOut(errors=errors, leverage=loo.leverage, noise=loo.noise)
+
+
+def _trimmed_interior_loo(fit, *, refit_pinned: bool) -> LeaveOneOut:
     """:func:`interior_loo` of a trimmed face: its net is the penalised least squares of ALL
     its points (rims and interior, nothing held), so the hat matrix is that of the whole
     fit; the errors are those of the interior points."""
@@ -86,9 +137,13 @@ def _trimmed_interior_loo(fit) -> LeaveOneOut:
     if len(fit.distances) <= start:
         return LeaveOneOut(np.zeros(0), np.zeros(0), None)
     nu, nv = fit.poles.shape[:2]
-    full = _interior_design(np.asarray(fit.uv, dtype=float), fit.knots_u, fit.knots_v, nu, nv)[0]
+    uv = np.asarray(fit.uv, dtype=float)
+    full = _interior_design(uv, fit.knots_u, fit.knots_v, nu, nv)[0]
     g = surface_fairing_matrix(nu, nv, lengths=tuple(fit.lengths), dense=True)
     rel = fit.fairing_weight if fit.fairing_weight > 0 else FAIRING_FLOOR_REL
     h = hat_diagonal(full, g, rel)
     loo = _loo(np.asarray(fit.distances, dtype=float), h, 1)
+    if refit_pinned:
+        loo = _refit_pinned(loo, fit, full, np.asarray(fit.points, dtype=float), g, rel,
+                            np.zeros((len(uv), 3)), uv)
     return LeaveOneOut(errors=loo.errors[start:], leverage=loo.leverage[start:], noise=loo.noise)
