@@ -34,8 +34,8 @@ LOO_MAX_LEVERAGE = 1.0 - 1e-9
 #: 4 x 4 face at fairing 1e-8) read 62 km. Above this leverage the self-check solves the face
 #: again without the point and takes that face's distance from it along the normal (0.84 mm
 #: RMS there). On the 1,728 dev plates and two held-out splits 754 faces have such a point;
-#: `between_points` changed by more than 10 % on 10, and passes now on 7 that read 2.98-1,941
-#: mm (0.01-0.68 mm now), all `review` by other checks.
+#: `between_points` changed by more than 10 % on 24, and passes now on 12 that read 2.46-21,843
+#: mm (0-0.68 mm now): 11 stay `review` by other checks, one right face is `ok` now.
 LOO_REFIT_LEVERAGE = 0.99
 
 
