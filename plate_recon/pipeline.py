@@ -582,7 +582,8 @@ def _evidence(cls: Classification, fit: SurfaceFit, distances_u: np.ndarray):
                         loop=cls.ordering.loop, corners=cls.ordering.corners,
                         chains=chains, fit=fit, distances=distances_u,
                         input_index=cls.dedup.kept, spacing=spacing,
-                        hole_like_rings=cls.hole_like_rings, notch_like=cls.notch_like)
+                        hole_like_rings=cls.hole_like_rings, notch_like=cls.notch_like,
+                        origin=cls.origin)
 
 
 @single_blas_thread

@@ -61,6 +61,9 @@ def test_status_of_composes_the_checks():
     assert status_of([review, failed]) == FAILED
     assert review.report() == {"name": "b", "value": 3.0, "limit": 2.0, "unit": "mm",
                                "passed": False, "message": "doubt"}
+    # a check that names where one point more would settle it reports the place (ship mm)
+    placed = Check("b", 3.0, 2.0, False, "doubt", where=(81168.436, 2945.3281, -10298.35))
+    assert placed.report()["measure_at"] == [81168.4, 2945.3, -10298.4]
 
 
 def test_a_good_plate_is_ok_and_reports_every_check(tmp_path):
@@ -377,6 +380,12 @@ def test_a_sparse_bilge_plate_is_put_to_review():
     check = next(c for c in result.checks if c.name == "sampling")
     assert not check.passed and check.value > check.limit
     assert "sampling" in result.reason and "too few points for this curvature" in result.reason
+    # where to measure: on the face, in a gap between the points (the grid's cells are
+    # 1.3 m x 2 m: the middle of one is 1.2 m from its corners), where the face bends
+    at = np.asarray(check.where)
+    assert abs(np.hypot(at[0], at[2]) - 2500.0) < 20.0 and 0.0 < at[1] < 6000.0
+    assert np.linalg.norm(points - at, axis=1).min() > 600.0
+    assert f"round ({at[0]:.1f}, {at[1]:.1f}, {at[2]:.1f}) mm" in check.message
     # The same plate measured densely is ok.
     u, v = np.meshgrid(np.linspace(0, np.pi / 2, 12), np.linspace(0, 6000, 14))
     u, v = u.ravel(), v.ravel()
@@ -505,6 +514,10 @@ def test_bare_edges_asks_for_a_point_on_a_long_edge_measured_only_at_its_corners
     assert failing.value == pytest.approx(15.09, abs=0.01)
     assert "the tightest the check assumes" in failing.message
     assert bare_edges(_cut_corner_plate(cut), ReconConfig(check_max_mm=16.0)).passed
+    # where to measure: on the face, half way between the bare edge's corners
+    assert failing.where == pytest.approx((4000.0 - cut / 2, 2000.0 - cut / 2, 0.0), abs=1e-6)
+    assert "measure a point on it, near (3540.4, 1540.4, 0.0) mm" in failing.message
+    assert bare_edges(_cut_corner_plate(cut), ReconConfig(check_max_mm=16.0)).where is None
     assert bare_edges(_cut_corner_plate(800.0 / np.sqrt(2.0)), ReconConfig()).passed  # 5.7 mm
 
 
@@ -554,6 +567,13 @@ def test_a_bare_edge_beside_turning_butts_puts_the_face_to_review():
     assert "0.9 m apart" in bare.message and "6.8 m radius" in bare.message
     assert result.status == REVIEW and result.reason.startswith("bare_edges")
     assert [c.name for c in result.checks if not c.passed] == ["bare_edges"]
+    # the report says where to measure, at ship coordinates: on the face, by the edge's middle
+    reported = next(c for c in result.report()["checks"] if c["name"] == "bare_edges")
+    at = np.array(reported["measure_at"])
+    chain = next(ch for ch in result.chains if len(ch) == 2)
+    middle = result.points[chain].mean(axis=0)
+    assert np.linalg.norm(at - middle) < 2.0          # the face bends 0.9 mm off the chord there
+    assert abs(surface_distances(result.world_surface(), at[None])[0][0]) < 0.06
 
 
 def _notched_plate(width_mm: float, *, depth_mm: float = 1000.0, side_point: bool = False):
@@ -728,6 +748,51 @@ def test_edge_courses_measure_the_bend_and_its_change_between_points():
     assert bent.bow[2] == 0.0 and bent.change[2] == 0.0
 
 
+def test_edge_courses_say_which_segment_is_least_sure_and_where_it_runs():
+    from plate_recon.checks.face import _unsure_middle
+    from plate_recon.checks.limits import EDGE_BOW_FRACTION, EDGE_CHANGE_FRACTION, EDGE_END_FRACTION
+    from plate_recon.checks.measures import edge_courses
+
+    # A circular edge (R = 6 m) measured every 800 mm: per segment, the three figures, whose
+    # largest are the chain's; the runs into the corners part most next to a corner, and
+    # there, halfway along the segment on the curve, is where a point would pin the edge.
+    x = np.arange(0.0, 4000.0 + 1, 800.0)
+    arc = np.column_stack([6000.0 * np.sin(x / 6000.0), 6000.0 * (1 - np.cos(x / 6000.0)), 0 * x])
+    line = np.column_stack([x, 0.5 * x, 0 * x])[:2]
+    courses = edge_courses([arc, line])
+    assert courses.segments[0].shape == (5, 3)
+    np.testing.assert_array_equal(courses.segments[0].max(axis=0),
+                                  [courses.bow[0], courses.change[0], courses.ends[0]])
+    # weighed as edge_unsure weighs them, the ends decide (5.3 mm against the bow's 3.3)
+    assert EDGE_END_FRACTION * courses.ends[0] > max(EDGE_BOW_FRACTION * courses.bow[0],
+                                                     EDGE_CHANGE_FRACTION * courses.change[0])
+    assert np.argmax(courses.segments[0][:, 2]) in (0, 4)
+    middle = _unsure_middle(courses, 0)
+    assert np.any([np.allclose(middle, courses.middles[0][i]) for i in (0, 4)])
+    # the middles lie on the curve: on the circle, between their segment's points
+    radius = np.linalg.norm(courses.middles[0] - [0.0, 6000.0, 0.0], axis=1)
+    np.testing.assert_allclose(radius, 6000.0, atol=0.05)
+    assert np.all(np.diff(courses.middles[0][:, 0]) > 0)
+    # a two-point chain has no curve: no figures, its chord's middle
+    np.testing.assert_array_equal(courses.segments[1], np.zeros((1, 3)))
+    np.testing.assert_allclose(courses.middles[1], [[400.0, 200.0, 0.0]])
+
+
+def test_widest_gap_centre_is_where_a_point_is_missing():
+    from plate_recon.checks.measures import widest_gap_centre
+
+    # a 5 x 5 grid 1 m apart (jittered 1 mm), its middle point left out: the widest empty
+    # circle between the points is round where it was
+    rng = np.random.default_rng(2)
+    grid = np.array([[i * 1000.0, j * 1000.0, 0.0] for i in range(5) for j in range(5)
+                     if (i, j) != (2, 2)])
+    grid[:, :2] += rng.normal(scale=1.0, size=(len(grid), 2))
+    ring = [k for k, p in enumerate(grid) if p[0] < 10 or p[0] > 3990 or p[1] < 10 or p[1] > 3990]
+    ring = np.array(sorted(ring, key=lambda k: np.arctan2(grid[k, 1] - 2000, grid[k, 0] - 2000)))
+    centre = widest_gap_centre(grid, ring)
+    assert np.linalg.norm(centre[:2] - [2000.0, 2000.0]) < 5.0 and abs(centre[2]) < 1e-6
+
+
 def test_edge_courses_part_the_two_smoothest_runs_into_the_corners():
     from scipy.interpolate import make_interp_spline
 
@@ -794,6 +859,15 @@ def test_edge_error_adds_the_two_edge_figures_edge_by_edge():
     assert checks["edge_sampling"].value == pytest.approx(26.6, abs=0.1)
     both = checks["edge_error"]
     assert not both.passed and both.value == pytest.approx(28.3, abs=0.3)
+    # where to measure: on the face (at ship coordinates), in the butt's least sure segment,
+    # between two of its points
+    for failed in (checks["edge_sampling"], both):
+        at = np.asarray(failed.where)
+        assert abs(surface_distances(result.world_surface(), at[None])[0][0]) < 0.05
+        assert f"{at[0]:.1f}, {at[1]:.1f}, {at[2]:.1f}" in failed.message
+        butt = result.points[result.chains[int(failed.message.split()[1]) - 1]]
+        gaps = np.linalg.norm(np.diff(butt, axis=0), axis=1)
+        assert np.linalg.norm(butt - at, axis=1).min() < gaps.max()
     # Per edge, in quadrature: two parts each under the limit fail together, and a large
     # estimate on one edge does not add to another edge's deviation.
     ev = _evidence(result, result.surface, result.distances[result.dedup.kept])

@@ -30,6 +30,10 @@ class Check:
         unit: unit of ``value`` and ``limit`` (``"mm"``, ``"deg"``, ``""`` for a ratio).
         on_fail: the status a failure gives: ``"review"`` (the face is written) or
             ``"failed"`` (the points are not one plate: nothing is written).
+        where: ``(x, y, z)`` mm at ship coordinates: where one point more, measured on the
+            plate there, would settle a failed check (on the face's edge for an edge check,
+            in the widest gap between points for ``sampling``); None where the check passed
+            or names no one place.
     """
 
     name: str
@@ -39,10 +43,12 @@ class Check:
     message: str
     unit: str = "mm"
     on_fail: str = REVIEW
+    where: tuple[float, float, float] | None = None
 
     def report(self) -> dict[str, Any]:
-        """JSON-ready: ``name, value, limit, unit, passed, message`` (figures rounded)."""
-        return {
+        """JSON-ready: ``name, value, limit, unit, passed, message`` (figures rounded), and
+        ``measure_at`` (``[x, y, z]`` mm, to 0.1 mm) where :attr:`where` is set."""
+        out = {
             "name": self.name,
             "value": _round(self.value),
             "limit": _round(self.limit),
@@ -50,6 +56,9 @@ class Check:
             "passed": bool(self.passed),
             "message": self.message,
         }
+        if self.where is not None:
+            out["measure_at"] = [round(float(x), 1) for x in self.where]
+        return out
 
     @property
     def reason(self) -> str:
@@ -79,9 +88,9 @@ def reasons(checks: Iterable[Check]) -> str:
 
 
 def check(name: str, value: float, limit: float, *, ok: bool, message: str, unit: str = "mm",
-          on_fail: str = REVIEW) -> Check:
+          on_fail: str = REVIEW, where: tuple[float, float, float] | None = None) -> Check:
     """A :class:`Check`; ``ok`` False (or a NaN ``value``) makes it fail."""
     value = float(value)
     passed = bool(ok) and not math.isnan(value)
     return Check(name=name, value=value, limit=float(limit), passed=passed, message=message,
-                 unit=unit, on_fail=on_fail)
+                 unit=unit, on_fail=on_fail, where=where)

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from plate_recon.config import ReconConfig
-from plate_recon.fitting import TrimmedSurfaceFit
+from plate_recon.fitting import TrimmedSurfaceFit, surface_distances
+from plate_recon.geometry.bspline import surface_points
 from plate_recon.geometry.triangulation import HOLE_LIKE_RING_SPACING, hole_like_spacing
 from plate_recon.labels import unlabelled_notch_cells, unlabelled_rings
 
@@ -48,6 +49,7 @@ from .measures import (
     loop_geometry,
     row_spacing,
     shallow_notch,
+    widest_gap_centre,
     worst_edge,
 )
 
@@ -74,6 +76,8 @@ class FaceEvidence:
         notch_like: ``[a, c1, c2, b]`` cells next to the outline that are a notch's but for
             their width (:attr:`plate_recon.geometry.triangulation.PlateMesh.notch_like`,
             indices into ``points``).
+        origin: ``(3,)`` mm, the local origin: ship coordinates are ``points + origin`` (for
+            where a check asks for a point; None: the points are at ship coordinates).
     """
 
     points: np.ndarray
@@ -87,6 +91,7 @@ class FaceEvidence:
     spacing: float
     hole_like_rings: tuple = ()
     notch_like: tuple = ()
+    origin: np.ndarray | None = None
 
     @property
     def interior(self) -> np.ndarray:
@@ -95,6 +100,19 @@ class FaceEvidence:
 
     def chains_xyz(self) -> list[np.ndarray]:
         return [self.points[c] for c in self.chains]
+
+    def spot(self, near: np.ndarray) -> tuple[float, float, float]:
+        """The face's point nearest ``near`` ``(3,)`` (local mm), at ship coordinates: where
+        a check asks for one point more."""
+        uv = surface_distances(self.fit, np.asarray(near, dtype=float).reshape(1, 3))[1]
+        at = surface_points(self.fit.poles, self.fit.knots_u, self.fit.knots_v, uv).reshape(3)
+        if self.origin is not None:
+            at = at + self.origin
+        return float(at[0]), float(at[1]), float(at[2])
+
+
+def _spot_text(where: tuple[float, float, float]) -> str:
+    return f"({where[0]:.1f}, {where[1]:.1f}, {where[2]:.1f}) mm"
 
 
 def noise_of(loo: LeaveOneOut, ev: FaceEvidence, config: ReconConfig) -> float:
@@ -208,9 +226,14 @@ def sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
                f"change of its bend {bend.change_over_gap:.0f} mm (gaps up to "
                f"{bend.gap / 1000:.2g} m, bend radius {radius}): estimated {value:.2f} mm between "
                "points")
+    where = None
     if not ok:
         message += "; too few points for this curvature"
-    return check("sampling", value, config.check_rms_mm, ok=ok, message=message)
+        centre = widest_gap_centre(ev.points, ev.loop)
+        if centre is not None:
+            where = ev.spot(centre)
+            message += f" (the widest gap between them is round {_spot_text(where)})"
+    return check("sampling", value, config.check_rms_mm, ok=ok, message=message, where=where)
 
 
 def edges_between_points(ev: FaceEvidence, noise: float, config: ReconConfig, *,
@@ -233,14 +256,26 @@ def edges_between_points(ev: FaceEvidence, noise: float, config: ReconConfig, *,
     return check("edges_between_points", value, limit, ok=ok, message=message)
 
 
+def _unsure_weights() -> np.ndarray:
+    """``(3,)``: the weights of :func:`edge_unsure`'s three figures (read when used, so that
+    the limits module's fractions are the ones in force)."""
+    return np.array([EDGE_BOW_FRACTION, EDGE_CHANGE_FRACTION, EDGE_END_FRACTION])
+
+
 def edge_unsure(courses: EdgeCourses) -> np.ndarray:
     """``(k,)`` mm: how far each edge's smoothest curve may be from the true edge between its
     points, the largest of ``EDGE_BOW_FRACTION`` x its bow, ``EDGE_CHANGE_FRACTION`` x the
     change of its bend over a segment, and ``EDGE_END_FRACTION`` x how far its two smoothest
     runs into its corners part (:func:`~plate_recon.checks.measures.edge_courses`)."""
-    return np.maximum.reduce([EDGE_BOW_FRACTION * courses.bow,
-                              EDGE_CHANGE_FRACTION * courses.change,
-                              EDGE_END_FRACTION * courses.ends])
+    return (np.stack([courses.bow, courses.change, courses.ends], axis=1) * _unsure_weights()
+            ).max(axis=1, initial=0.0)
+
+
+def _unsure_middle(courses: EdgeCourses, chain: int) -> np.ndarray:
+    """``(3,)`` local mm: the middle of the segment of ``chain`` whose course is least sure
+    (its figures weighed as :func:`edge_unsure` weighs the chain's)."""
+    per_segment = (courses.segments[chain] * _unsure_weights()).max(axis=1)
+    return courses.middles[chain][int(np.argmax(per_segment))]
 
 
 def edge_sampling(ev: FaceEvidence, config: ReconConfig, *,
@@ -262,9 +297,14 @@ def edge_sampling(ev: FaceEvidence, config: ReconConfig, *,
     message = (f"edge {chain + 1} bows {bow:.1f} mm between two neighbouring points, the "
                f"change of its bend {change:.1f} mm over one, and its two smoothest runs into "
                f"its corners part by {ends:.1f} mm: estimated {value:.1f} mm along the edge")
+    where = None
     if not ok:
         message += " (too few points on it: a corner missed, or a curve unpinned?)"
-    return check("edge_sampling", value, config.check_max_mm, ok=ok, message=message)
+        if courses.middles:
+            where = ev.spot(_unsure_middle(courses, chain))
+            message += f"; a point on it near {_spot_text(where)} would pin it"
+    return check("edge_sampling", value, config.check_max_mm, ok=ok, message=message,
+                 where=where)
 
 
 def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig, *,
@@ -279,7 +319,8 @@ def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig, *,
     open) is further off than either says. ``deviation``, ``courses``: as the two checks'."""
     chains = ev.chains_xyz()
     dev = edge_deviation(ev.fit, chains) if deviation is None else deviation
-    unsure = edge_unsure(edge_courses(chains) if courses is None else courses)
+    courses = edge_courses(chains) if courses is None else courses
+    unsure = edge_unsure(courses)
     both = np.hypot(dev, unsure) if dev.size else np.zeros(1)
     worst = int(np.argmax(both))
     value = float(both[worst])
@@ -289,9 +330,13 @@ def edge_error(ev: FaceEvidence, noise: float, config: ReconConfig, *,
                f"{dev[worst] if dev.size else 0.0:.1f} mm from the smoothest curve through its "
                f"points, which may be {unsure[worst] if unsure.size else 0.0:.1f} mm off between "
                "them)")
+    where = None
     if not ok:
         message += ": too few points on it for the course it takes"
-    return check("edge_error", value, limit, ok=ok, message=message)
+        if courses.middles and unsure.size:
+            where = ev.spot(_unsure_middle(courses, worst))
+            message += f" (measure one near {_spot_text(where)})"
+    return check("edge_error", value, limit, ok=ok, message=message, where=where)
 
 
 def bare_edges(ev: FaceEvidence, config: ReconConfig) -> Check:
@@ -308,6 +353,7 @@ def bare_edges(ev: FaceEvidence, config: ReconConfig) -> Check:
     radius = min(BARE_EDGE_RADIUS_MM, turn)
     value = length * length / (8.0 * radius)
     ok = value <= config.check_max_mm
+    where = None
     if chain < 0:
         message = "every edge has a point between its corners"
     else:
@@ -317,8 +363,9 @@ def bare_edges(ev: FaceEvidence, config: ReconConfig) -> Check:
                    f"apart: cut along a curve of {radius / 1000:.2g} m radius ({why}) it may "
                    f"bow {value:.1f} mm from the edge of the face")
         if not ok:
-            message += " (measure a point on it)"
-    return check("bare_edges", value, config.check_max_mm, ok=ok, message=message)
+            where = ev.spot(0.5 * (chains[chain][0] + chains[chain][-1]))
+            message += f" (measure a point on it, near {_spot_text(where)})"
+    return check("bare_edges", value, config.check_max_mm, ok=ok, message=message, where=where)
 
 
 def bare_notches(ev: FaceEvidence, angles_deg: np.ndarray) -> Check:

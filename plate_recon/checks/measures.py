@@ -55,6 +55,7 @@ __all__ = [
     "loop_geometry",
     "normal_spread_deg",
     "row_spacing",
+    "widest_gap_centre",
     "widest_gaps",
     "bare_edge",
     "bare_notch",
@@ -525,6 +526,12 @@ class EdgeCourses(NamedTuple):
     bow: np.ndarray
     change: np.ndarray
     ends: np.ndarray
+    segments: tuple[np.ndarray, ...] = ()
+    """Per chain ``(k_i - 1, 3)`` mm: the bow, change and ends figures of each segment (the
+    figures above are their largest); zeros where the chain has no curve."""
+    middles: tuple[np.ndarray, ...] = ()
+    """Per chain ``(k_i - 1, 3)`` mm: the curve's point halfway along each segment (the
+    chord's middle where the chain has no curve): where a point measured would pin it."""
 
 
 def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> EdgeCourses:
@@ -533,25 +540,32 @@ def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> E
     against): all 0 for a chain of fewer than 3 points or with coinciding neighbours (a
     straight edge), and the change and the ends 0 for one of 3 (a parabola)."""
     bow, change, ends = (np.zeros(len(chains_xyz)) for _ in range(3))
+    segments, middles = [], []
+    # an even number of samples a segment puts one halfway along it
+    f = np.linspace(0.0, 1.0, 2 * (per_segment // 2) + 1)[1:-1]
     for i, chain in enumerate(chains_xyz):
+        pts = np.asarray(chain, dtype=float)
+        figures = np.zeros((max(len(pts) - 1, 0), 3))
+        segments.append(figures)
+        middles.append(0.5 * (pts[:-1] + pts[1:]))
         spline = _chain_spline(chain)
         if spline is None:
             continue
         seg, t, (ctrl, knots, degree) = spline
-        pts = np.asarray(chain, dtype=float)
-        f = np.linspace(0.0, 1.0, per_segment + 1)[1:-1]
         s = (t[:-1, None] + f[None, :] * seg[:, None]).ravel()
         chord = (pts[:-1, None, :] + f[None, :, None] * (pts[1:] - pts[:-1])[:, None, :]).reshape(-1, 3)
         # points and third derivatives in one evaluation (C''' is constant on each cubic
         # piece, so any sample of a segment gives its value)
         curve = curve_points(ctrl, knots, s, degree=degree, derivatives=degree)
-        bow[i] = float(np.linalg.norm(curve[0] - chord, axis=1).max())
+        figures[:, 0] = np.linalg.norm(curve[0] - chord, axis=1).reshape(len(seg), -1).max(axis=1)
+        middles[-1] = curve[0].reshape(len(seg), -1, 3)[:, len(f) // 2]
         if degree == 3:
             jerk = np.linalg.norm(curve[3], axis=1).reshape(len(seg), -1).max(axis=1)
-            change[i] = float((jerk * seg ** 3).max())
-            ends[i] = float(np.linalg.norm(natural_spline_points(t, pts, s) - curve[0],
-                                           axis=1).max())
-    return EdgeCourses(bow, change, ends)
+            figures[:, 1] = jerk * seg ** 3
+            figures[:, 2] = np.linalg.norm(natural_spline_points(t, pts, s) - curve[0],
+                                           axis=1).reshape(len(seg), -1).max(axis=1)
+        bow[i], change[i], ends[i] = figures.max(axis=0)
+    return EdgeCourses(bow, change, ends, tuple(segments), tuple(middles))
 
 
 def edge_turn_radius(fit, chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> float:
@@ -650,11 +664,12 @@ def shallow_notch(points: np.ndarray, chains: Sequence[np.ndarray], angles_deg: 
     return depth / width, corner
 
 
-def _inside_triangles(points: np.ndarray, loop: np.ndarray
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+def _inside_triangles(points: np.ndarray, loop: np.ndarray) -> tuple | None:
     """The Delaunay triangles of the points in the plate plane whose centroids lie inside the
-    rim loop: their corners ``a, b, c``, each ``(t, 2)`` mm, and their edge lengths ``(t, 3)``
-    mm (opposite ``a``, ``b``, ``c``); None where there are none."""
+    rim loop: their corners ``a, b, c``, each ``(t, 2)`` mm, their edge lengths ``(t, 3)``
+    mm (opposite ``a``, ``b``, ``c``), and the plane's ``(centroid (3,), frame (3, 3))``
+    (:func:`~plate_recon.geometry.frames.plate_frame`) that lifts them back; None where
+    there are none."""
     centroid, frame = plate_frame(points)
     xy = (points - centroid) @ frame[:2].T
     try:
@@ -667,7 +682,7 @@ def _inside_triangles(points: np.ndarray, loop: np.ndarray
         return None
     a, b, c = a[inside], b[inside], c[inside]
     lengths = np.stack([np.linalg.norm(p - q, axis=1) for p, q in ((b, c), (c, a), (a, b))], axis=1)
-    return a, b, c, lengths
+    return a, b, c, lengths, (centroid, frame)
 
 
 def widest_gaps(points: np.ndarray, loop: np.ndarray) -> float:
@@ -679,12 +694,35 @@ def widest_gaps(points: np.ndarray, loop: np.ndarray) -> float:
     inside = _inside_triangles(points, loop)
     if inside is None:
         return 0.0
-    a, b, c, lengths = inside
+    return float(2.0 * np.percentile(_gap_radii(*inside[:4]), 90))
+
+
+def _gap_radii(a: np.ndarray, b: np.ndarray, c: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """``(t,)`` mm: the triangles' circumradii, a sliver's capped by half its longest edge."""
     la, lb, lc = lengths.T
     area2 = np.abs((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
-    radius = np.minimum(la * lb * lc / np.maximum(2.0 * area2, 1e-300),
-                        0.5 * lengths.max(axis=1))
-    return float(2.0 * np.percentile(radius, 90))
+    return np.minimum(la * lb * lc / np.maximum(2.0 * area2, 1e-300), 0.5 * lengths.max(axis=1))
+
+
+def widest_gap_centre(points: np.ndarray, loop: np.ndarray) -> np.ndarray | None:
+    """``(3,)`` mm on the plate plane: the centre of the widest empty circle between the
+    points inside the rim (:func:`widest_gaps`; a sliver's: the middle of its longest edge),
+    where one point more pins the face most; None where no triangle lies inside the rim."""
+    inside = _inside_triangles(points, loop)
+    if inside is None:
+        return None
+    a, b, c, lengths, (centroid, frame) = inside
+    radii = _gap_radii(a, b, c, lengths)
+    k = int(np.argmax(radii))
+    corners = np.stack([a[k], b[k], c[k]])
+    longest = int(np.argmax(lengths[k]))
+    if radii[k] < 0.5 * lengths[k, longest]:            # a proper circumcircle
+        d = corners[1:] - corners[0]
+        rhs = 0.5 * np.einsum("ij,ij->i", d, d)
+        xy = corners[0] + np.linalg.solve(d, rhs)
+    else:                                              # the sliver's longest edge, halved
+        xy = 0.5 * (corners[(longest + 1) % 3] + corners[(longest + 2) % 3])
+    return centroid + xy @ frame[:2]
 
 
 def row_spacing(points: np.ndarray, loop: np.ndarray) -> float:
