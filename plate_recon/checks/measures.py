@@ -541,8 +541,7 @@ def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> E
     straight edge), and the change and the ends 0 for one of 3 (a parabola)."""
     bow, change, ends = (np.zeros(len(chains_xyz)) for _ in range(3))
     segments, middles = [], []
-    # an even number of samples a segment puts one halfway along it
-    f = np.linspace(0.0, 1.0, 2 * (per_segment // 2) + 1)[1:-1]
+    f = np.linspace(0.0, 1.0, per_segment + 1)[1:-1]
     for i, chain in enumerate(chains_xyz):
         pts = np.asarray(chain, dtype=float)
         figures = np.zeros((max(len(pts) - 1, 0), 3))
@@ -558,7 +557,7 @@ def edge_courses(chains_xyz: Sequence[np.ndarray], *, per_segment: int = 8) -> E
         # piece, so any sample of a segment gives its value)
         curve = curve_points(ctrl, knots, s, degree=degree, derivatives=degree)
         figures[:, 0] = np.linalg.norm(curve[0] - chord, axis=1).reshape(len(seg), -1).max(axis=1)
-        middles[-1] = curve[0].reshape(len(seg), -1, 3)[:, len(f) // 2]
+        middles[-1] = curve_points(ctrl, knots, t[:-1] + 0.5 * seg, degree=degree)
         if degree == 3:
             jerk = np.linalg.norm(curve[3], axis=1).reshape(len(seg), -1).max(axis=1)
             figures[:, 1] = jerk * seg ** 3
