@@ -13,7 +13,10 @@ the night:
 * the same job runs on Dask distributed (a local cluster on loopback or a scheduler address),
   workers reading and writing a shared folder.
 
-``OUT_DIR/summary.csv`` (:data:`SUMMARY_COLUMNS`) is rewritten atomically as plates finish.
+``OUT_DIR/summary.csv`` (:data:`SUMMARY_COLUMNS`) is rewritten atomically as plates finish,
+and with it ``OUT_DIR/measure_here.csv`` (:data:`MEASURE_COLUMNS`): the places where one point
+more, measured on a plate put to review, would settle a check that doubts it (a stakeout list
+for the survey).
 """
 
 from __future__ import annotations
@@ -48,6 +51,7 @@ from .io import POINT_SUFFIXES, find_point_files, write_text_atomic
 
 __all__ = [
     "FORMATS",
+    "MEASURE_COLUMNS",
     "SUMMARY_COLUMNS",
     "BatchError",
     "BatchOptions",
@@ -65,6 +69,11 @@ __all__ = [
 FORMATS = {"step": ".step", "iges": ".igs"}
 REPORT_SUFFIX = ".json"
 SUMMARY_NAME = "summary.csv"
+MEASURE_NAME = "measure_here.csv"
+#: Columns of ``measure_here.csv``: one row per place on a plate put to review where a point
+#: measured would settle the checks named (``;``-joined; the report's ``measure_at``): ``x``,
+#: ``y``, ``z`` mm at ship coordinates, on the fitted face, to 0.1 mm. Plates in input order.
+MEASURE_COLUMNS = ("name", "checks", "x", "y", "z", "input")
 #: Key of a plate's report that holds its own options (``--plate-options``), when it has any.
 PLATE_OPTIONS_KEY = "plate_options"
 #: Columns of ``summary.csv``: one row per input plate, in input order. ``status`` is ``ok``,
@@ -190,6 +199,8 @@ class PlateOutcome:
         outputs: file names written in the output folder (geometry, then the report).
         options: the plate's own options (``--plate-options``) as ``option=value`` joined by
             ``;``, else ``""``.
+        spots: a plate put to review: ``(checks, (x, y, z))`` where one point more would settle
+            those checks (``;``-joined names; the report's ``measure_at``, ship mm).
     """
 
     name: str
@@ -208,6 +219,7 @@ class PlateOutcome:
     outputs: tuple[str, ...] = ()
     compare: dict[str, str] | None = None  # COMPARE_COLUMNS of a batch with --design
     options: str = ""
+    spots: tuple[tuple[str, tuple[float, float, float]], ...] = ()
 
     @property
     def converted(self) -> bool:
@@ -450,7 +462,29 @@ def _report_outcome(task: PlateTask, report: dict, status: str, seconds: float) 
         input=str(task.path),
         outputs=(*report.get("outputs", ()), f"{task.name}{REPORT_SUFFIX}"),
         compare=_compare_fields(report),
+        spots=_spots(report) if review else (),
     )
+
+
+def _spots(report: dict) -> tuple[tuple[str, tuple[float, float, float]], ...]:
+    """The report's failed checks that name where to measure, one entry per place (checks
+    naming the same place joined by ``;``), in the report's order."""
+    places: dict[tuple[float, float, float], list[str]] = {}
+    for check in report.get("checks", ()):
+        if not check.get("passed", True) and check.get("measure_at"):
+            places.setdefault(tuple(float(x) for x in check["measure_at"]), []).append(check["name"])
+    return tuple((";".join(names), at) for at, names in places.items())
+
+
+def _measure_text(outcomes: Sequence[PlateOutcome]) -> str:
+    """``measure_here.csv``: :data:`MEASURE_COLUMNS`, a row per place of each review plate."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(MEASURE_COLUMNS)
+    for o in outcomes:
+        for checks, (x, y, z) in o.spots if o.needs_review else ():
+            writer.writerow([o.name, checks, f"{x:.1f}", f"{y:.1f}", f"{z:.1f}", o.input])
+    return buf.getvalue()
 
 
 def _compare_fields(report: dict) -> dict[str, str] | None:
@@ -954,7 +988,8 @@ def run_batch(
     compare: Any = None,
     plate_options: str | os.PathLike | Mapping[str, Mapping[str, int | str]] | None = None,
 ) -> BatchSummary:
-    """Convert many plates: ``OUT_DIR/<name>.step`` (``.igs``), ``<name>.json``, ``summary.csv``.
+    """Convert many plates: ``OUT_DIR/<name>.step`` (``.igs``), ``<name>.json``, ``summary.csv``,
+    ``measure_here.csv`` (where to measure one point more on the plates put to review).
 
     Plates whose report exists (with every requested format) are skipped unless ``force``; a
     failed plate leaves no output and is retried by the next run. ``summary.csv`` is rewritten
@@ -1040,8 +1075,9 @@ def run_batch(
     last_write = [0.0]
 
     def write_summary() -> None:
-        write_text_atomic(out / SUMMARY_NAME,
-                          _summary_text([outcomes[i] for i in sorted(outcomes)], columns))
+        done = [outcomes[i] for i in sorted(outcomes)]
+        write_text_atomic(out / SUMMARY_NAME, _summary_text(done, columns))
+        write_text_atomic(out / MEASURE_NAME, _measure_text(done))
         last_write[0] = time.monotonic()
 
     def on_done(i: int, outcome: PlateOutcome) -> None:

@@ -7,6 +7,7 @@ end-to-end runs with the real pipeline are in tests/test_bad_input.py.
 
 from __future__ import annotations
 
+import csv
 import io
 import json
 import os
@@ -22,6 +23,7 @@ import pytest
 
 from plate_recon import batch
 from plate_recon.batch import (
+    MEASURE_COLUMNS,
     SUMMARY_COLUMNS,
     BatchError,
     BatchOptions,
@@ -195,7 +197,9 @@ def test_outputs_summary_and_failures(tmp_path):
                       "plate_bug": "failed", "plate_fitfail": "failed"}
     files = sorted(p.name for p in out.iterdir())
     good = [f"plate_{i:02d}{s}" for i in range(3) for s in (".igs", ".json", ".step")]
-    assert files == sorted([*good, "summary.csv"])
+    assert files == sorted([*good, "summary.csv", "measure_here.csv"])
+    # no plate put to review: where to measure is the header alone
+    assert (out / "measure_here.csv").read_text() == ",".join(MEASURE_COLUMNS) + "\n"
     rows = read_summary(out / "summary.csv")
     assert tuple(rows[0]) == SUMMARY_COLUMNS
     by_name = {r["name"]: r for r in rows}
@@ -212,6 +216,37 @@ def test_outputs_summary_and_failures(tmp_path):
     assert float(ok["rmse"]) == report["surface"]["rmse"] and ok["input"] == str(folder / "plate_00.xyz")
     assert all("\n" not in r["error"] for r in rows)
     assert (out / "plate_00.step").read_text().startswith("STEP-AP214 ")
+
+
+def test_measure_here_lists_where_the_review_plates_ask_for_a_point(tmp_path):
+    # Two bundled held-out / dev plates put to review (the real pipeline, in this process): an
+    # L-shape's bare inner edge and a twisted bow plate's S-shaped butt.
+    data = Path(__file__).resolve().parent / "data"
+    inputs = [data / "heldout_l_shape_turning_bare_edge.csv", data / "dev_bow_twisted_002.csv"]
+    out = tmp_path / "out"
+    summary = run_batch(inputs, out, workers=1, stream=io.StringIO())
+    assert [o.status for o in summary.outcomes] == ["review", "review"]
+    with open(out / "measure_here.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert tuple(rows[0]) == MEASURE_COLUMNS
+    # every place a failed check names is a row, once, with the checks that name it
+    for path in inputs:
+        report = json.loads((out / f"{path.stem}.json").read_text())
+        named = {}
+        for c in report["checks"]:
+            if not c["passed"] and "measure_at" in c:
+                named.setdefault(tuple(c["measure_at"]), []).append(c["name"])
+        mine = [r for r in rows if r["name"] == path.stem]
+        assert named and len(mine) == len(named)
+        for r in mine:
+            at = (float(r["x"]), float(r["y"]), float(r["z"]))
+            assert r["checks"].split(";") == named[at] and r["input"] == str(path)
+    assert [r["checks"] for r in rows if r["name"] == inputs[0].stem] == ["bare_edges"]
+    # a rerun skips the plates and lists the same places, from their reports
+    before = (out / "measure_here.csv").read_text()
+    again = run_batch(inputs, out, workers=1, stream=io.StringIO())
+    assert [o.status for o in again.outcomes] == ["skipped", "skipped"]
+    assert (out / "measure_here.csv").read_text() == before
 
 
 def test_rerun_skips_done_force_redoes_and_new_format_redoes(tmp_path):
