@@ -481,8 +481,8 @@ def _measure_text(outcomes: Sequence[PlateOutcome]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(MEASURE_COLUMNS)
-    for o in outcomes:
-        for checks, (x, y, z) in o.spots if o.needs_review else ():
+    for o in outcomes:             # only a plate put to review has spots (_report_outcome)
+        for checks, (x, y, z) in o.spots:
             writer.writerow([o.name, checks, f"{x:.1f}", f"{y:.1f}", f"{z:.1f}", o.input])
     return buf.getvalue()
 

@@ -104,28 +104,29 @@ def interior_loo(fit, *, refit_pinned: bool = False) -> LeaveOneOut:
     if not refit_pinned:
         return loo
     poles = np.asarray(fit.poles, dtype=float).reshape(-1, 3)
-    offset = full[:, held] @ poles[held]          # the boundary rows' part, held
-    coupling = g[np.ix_(inner, held)] @ poles[held]   # and the fairing's pull of them
-    return _refit_pinned(loo, fit, a, np.asarray(fit.points[nb:], float) - offset, g_in, rel,
-                         offset, uv, coupling)
+    # the boundary rows are held: their part of each point, and the fairing's pull of them
+    held_part = (full[:, held] @ poles[held], g[np.ix_(inner, held)] @ poles[held])
+    return _refit_pinned(loo, fit, a, np.asarray(fit.points[nb:], float), g_in, rel, uv,
+                         held=held_part)
 
 
-def _refit_pinned(loo: LeaveOneOut, fit, a: np.ndarray, rhs: np.ndarray, g: np.ndarray,
-                  rel: float, offset: np.ndarray, uv: np.ndarray,
-                  coupling: np.ndarray | None = None) -> LeaveOneOut:
+def _refit_pinned(loo: LeaveOneOut, fit, a: np.ndarray, points: np.ndarray, g: np.ndarray,
+                  rel: float, uv: np.ndarray, *,
+                  held: tuple[np.ndarray, np.ndarray] | None = None) -> LeaveOneOut:
     """``loo`` with the errors of points above :data:`LOO_REFIT_LEVERAGE` measured on the
     face solved without each (:func:`.fairing.leave_out_solutions`): ``a`` ``(n, p)`` the
-    solved columns of the design, ``rhs`` ``(n, 3)`` the points less ``offset`` ``(n, 3)``,
-    the part of the held columns, ``uv`` ``(n, 2)`` the points' parameters, ``coupling``
-    ``(p, 3)`` the fairing's pull of the held control points (None: none held)."""
+    solved columns of the design, ``points`` ``(n, 3)`` mm, ``uv`` ``(n, 2)`` their
+    parameters; ``held``: where control points are held, ``(offset (n, 3), coupling (p, 3))``,
+    their part of each point and the fairing's pull of them (None: none held)."""
     pinned = np.flatnonzero(loo.leverage > LOO_REFIT_LEVERAGE)
     if not pinned.size:
         return loo
-    solved = leave_out_solutions(a, rhs, g, rel, pinned, h=coupling)
+    offset, coupling = held if held is not None else (np.zeros_like(points), None)
+    solved = leave_out_solutions(a, points - offset, g, rel, pinned, h=coupling)
     foot = np.einsum("mp,mpk->mk", a[pinned], solved) + offset[pinned]
     normal = surface_normals(fit.poles, fit.knots_u, fit.knots_v, uv[pinned])
     errors = loo.errors.copy()
-    errors[pinned] = np.abs(np.einsum("mk,mk->m", rhs[pinned] + offset[pinned] - foot, normal))
+    errors[pinned] = np.abs(np.einsum("mk,mk->m", points[pinned] - foot, normal))
     return LeaveOneOut(errors=errors, leverage=loo.leverage, noise=loo.noise)
 
 
@@ -144,6 +145,5 @@ def _trimmed_interior_loo(fit, *, refit_pinned: bool) -> LeaveOneOut:
     h = hat_diagonal(full, g, rel)
     loo = _loo(np.asarray(fit.distances, dtype=float), h, 1)
     if refit_pinned:
-        loo = _refit_pinned(loo, fit, full, np.asarray(fit.points, dtype=float), g, rel,
-                            np.zeros((len(uv), 3)), uv)
+        loo = _refit_pinned(loo, fit, full, np.asarray(fit.points, dtype=float), g, rel, uv)
     return LeaveOneOut(errors=loo.errors[start:], leverage=loo.leverage[start:], noise=loo.noise)
