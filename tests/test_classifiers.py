@@ -271,6 +271,22 @@ def test_a_butt_point_beside_its_corner_that_splits_no_gap_is_no_dent(monkeypatc
                                          beyond=seams)[1][1] == pytest.approx(1.50, abs=0.01)
 
 
+def test_topo_takes_no_fifth_corner_at_the_knee_of_a_short_butt(monkeypatch):
+    # dev 9191 hull-bow-twisted-005 (lab.fieldplates): an S-shaped butt measured by two
+    # points between its corners bends at one of them by 44 deg, its corners turning 62 deg
+    # each; it was taken for a fifth corner.
+    from plate_recon.geometry import loops
+    from plate_recon.lab.plates import read_plate
+
+    plate = read_plate(DATA / "dev_bow_twisted_butt_knee.csv")
+    found = topo_boundary(plate.points)
+    np.testing.assert_array_equal(found.is_boundary, plate.labels != 0)
+    np.testing.assert_array_equal(np.sort(found.corners), np.sort(plate.corners))
+    monkeypatch.setattr(loops, "BUTT_KNEE_DEG", 0.0)       # the rule off: as before
+    before = topo_boundary(plate.points)
+    assert len(before.corners) == 5 and set(plate.corners) < set(before.corners.tolist())
+
+
 @pytest.mark.parametrize("name, boundary", [
     # dev 9191 hull-bow-twisted-009 and dev 4040 hard-sparse-hull-002 (lab.fieldplates): a
     # point of an S-shaped butt beside its corner, inside the chord from the corner to the

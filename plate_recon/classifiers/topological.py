@@ -28,7 +28,9 @@ edges meeting at corners, around the plate and around each hole.
 2. **Corners.** The outline's points that turn most, convex or concave
    (:func:`plate_recon.geometry.loops.pick_corners`: as many as turn like corners, 60 deg and
    more, or 30 where that stands out from a neighbour; at least three; or ``n_corners``), kept
-   apart along the loop.
+   apart along the loop. Where the count is not given, a blunt corner close between two
+   corners that turn alike is the knee of a short curved butt and no corner
+   (:data:`plate_recon.geometry.loops.BUTT_KNEE_DEG`).
 3. **Dents.** Each corner-to-corner chain is a smooth curve. Every chain point but the corners
    is compared with the circle fitted to its two neighbours on each side
    (:func:`chain_residuals`; a circle follows an edge however much it bends). A point inside

@@ -50,6 +50,24 @@ S_BEND_REACH = 2
 """...points on either side (a butt measured by three to five points has its two knees one
 or two steps apart)."""
 
+BUTT_KNEE_DEG = 55.0
+"""Where the number of corners is not given, a convex corner turning less than this (deg)
+between two corners that each turn at least this much and within :data:`BUTT_KNEE_ALIKE_DEG`
+of each other, both within :data:`BUTT_KNEE_REACH` loop steps, is the knee of a short curved
+butt between the two, not a fifth corner; it is dropped where four corners or more stay. A
+twisted bow plate's S-shaped butt, measured by two to five points, bends at one of them by
+31-51 deg while its two corners turn 60-79 deg alike (15 such knees on the dev and seen
+held-out plates of stop 41). A corner cut off (a five-sided plate's chamfer) turns 27-44 deg
+between its partner (50-62 deg) and the plate's corner (79-98 deg): its neighbours differ by
+27 deg or more (286 chamfer corners, none dropped). A chamfer of a plate skewed so that its
+partner and the next corner turned within 20 deg of each other would be dropped too."""
+
+BUTT_KNEE_ALIKE_DEG = 20.0
+"""See :data:`BUTT_KNEE_DEG` (deg)."""
+
+BUTT_KNEE_REACH = 3
+"""See :data:`BUTT_KNEE_DEG` (loop steps)."""
+
 
 def place_on_loops(uv: np.ndarray, loops: list[np.ndarray], off: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray]:
@@ -233,7 +251,28 @@ def pick_corners(
         if len(chosen) == want or sep <= 1:
             break
         sep -= 1
-    return loop[np.sort(np.asarray(chosen[:want]))]
+    picked = np.sort(np.asarray(chosen[:want]))
+    if n is None:
+        picked = picked[~butt_knees(turn, signed > 0, picked)]
+    return loop[picked]
+
+
+def butt_knees(turn: np.ndarray, convex: np.ndarray, picked: np.ndarray) -> np.ndarray:
+    """``(c,) bool``: which of the corners ``picked`` (``(c,) int`` loop positions, sorted)
+    are the knees of short curved butts (:data:`BUTT_KNEE_DEG`), from the loop's turning
+    ``(k,) rad`` (sizes, dents at 0) and where it turns left (``convex``, ``(k,) bool``).
+    None where fewer than four corners would stay."""
+    c, k = len(picked), len(turn)
+    if c < 5:
+        return np.zeros(c, dtype=bool)
+    at, before, after = turn[picked], np.roll(turn[picked], 1), np.roll(turn[picked], -1)
+    steps_before = (picked - np.roll(picked, 1)) % k
+    steps_after = (np.roll(picked, -1) - picked) % k
+    limit = np.deg2rad(BUTT_KNEE_DEG)
+    knee = (convex[picked] & (at < limit) & (np.minimum(before, after) >= limit)
+            & (np.abs(before - after) < np.deg2rad(BUTT_KNEE_ALIKE_DEG))
+            & (np.maximum(steps_before, steps_after) <= BUTT_KNEE_REACH))
+    return knee if c - int(np.sum(knee)) >= 4 else np.zeros(c, dtype=bool)
 
 
 KNEE_ANGLE_DEG = 134.0
