@@ -56,11 +56,12 @@ between two corners that each turn at least this much and within :data:`BUTT_KNE
 of each other, both within :data:`BUTT_KNEE_REACH` loop steps, is the knee of a short curved
 butt between the two, not a fifth corner; it is dropped where four corners or more stay. A
 twisted bow plate's S-shaped butt, measured by two to five points, bends at one of them by
-31-51 deg while its two corners turn 60-79 deg alike (15 such knees on the dev and seen
-held-out plates of stop 41). A corner cut off (a five-sided plate's chamfer) turns 27-44 deg
-between its partner (50-62 deg) and the plate's corner (79-98 deg): its neighbours differ by
-27 deg or more (286 chamfer corners, none dropped). A chamfer of a plate skewed so that its
-partner and the next corner turned within 20 deg of each other would be dropped too."""
+31-51 deg while its two corners turn 60-83 deg, within 17 deg of each other (15 such knees
+on the six dev seeds and the nine seen held-out splits of stops 39-40). A corner cut off (a
+five-sided plate's chamfer) turns 27-44 deg between its partner (50-62 deg) and the plate's
+corner (79-98 deg): its neighbours differ by 27 deg or more (286 chamfer corners, none
+dropped). A chamfer of a plate skewed so that its partner and the next corner turned within
+20 deg of each other would be dropped too."""
 
 BUTT_KNEE_ALIKE_DEG = 20.0
 """See :data:`BUTT_KNEE_DEG` (deg)."""
@@ -207,7 +208,8 @@ def pick_corners(
     interior point on the rim, not a concave corner: it is never taken (a sharp turn only where
     each neighbour turns it back by :data:`DENT_SHARE` of it), unless it is a knee
     (:func:`loop_knees`). The knees of an S-shaped edge (:func:`s_bends`) do not turn like
-    corners.
+    corners, nor (``n`` not given) does the bend of a short butt between two corners that
+    turn alike (:func:`butt_knees`).
     """
     k = len(loop)
     want = MIN_CORNERS if n is None else int(n)
@@ -261,10 +263,8 @@ def butt_knees(turn: np.ndarray, convex: np.ndarray, picked: np.ndarray) -> np.n
     """``(c,) bool``: which of the corners ``picked`` (``(c,) int`` loop positions, sorted)
     are the knees of short curved butts (:data:`BUTT_KNEE_DEG`), from the loop's turning
     ``(k,) rad`` (sizes, dents at 0) and where it turns left (``convex``, ``(k,) bool``).
-    None where fewer than four corners would stay."""
+    No corner is a knee where fewer than four would stay."""
     c, k = len(picked), len(turn)
-    if c < 5:
-        return np.zeros(c, dtype=bool)
     at, before, after = turn[picked], np.roll(turn[picked], 1), np.roll(turn[picked], -1)
     steps_before = (picked - np.roll(picked, 1)) % k
     steps_after = (np.roll(picked, -1) - picked) % k
