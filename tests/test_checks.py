@@ -17,13 +17,20 @@ from plate_recon.checks import FAILED, OK, REVIEW, check_face, cloud_checks, sta
 from plate_recon.checks.base import Check
 from plate_recon.checks.cloud import single_cloud
 from plate_recon.checks.face import edges_between_points, face_shape, sampling
-from plate_recon.checks.limits import BEND_FRACTION, CLOUD_GAP_RATIO, CURVATURE_CHANGE_FRACTION
+from plate_recon.checks.limits import (
+    BEND_FRACTION,
+    CLOUD_GAP_RATIO,
+    CURVATURE_CHANGE_FRACTION,
+    ONE_ROW_BAND,
+    ONE_ROW_BEND_FRACTION,
+)
 from plate_recon.checks.measures import (
     bend_between_points,
     cloud_gap,
     curvature_change,
     inside_margins,
     normal_spread_deg,
+    one_row_across,
 )
 from plate_recon.cli import EXIT_ERROR, EXIT_OK, EXIT_REVIEW, main
 from plate_recon.config import ReconConfig
@@ -407,9 +414,64 @@ def test_a_sparse_plate_whose_bend_changes_between_its_points_is_put_to_review()
     check = next(c for c in result.checks if c.name == "sampling")
     evidence = _evidence(result, result.surface, result.distances[result.dedup.kept])
     bend = bend_between_points(evidence.fit, evidence.points, evidence.loop)
-    assert BEND_FRACTION * bend.sagitta < check.limit < check.value
-    assert check.value == pytest.approx(CURVATURE_CHANGE_FRACTION * bend.change_over_gap)
+    assert BEND_FRACTION * bend.sagitta < check.limit < CURVATURE_CHANGE_FRACTION * bend.change_over_gap
+    # its 10 interior points also lie on one row across it: a quarter of the bend is more
+    assert one_row_across(evidence.fit, ONE_ROW_BAND)
+    assert check.value == pytest.approx(ONE_ROW_BEND_FRACTION * bend.sagitta)
     assert "change of its bend" in check.message
+
+
+def _rows_plate(rows: int, a: float = 6e-9) -> tuple[np.ndarray, np.ndarray]:
+    """A 6 m x 2.4 m plate flat along x whose height across it is z = a y^3 (mm; its bend
+    grows from nothing at y = 0, as a side plate's turning into the bilge), measured every
+    400 mm along ``rows`` lines across y (the two seams among them). Returns the points and
+    samples of the true surface inside the plate, both ``(n, 3)`` mm."""
+    x, y = np.meshgrid(np.linspace(0.0, 6000.0, 16), np.linspace(0.0, 2400.0, rows))
+    sx, sy = np.meshgrid(np.linspace(0.0, 6000.0, 31), np.linspace(0.0, 2400.0, 25))
+
+    def lift(px, py):
+        return np.column_stack([px.ravel(), py.ravel(), a * py.ravel() ** 3])
+
+    return lift(x, y), lift(sx, sy)
+
+
+def test_one_row_of_interior_points_across_a_face():
+    rng = np.random.default_rng(3)
+    rim = rng.uniform(0.0, 1.0, (12, 2))
+    line = np.column_stack([rng.uniform(0.1, 0.9, 10), 0.5 + rng.uniform(-0.05, 0.05, 10)])
+    grid = np.column_stack([rng.uniform(0.1, 0.9, 10), rng.uniform(0.2, 0.8, 10)])
+
+    def fit(inner):
+        return SimpleNamespace(uv=np.vstack([rim, inner]), n_rim=len(rim))
+
+    assert one_row_across(fit(line), ONE_ROW_BAND)           # spread 0.1, 0.45 from the edge
+    assert one_row_across(fit(line[:, ::-1]), ONE_ROW_BAND)  # the other direction
+    assert not one_row_across(fit(grid), ONE_ROW_BAND)
+    assert not one_row_across(fit(np.empty((0, 2))), ONE_ROW_BAND)
+
+
+def test_a_plate_measured_on_three_rows_whose_bend_changes_across_is_put_to_review():
+    # Along the two seams and one line between them: the face bends between the rows as the
+    # three rows show, a parabola across, and is more than 2 mm RMS off the cubic plate; the
+    # change of its bend is not there to see (64031242 hull-side-009, stop 41).
+    points, truth = _rows_plate(3)
+    result = reconstruct(points)
+    off = np.sqrt(np.mean(surface_distances(result.world_surface(), truth)[0] ** 2))
+    assert off > 2.0
+    check = next(c for c in result.checks if c.name == "sampling")
+    evidence = _evidence(result, result.surface, result.distances[result.dedup.kept])
+    bend = bend_between_points(evidence.fit, evidence.points, evidence.loop)
+    assert one_row_across(evidence.fit, ONE_ROW_BAND)
+    assert check.value == pytest.approx(ONE_ROW_BEND_FRACTION * bend.sagitta)
+    assert max(BEND_FRACTION * bend.sagitta,
+               CURVATURE_CHANGE_FRACTION * bend.change_over_gap) < check.limit < check.value
+    assert result.status == REVIEW and "one row across" in check.message
+    # Five rows show the change: the face follows it and the estimate is the parts' above.
+    points, truth = _rows_plate(5)
+    dense = reconstruct(points)
+    assert np.sqrt(np.mean(surface_distances(dense.world_surface(), truth)[0] ** 2)) < 0.5
+    check = next(c for c in dense.checks if c.name == "sampling")
+    assert check.passed and "one row across" not in check.message
 
 
 def test_an_outlier_point_puts_the_plate_to_review():
@@ -697,7 +759,9 @@ def test_a_notch_like_cell_on_a_sparse_plate_is_left_closed_and_doubted(monkeypa
     assert len(result.corners) == 4
     assert np.array_equal(result.labels != 0, truth != 0)
     assert result.status == REVIEW
-    assert [c.name for c in result.checks if not c.passed] == ["bare_notches"]
+    # (and, since stop 41, sampling: its interior points lie on one row across it, and the
+    # face bends 23.5 mm between the rows)
+    assert [c.name for c in result.checks if not c.passed] == ["sampling", "bare_notches"]
     doubt = {c.name: c for c in result.checks}["bare_notches"]
     assert doubt.value == pytest.approx(1.03, abs=0.01)
     assert "points 4 and 38 could be the inner corners of a notch 1.03 spacings wide" in doubt.message

@@ -31,6 +31,8 @@ from .limits import (
     INSIDE_NOISE_FACTOR,
     NOTCH_BARE_MAX_WIDTH,
     NOTCH_BARE_MIN_DEPTH,
+    ONE_ROW_BAND,
+    ONE_ROW_BEND_FRACTION,
     POINTS_MAX_NOISE_FACTOR,
     RIM_MAX_STEP_SPACINGS,
 )
@@ -47,6 +49,7 @@ from .measures import (
     inside_margins,
     interior_loo,
     loop_geometry,
+    one_row_across,
     row_spacing,
     shallow_notch,
     widest_gap_centre,
@@ -217,15 +220,22 @@ def sampling(ev: FaceEvidence, config: ReconConfig) -> Check:
     estimated from how it bends between neighbouring points
     (:func:`~plate_recon.checks.measures.bend_between_points`) as ``CURVATURE_CHANGE_FRACTION``
     of how far the change of its bend takes it over a gap, or ``BEND_FRACTION`` of the bend
-    itself, whichever is larger, within ``check_rms_mm``."""
+    itself (``ONE_ROW_BEND_FRACTION`` where the interior points lie on one row across the
+    face, :func:`~plate_recon.checks.measures.one_row_across`), whichever is larger, within
+    ``check_rms_mm``."""
     bend = bend_between_points(ev.fit, ev.points, ev.loop)
-    value = max(CURVATURE_CHANGE_FRACTION * bend.change_over_gap, BEND_FRACTION * bend.sagitta)
+    one_row = one_row_across(ev.fit, ONE_ROW_BAND)
+    value = max(CURVATURE_CHANGE_FRACTION * bend.change_over_gap, BEND_FRACTION * bend.sagitta,
+                ONE_ROW_BEND_FRACTION * bend.sagitta if one_row else 0.0)
     ok = value <= config.check_rms_mm
     radius = f"{1e-3 / bend.kappa:.2g} m" if bend.kappa > 0 else "flat"
     message = (f"the face bends {bend.sagitta:.1f} mm between neighbouring points, and the "
                f"change of its bend {bend.change_over_gap:.0f} mm (gaps up to "
-               f"{bend.gap / 1000:.2g} m, bend radius {radius}): estimated {value:.2f} mm between "
-               "points")
+               f"{bend.gap / 1000:.2g} m, bend radius {radius})")
+    if one_row:
+        message += (", its interior points on one row across it (with its edges three rows: "
+                    "they show the bend across, not how it changes)")
+    message += f": estimated {value:.2f} mm between points"
     where = None
     if not ok:
         message += "; too few points for this curvature"

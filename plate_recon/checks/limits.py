@@ -58,6 +58,17 @@ CURVATURE_CHANGE_FRACTION = 0.0125
 #: passing. The sagitta alone at 5 % (before stop 25) put to review 140 right dev faces
 #: that no other check doubts and 7 of those 15; both parts as here, 94 and 10.
 BEND_FRACTION = 0.035
+#: ... and where the interior points lie on one row across the face (``measures.one_row_across``:
+#: a plate measured along its two edges and one line between them), this fraction of the
+#: sagitta. Three rows show the bend across, not how it changes, and a bend that doubles or
+#: vanishes over one gap (a side plate turning into the bilge) leaves a face that follows it
+#: as a parabola about 0.5 x the sagitta off at most, 0.25 x RMS: 64031242 hull-side-009 (a
+#: 9.6 mm bend, 5.1 mm RMS off, read 0.34 mm by the parts above) and 66332496 hull-bilge-000
+#: (39 mm, 4.3 mm RMS, read 1.38 mm), both `ok` and wrong before stop 41.
+ONE_ROW_BEND_FRACTION = 0.25
+#: Interior points lie on one row across a direction of the face where their parameters in it
+#: spread over at most this share of the distance from their band to the nearer edge.
+ONE_ROW_BAND = 0.5
 #: The smoothest curve through an edge's points interpolates their noise and swings with it
 #: between them: the edge test allows this many noise sigmas on top of check_max_mm.
 EDGE_NOISE_FACTOR = 4.0

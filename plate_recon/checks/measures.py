@@ -42,6 +42,7 @@ __all__ = [
     "Bend",
     "LeaveOneOut",
     "bend_between_points",
+    "one_row_across",
     "curvature_change",
     "largest_curvature",
     "cloud_gap",
@@ -451,6 +452,24 @@ def curvature_change(fit, uv: np.ndarray, *, step: float = 1e-3) -> np.ndarray:
     slopes = [(k1[1 + 2 * axis] - k1[2 + 2 * axis]) / np.maximum(2.0 * step * speed[:, axis], 1e-300)
               for axis in range(2)]
     return np.hypot(*slopes)
+
+
+def one_row_across(fit, band: float) -> bool:
+    """Whether the interior points of a four-sided face (a Coons fit: ``fit.uv`` ``(n, 2)``
+    parameters on the unit square, interior after ``fit.n_rim``) lie on one row across it in
+    one parameter direction: their parameters in it spread over at most ``band`` x the
+    distance from their band to the nearer edge. With the two edges that is three rows
+    across, which show how the face bends there but not how that bend changes. False for a
+    trimmed face (its parameters do not end at its edges) and for a plate without interior
+    points."""
+    if isinstance(fit, TrimmedSurfaceFit):
+        return False
+    inner = np.asarray(fit.uv, dtype=float)[fit.n_rim:]
+    if not len(inner):
+        return False
+    low, high = inner.min(axis=0), inner.max(axis=0)
+    to_edge = np.minimum(low, 1.0 - high)
+    return bool(np.any((to_edge > 0.0) & (high - low <= band * to_edge)))
 
 
 def bend_between_points(fit, points: np.ndarray, loop: np.ndarray | None = None, *,
