@@ -112,13 +112,16 @@ def interior_loo(fit, *, refit_pinned: bool = False) -> LeaveOneOut:
 
 def _refit_pinned(loo: LeaveOneOut, fit, a: np.ndarray, points: np.ndarray, g: np.ndarray,
                   rel: float, uv: np.ndarray, *,
-                  held: tuple[np.ndarray, np.ndarray] | None = None) -> LeaveOneOut:
+                  held: tuple[np.ndarray, np.ndarray] | None = None,
+                  first: int = 0) -> LeaveOneOut:
     """``loo`` with the errors of points above :data:`LOO_REFIT_LEVERAGE` measured on the
     face solved without each (:func:`.fairing.leave_out_solutions`): ``a`` ``(n, p)`` the
     solved columns of the design, ``points`` ``(n, 3)`` mm, ``uv`` ``(n, 2)`` their
     parameters; ``held``: where control points are held, ``(offset (n, 3), coupling (p, 3))``,
-    their part of each point and the fairing's pull of them (None: none held)."""
-    pinned = np.flatnonzero(loo.leverage > LOO_REFIT_LEVERAGE)
+    their part of each point and the fairing's pull of them (None: none held); ``first``:
+    rows before it (a trimmed face's rim points, whose errors are not reported) are not
+    solved again."""
+    pinned = first + np.flatnonzero(loo.leverage[first:] > LOO_REFIT_LEVERAGE)
     if not pinned.size:
         return loo
     offset, coupling = held if held is not None else (np.zeros_like(points), None)
@@ -145,5 +148,6 @@ def _trimmed_interior_loo(fit, *, refit_pinned: bool) -> LeaveOneOut:
     h = hat_diagonal(full, g, rel)
     loo = _loo(np.asarray(fit.distances, dtype=float), h, 1)
     if refit_pinned:
-        loo = _refit_pinned(loo, fit, full, np.asarray(fit.points, dtype=float), g, rel, uv)
+        loo = _refit_pinned(loo, fit, full, np.asarray(fit.points, dtype=float), g, rel, uv,
+                            first=start)
     return LeaveOneOut(errors=loo.errors[start:], leverage=loo.leverage[start:], noise=loo.noise)
